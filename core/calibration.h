@@ -1,0 +1,80 @@
+// The calibration set theta of DESIGN.md and the correction/error conventions.
+//
+//   theta = (f, xi, cx, cy, k1 k2 p1 p2, cam_from_lidar)
+//   believed theta_b, true theta*:
+//     cam_from_lidar* = delta * cam_from_lidar_b   (delta on the camera side)
+//     df = f* - f_b,  dxi = xi* - xi_b
+//   errors: E = cam_from_lidar_pred * (cam_from_lidar*)^-1
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "core/camera_models.h"
+#include "core/rigid3.h"
+
+namespace calica {
+
+struct Calibration {
+  std::string camera = "02";  // KITTI camera id
+  int width = 1242;
+  int height = 375;
+  double f = 721.5377;
+  double xi = 0.0;
+  double cx = 609.5593;
+  double cy = 172.854;
+  std::array<double, 4> k = {0, 0, 0, 0};  // k1 k2 p1 p2 (Mei radtan)
+  Rigid3d cam_from_lidar;
+
+  // [f, cx, cy, xi, k1, k2, p1, p2] for UsmModel.
+  std::array<double, UsmModel::kNumParams> UsmParams() const { return {f, cx, cy, xi, k[0], k[1], k[2], k[3]}; }
+  std::optional<Eigen::Vector2d> ProjectLidarPoint(const Eigen::Vector3d& point_in_lidar) const;
+  bool InImage(const Eigen::Vector2d& uv) const {
+    return uv.x() >= -0.5 && uv.y() >= -0.5 && uv.x() < width - 0.5 && uv.y() < height - 0.5;
+  }
+  // Empty when valid, else the reason (non-finite value, f <= 0, xi < 0, ...).
+  std::string Validate() const;
+};
+
+// What the network predicts: theta* = Apply(theta_b, correction).
+struct Correction {
+  double df = 0.0;
+  double dxi = 0.0;
+  Rigid3d delta;  // cam_from_lidar* = delta * cam_from_lidar_b
+};
+
+Calibration ApplyCorrection(const Calibration& believed, const Correction& correction);
+// The correction that takes `believed` to `truth` (intrinsics other than f, xi
+// are taken from truth).
+Correction CorrectionBetween(const Calibration& believed, const Calibration& truth);
+
+// Uniform deviation ranges (the paper's label ranges by default).
+struct DeviationRanges {
+  double f_px = 100.0;
+  double xi = 0.48;
+  double rot_deg = 2.0;  // per axis (roll, pitch, yaw of delta)
+  double trans_m = 0.2;  // per axis
+  std::string Check() const;  // empty when valid
+};
+
+// Draws a correction uniformly within the ranges: df, dxi, each Euler angle
+// and each translation component independently. `key` selects the stream
+// (see random.h: HashKey(seed, frame, index, purpose)).
+Correction SampleDeviation(const DeviationRanges& ranges, uint64_t key);
+
+struct CalibrationErrors {
+  double rot_geodesic_deg = 0;
+  Eigen::Vector3d rot_axis_deg = Eigen::Vector3d::Zero();  // |roll|, |pitch|, |yaw| of E
+  double rot_axis_mean_deg = 0;
+  double trans_norm_m = 0;
+  Eigen::Vector3d trans_axis_m = Eigen::Vector3d::Zero();  // |t_E| per axis
+  double trans_axis_mean_m = 0;
+  double f_err_px = 0;
+  double xi_err = 0;
+};
+
+CalibrationErrors ComputeErrors(const Calibration& predicted, const Calibration& truth);
+
+}  // namespace calica
