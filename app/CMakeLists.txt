@@ -1,2 +1,8 @@
-add_executable(calica main.cc)
+add_executable(calica
+  main.cc
+  cmd_unavailable.cc
+  cmd_sim.cc
+  cmd_bench.cc
+  cmd_info.cc
+)
 target_link_libraries(calica PRIVATE calica_core CLI11::CLI11)

@@ -17,3 +17,6 @@ function(calica_add_test module name)
 endfunction()
 
 add_subdirectory(core)
+add_subdirectory(scenes)
+add_subdirectory(sim)
+add_subdirectory(app)

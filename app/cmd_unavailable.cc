@@ -1,0 +1,38 @@
+#include <cstdio>
+
+#include "app/command.h"
+
+namespace calica::app {
+
+void RegisterUnavailable(CLI::App& app, Runner& runner, const std::string& name, const std::string& summary,
+                         const std::string& usage, const std::string& issue) {
+  CLI::App* sub = app.add_subcommand(name, summary + " [not in this build yet: " + issue + "]");
+  sub->footer("Usage (DESIGN.md): " + usage);
+  sub->allow_extras();  // the flags are fixed by DESIGN.md but not parsed until the command exists
+  sub->callback([&runner, name, issue] {
+    runner = [name, issue] {
+      std::fprintf(stderr, "calica %s: not available in this build (%s)\n", name.c_str(), issue.c_str());
+      return 2;
+    };
+  });
+}
+
+void RegisterTrain(CLI::App& app, Runner& runner) {
+  RegisterUnavailable(app, runner, "train", "Train CaLiCaNet", "calica train --config FILE.yaml --out MODEL.safetensors",
+                      "issue 5");
+}
+void RegisterCalibrate(CLI::App& app, Runner& runner) {
+  RegisterUnavailable(app, runner, "calibrate", "Single-pass calibration of a sequence or KITTI folder",
+                      "calica calibrate --model MODEL --data SEQ_OR_KITTI [--frames A:B] [--believed FILE] --out RESULT.json",
+                      "issue 5");
+}
+void RegisterValidate(CLI::App& app, Runner& runner) {
+  RegisterUnavailable(app, runner, "validate", "Run a validation suite and the release gate",
+                      "calica validate [--suite FILE.yaml] [--model MODEL] [--baseline REPORT.json] [--out DIR]", "issue 6");
+}
+void RegisterCheckerboard(CLI::App& app, Runner& runner) {
+  RegisterUnavailable(app, runner, "checkerboard", "Target-based baseline calibration",
+                      "calica checkerboard --data SEQ --out CALIB.json", "issue 6");
+}
+
+}  // namespace calica::app

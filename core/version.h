@@ -1,0 +1,4 @@
+#pragma once
+namespace calica {
+inline constexpr const char* kCalicaVersion = "0.1.0";
+}

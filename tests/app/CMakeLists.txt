@@ -1,0 +1,1 @@
+# tests of app/ (ctest names app/...)

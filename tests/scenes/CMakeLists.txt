@@ -1,0 +1,1 @@
+# tests of scenes/ (ctest names scenes/...)

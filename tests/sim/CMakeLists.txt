@@ -1,0 +1,1 @@
+# tests of sim/ (ctest names sim/...)
