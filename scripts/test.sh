@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# The README's test command: set up, build, run every test; then rebuild the
+# core + app under AddressSanitizer/UBSan and run the bad-input tests there.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh build
+ctest --test-dir build --output-on-failure -j"$(nproc)"
+
+# Sanitizer tree: only what the bad-input tests need (no sim/ = no Embree).
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCALICA_SANITIZE=ON \
+  -DCALICA_BUILD_SIM=OFF -DCALICA_BUILD_BENCH=OFF >/dev/null
+cmake --build build-asan -j"$(nproc)"
+# Leak checking off: PCL/VTK and OpenCV keep process-lifetime singletons that
+# LeakSanitizer reports; we check for crashes and UB, not those.
+ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
+  ctest --test-dir build-asan --output-on-failure --no-tests=error -L badinput
+echo "test: all tests passed"
