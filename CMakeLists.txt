@@ -18,6 +18,7 @@ option(CALICA_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(CALICA_BUILD_TESTS "Build the gtest suites" ON)
 option(CALICA_BUILD_BENCH "Build the benchmarks" ON)
 option(CALICA_BUILD_SIM "Build scenes/ and sim/ (needs Embree)" ON)
+option(CALICA_BUILD_NET "Build calica/ CaLiCaNet (needs libtorch)" ON)
 
 if(CALICA_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
