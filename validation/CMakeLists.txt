@@ -1,4 +1,8 @@
 # calica_validation: suites, simulation-in-the-loop runner, checkerboard baseline, reports, gate.
-# Not built yet: see issue 6.
-add_library(calica_validation INTERFACE)
-target_link_libraries(calica_validation INTERFACE calica_core calica_net)
+# So far: the checkerboard baseline (issue 6).
+add_library(calica_validation
+  checkerboard.cc
+)
+target_link_libraries(calica_validation
+  PUBLIC calica_core
+  PRIVATE Ceres::ceres ${OpenCV_LIBS})
