@@ -1,0 +1,45 @@
+// theta as JSON (calib_usm.json, --believed files, results, reports) and the
+// per-frame truth table calibration_truth.csv. Formats: DESIGN.md "Data layout".
+//
+//   {"camera": "02", "width": 1242, "height": 375, "f": 1067.9, "xi": 0.48,
+//    "cx": 609.6, "cy": 172.9, "k": [0, 0, 0, 0],
+//    "cam_from_lidar": {"q": [w, x, y, z], "t": [x, y, z]}}
+//
+// Units: f, cx, cy in pixels, t in metres, q a unit quaternion (w first).
+// Readers throw InputError naming the file and the key ("key cam_from_lidar.q")
+// or the line; numbers are written with round-trip precision.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "core/calibration.h"
+
+namespace calica {
+
+// Keys in DESIGN.md order. `theta` must be valid (Calibration::Validate);
+// throws ConfigError otherwise (JSON cannot hold NaN).
+nlohmann::ordered_json CalibrationToJson(const Calibration& theta);
+// `path` and `where` (a key prefix such as "frames[3].believed") only name
+// the place in error messages. "k" is optional (default 0); the quaternion
+// must have unit norm to 1e-6 and is then normalised.
+Calibration CalibrationFromJson(const nlohmann::json& j, const std::string& path, const std::string& where = "");
+
+Calibration ReadCalibUsmJson(const std::string& path);
+void WriteCalibUsmJson(const std::string& path, const Calibration& theta);
+
+// One row of calibration_truth.csv:
+//   frame,time_s,f,xi,cx,cy,qw,qx,qy,qz,tx,ty,tz
+// camera, width, height and k are not in the table; the reader takes them from
+// `nominal` (the sequence's calib_usm.json).
+struct TruthRow {
+  int frame = 0;
+  double time_s = 0;
+  Calibration theta;
+};
+inline constexpr const char* kTruthCsvHeader = "frame,time_s,f,xi,cx,cy,qw,qx,qy,qz,tx,ty,tz";
+std::vector<TruthRow> ReadCalibrationTruthCsv(const std::string& path, const Calibration& nominal);
+void WriteCalibrationTruthCsv(const std::string& path, const std::vector<TruthRow>& rows);
+
+}  // namespace calica

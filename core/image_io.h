@@ -1,0 +1,57 @@
+// Images: 8-bit PNG through OpenCV and float EXR with named channels and
+// header attributes (the camera pose, strings) through OpenEXR.
+//
+// Pixel convention: the centre of the top-left pixel is (0, 0) (OpenCV).
+// Colour images are held in OpenCV's BGR channel order in memory; on disk a
+// PNG is ordinary RGB.
+//
+// EXR pose attributes: an Imath::M44d holds a rigid a_from_b transform in
+// Imath's row-vector convention, i.e. the transpose of the 4x4 matrix
+// [R t; 0 1]: m[3][0..2] is the translation (what OpenEXR's own
+// worldToCamera/worldToNDC attributes and pbrt do). Attribute names follow
+// a_from_b, e.g. "world_from_camera".
+#pragma once
+
+#include <map>
+#include <optional>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "core/rigid3.h"
+
+namespace calica {
+
+// imread(IMREAD_UNCHANGED). Throws InputError "not a readable image" when
+// OpenCV cannot decode the file, and, when `expected_size` is given
+// (width x height), an error naming got/expected sizes.
+cv::Mat ReadImage(const std::string& path, std::optional<cv::Size> expected_size = std::nullopt);
+// Width and height from the PNG IHDR chunk without decoding the pixels.
+cv::Size ReadPngSize(const std::string& path);
+// Writes a PNG (8- or 16-bit, 1/3/4 channels) atomically.
+void WritePng(const std::string& path, const cv::Mat& image);
+
+// A float EXR image: channels by name, each a CV_32FC1 of size width x height.
+struct ExrImage {
+  int width = 0;
+  int height = 0;
+  std::map<std::string, cv::Mat> channels;
+  std::map<std::string, Rigid3d> poses;         // M44d attributes, a_from_b
+  std::map<std::string, std::string> strings;   // string attributes
+
+  // InputError naming `path` (the file it came from) if `name` is missing.
+  const cv::Mat& Channel(const std::string& name, const std::string& path = "") const;
+};
+
+// Writes all channels as 32-bit float (ZIP compression) with the poses and
+// strings in the header. Channels must all be CV_32FC1 of width x height and
+// contain no NaN (throws ConfigError otherwise: writing them would be a bug).
+void WriteExr(const std::string& path, const ExrImage& image);
+
+// Reads a scan-line or tiled EXR. All channels are converted to float unless
+// `channels` is non-empty, in which case only those are read and a missing
+// one throws InputError naming the file and the channel. M44d attributes
+// whose rotation is not orthonormal (1e-6) are rejected.
+ExrImage ReadExr(const std::string& path, const std::vector<std::string>& channels = {});
+
+}  // namespace calica

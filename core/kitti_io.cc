@@ -1,0 +1,340 @@
+#include "core/kitti_io.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace calica {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string Trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return "";
+  const auto e = s.find_last_not_of(" \t\r\n");
+  return s.substr(b, e - b + 1);
+}
+
+std::vector<std::string> SplitWhitespace(const std::string& s) {
+  std::istringstream ss(s);
+  std::vector<std::string> out;
+  std::string tok;
+  while (ss >> tok) out.push_back(tok);
+  return out;
+}
+
+// strtod with full-token and finiteness checks (strtod accepts "nan"/"inf").
+bool ParseDouble(const std::string& token, double* value) {
+  if (token.empty()) return false;
+  errno = 0;
+  char* end = nullptr;
+  const double v = std::strtod(token.c_str(), &end);
+  if (end != token.c_str() + token.size() || errno == ERANGE || !std::isfinite(v)) return false;
+  *value = v;
+  return true;
+}
+
+std::string Line(int line) { return "line " + std::to_string(line); }
+
+// A short printable excerpt of file content for an error message (the app
+// promises one line; binary junk must not reach the terminal).
+std::string Excerpt(const std::string& s) {
+  std::string out;
+  for (char c : s.substr(0, 40)) out += (c >= 0x20 && c < 0x7f) ? c : '?';
+  return out;
+}
+
+// 17 significant digits: every double reads back bit-exactly.
+std::string Num(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof(buf), "%.17g", v);
+  return buf;
+}
+
+template <typename Derived>
+std::string Row(const Eigen::MatrixBase<Derived>& m) {
+  std::string s;
+  for (int r = 0; r < m.rows(); ++r)
+    for (int c = 0; c < m.cols(); ++c) s += (s.empty() ? "" : " ") + Num(m(r, c));
+  return s;
+}
+
+Eigen::Matrix<double, 3, 4> ProjectionMatrix(const Calibration& theta) {
+  Eigen::Matrix<double, 3, 4> p = Eigen::Matrix<double, 3, 4>::Zero();
+  p << theta.f, 0, theta.cx, 0, 0, theta.f, theta.cy, 0, 0, 0, 1, 0;
+  return p;
+}
+
+void CheckNominalPinhole(const Calibration& theta, const std::string& what) {
+  const std::string reason = theta.Validate();
+  if (!reason.empty()) throw ConfigError(what + ": invalid calibration: " + reason);
+  if (theta.xi != 0.0 || theta.k != std::array<double, 4>{0, 0, 0, 0})
+    throw ConfigError(what + ": KITTI calibration files hold a pinhole camera only (xi = 0, k = 0); "
+                             "store xi in calib_usm.json");
+}
+
+// theta from K [I | b] (P), the rectifying rotation and cam0_from_velo.
+Calibration ThetaFromProjection(const KittiCalibFile& file, const std::string& p_key,
+                                const Eigen::Matrix<double, 3, 4>& p, const Eigen::Matrix3d& rect_from_cam0,
+                                const Eigen::Matrix3d& velo_r, const Eigen::Vector3d& velo_t) {
+  const Eigen::Matrix3d k = p.leftCols<3>();
+  const double fx = k(0, 0), fy = k(1, 1);
+  const bool form_ok = k(0, 1) == 0 && k(1, 0) == 0 && k(2, 0) == 0 && k(2, 1) == 0 && k(2, 2) == 1 && fx > 0;
+  if (!form_ok) throw InputError(file.path(), "key " + p_key, "not of the form K [I | b] with K = [f 0 cx; 0 f cy; 0 0 1]");
+  if (std::abs(fx - fy) > 1e-9 * std::abs(fx))
+    throw InputError(file.path(), "key " + p_key, "fx != fy (" + Num(fx) + " vs " + Num(fy) + "): pixels are not square");
+  Calibration theta;
+  theta.f = fx;
+  theta.cx = k(0, 2);
+  theta.cy = k(1, 2);
+  theta.xi = 0.0;
+  theta.k = {0, 0, 0, 0};
+  const Eigen::Vector3d b = k.inverse() * p.col(3);  // baseline in the rectified frame
+  Eigen::Matrix<double, 3, 4> m;
+  m.leftCols<3>() = rect_from_cam0 * velo_r;
+  m.col(3) = rect_from_cam0 * velo_t + b;
+  theta.cam_from_lidar = Rigid3d::FromMatrix(m);
+  return theta;
+}
+
+int ImageSize(const KittiCalibFile& file, const std::string& key, int index) {
+  const double v = file.Numbers(key, 2)[index];
+  if (v < 1 || v > 1e6 || v != std::floor(v))
+    throw InputError(file.path(), "key " + key, "image size must be a positive integer, got " + Num(v));
+  return static_cast<int>(v);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// KittiCalibFile
+
+KittiCalibFile KittiCalibFile::Read(const std::string& path) { return Parse(ReadFileBytes(path), path); }
+
+KittiCalibFile KittiCalibFile::Parse(const std::string& text, const std::string& path) {
+  KittiCalibFile file;
+  file.path_ = path;
+  if (Trim(text).empty()) throw InputError(path, "", "empty file, expected KITTI 'key: values' lines");
+  std::istringstream in(text);
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    const std::string trimmed = Trim(line);
+    if (trimmed.empty()) continue;  // KITTI files may have blank lines (2011_09_28)
+    const auto colon = trimmed.find(':');
+    if (colon == std::string::npos || colon == 0)
+      throw InputError(path, Line(number), "expected 'key: values', got '" + Excerpt(trimmed) + "'");
+    const std::string key = Trim(trimmed.substr(0, colon));
+    if (key.find_first_of(" \t") != std::string::npos || key.find('\0') != std::string::npos)
+      throw InputError(path, Line(number), "malformed key '" + Excerpt(key) + "'");
+    auto it = file.entries_.find(key);
+    if (it != file.entries_.end())
+      throw InputError(path, Line(number), "duplicate key " + key + " (first at line " + std::to_string(it->second.line) + ")");
+    Entry e;
+    e.line = number;
+    e.text = Trim(trimmed.substr(colon + 1));
+    e.tokens = SplitWhitespace(e.text);
+    file.entries_.emplace(key, std::move(e));
+  }
+  return file;
+}
+
+std::vector<std::string> KittiCalibFile::Keys() const {
+  std::vector<std::string> keys;
+  for (const auto& kv : entries_) keys.push_back(kv.first);
+  return keys;
+}
+
+const KittiCalibFile::Entry& KittiCalibFile::Find(const std::string& key) const {
+  const auto it = entries_.find(key);
+  if (it == entries_.end()) throw InputError(path_, "key " + key, "missing key " + key);
+  return it->second;
+}
+
+std::string KittiCalibFile::Text(const std::string& key) const { return Find(key).text; }
+
+std::vector<double> KittiCalibFile::Numbers(const std::string& key, int count) const {
+  const Entry& e = Find(key);
+  if (static_cast<int>(e.tokens.size()) != count)
+    throw InputError(path_, Line(e.line), "key " + key + ": expected " + std::to_string(count) + " numbers, got " +
+                                              std::to_string(e.tokens.size()));
+  std::vector<double> values(count);
+  for (int i = 0; i < count; ++i)
+    if (!ParseDouble(e.tokens[i], &values[i]))
+      throw InputError(path_, Line(e.line), "key " + key + ": value " + std::to_string(i + 1) + " '" +
+                                                Excerpt(e.tokens[i]) + "' is not a finite number");
+  return values;
+}
+
+void CheckKittiCamera(const std::string& camera) {
+  if (camera != "02" && camera != "03") throw ConfigError("camera must be \"02\" or \"03\", got \"" + camera + "\"");
+}
+
+// ---------------------------------------------------------------------------
+// theta <-> KITTI
+
+Calibration ThetaFromKittiRaw(const KittiCalibFile& cam_to_cam, const KittiCalibFile& velo_to_cam,
+                              const std::string& camera) {
+  CheckKittiCamera(camera);
+  const std::string p_key = "P_rect_" + camera;
+  const auto p = cam_to_cam.Matrix<3, 4>(p_key);
+  const Eigen::Matrix3d r_rect = cam_to_cam.Matrix<3, 3>("R_rect_00");
+  const Eigen::Matrix3d r = velo_to_cam.Matrix<3, 3>("R");
+  const Eigen::Vector3d t = velo_to_cam.Matrix<3, 1>("T");
+  Calibration theta = ThetaFromProjection(cam_to_cam, p_key, p, r_rect, r, t);
+  theta.camera = camera;
+  theta.width = ImageSize(cam_to_cam, "S_rect_" + camera, 0);
+  theta.height = ImageSize(cam_to_cam, "S_rect_" + camera, 1);
+  return theta;
+}
+
+Calibration ReadKittiRawTheta(const std::string& cam_to_cam_path, const std::string& velo_to_cam_path,
+                              const std::string& camera) {
+  return ThetaFromKittiRaw(KittiCalibFile::Read(cam_to_cam_path), KittiCalibFile::Read(velo_to_cam_path), camera);
+}
+
+Calibration ThetaFromKittiObject(const KittiCalibFile& calib, const std::string& camera, int width, int height) {
+  CheckKittiCamera(camera);
+  const std::string p_key = camera == "02" ? "P2" : "P3";
+  const auto p = calib.Matrix<3, 4>(p_key);
+  const Eigen::Matrix3d r_rect = calib.Matrix<3, 3>("R0_rect");
+  const auto tr = calib.Matrix<3, 4>("Tr_velo_to_cam");
+  Calibration theta = ThetaFromProjection(calib, p_key, p, r_rect, tr.leftCols<3>(), tr.col(3));
+  theta.camera = camera;
+  theta.width = width;
+  theta.height = height;
+  return theta;
+}
+
+void WriteKittiRawCalib(const std::string& dir, const Calibration& theta) {
+  CheckKittiCamera(theta.camera);
+  CheckNominalPinhole(theta, "WriteKittiRawCalib");
+  const Eigen::Matrix<double, 3, 4> p = ProjectionMatrix(theta);
+  const Eigen::Matrix3d identity = Eigen::Matrix3d::Identity();
+  const std::string size = Num(theta.width) + " " + Num(theta.height);
+  std::string cam;
+  cam += "calib_time: written by calica (nominal theta, rectified pinhole)\n";
+  cam += "corner_dist: 0\n";
+  for (const char* id : {"00", "01", "02", "03"}) {
+    const std::string s(id);
+    cam += "S_rect_" + s + ": " + size + "\n";
+    cam += "R_rect_" + s + ": " + Row(identity) + "\n";
+    cam += "P_rect_" + s + ": " + Row(p) + "\n";
+  }
+  const Eigen::Matrix<double, 3, 4> m = theta.cam_from_lidar.ToMatrix();
+  std::string velo;
+  velo += "calib_time: written by calica\n";
+  velo += "R: " + Row(Eigen::Matrix3d(m.leftCols<3>())) + "\n";
+  velo += "T: " + Row(Eigen::Vector3d(m.col(3))) + "\n";
+  velo += "delta_f: 0 0\n";
+  velo += "delta_c: 0 0\n";
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  WriteFileAtomically((fs::path(dir) / "calib_cam_to_cam.txt").string(), cam);
+  WriteFileAtomically((fs::path(dir) / "calib_velo_to_cam.txt").string(), velo);
+}
+
+void WriteKittiObjectCalib(const std::string& path, const Calibration& theta, const Rigid3d& velo_from_imu) {
+  CheckNominalPinhole(theta, "WriteKittiObjectCalib");
+  const std::string p = Row(ProjectionMatrix(theta));
+  std::string s;
+  for (int i = 0; i < 4; ++i) s += "P" + std::to_string(i) + ": " + p + "\n";
+  s += "R0_rect: " + Row(Eigen::Matrix3d::Identity()) + "\n";
+  s += "Tr_velo_to_cam: " + Row(theta.cam_from_lidar.ToMatrix()) + "\n";
+  s += "Tr_imu_to_velo: " + Row(velo_from_imu.ToMatrix()) + "\n";
+  WriteFileAtomically(path, s);
+}
+
+// ---------------------------------------------------------------------------
+// Poses
+
+std::vector<Rigid3d> ReadPoses(const std::string& path) {
+  const std::string text = ReadFileBytes(path);
+  if (Trim(text).empty()) throw InputError(path, "", "empty file, expected 12 numbers per line");
+  std::istringstream in(text);
+  std::string line;
+  std::vector<Rigid3d> poses;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    const auto tokens = SplitWhitespace(line);
+    if (tokens.empty()) continue;
+    if (tokens.size() != 12)
+      throw InputError(path, Line(number), "expected 12 numbers (3x4 world_from_lidar), got " + std::to_string(tokens.size()));
+    Eigen::Matrix<double, 3, 4> m;
+    for (int i = 0; i < 12; ++i) {
+      double v;
+      if (!ParseDouble(tokens[i], &v))
+        throw InputError(path, Line(number), "value " + std::to_string(i + 1) + " '" + Excerpt(tokens[i]) + "' is not a finite number");
+      m(i / 4, i % 4) = v;
+    }
+    const Eigen::Matrix3d r = m.leftCols<3>();
+    if ((r * r.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-3 || r.determinant() < 0)
+      throw InputError(path, Line(number), "rotation part is not a rotation matrix");
+    poses.push_back(Rigid3d::FromMatrix(m));
+  }
+  return poses;
+}
+
+void WritePoses(const std::string& path, const std::vector<Rigid3d>& world_from_lidar) {
+  std::string s;
+  for (const Rigid3d& pose : world_from_lidar) s += Row(pose.ToMatrix()) + "\n";
+  WriteFileAtomically(path, s);
+}
+
+OxtsRecord ReadOxtsRecord(const std::string& path) {
+  const std::string text = ReadFileBytes(path);
+  const auto tokens = SplitWhitespace(text);
+  if (tokens.empty()) throw InputError(path, "", "empty file, expected 30 oxts values");
+  if (tokens.size() != 30) throw InputError(path, Line(1), "expected 30 oxts values, got " + std::to_string(tokens.size()));
+  OxtsRecord r;
+  for (int i = 0; i < 30; ++i)
+    if (!ParseDouble(tokens[i], &r.values[i]))
+      throw InputError(path, Line(1), "value " + std::to_string(i + 1) + " '" + Excerpt(tokens[i]) + "' is not a finite number");
+  return r;
+}
+
+std::vector<OxtsRecord> ReadOxtsFolder(const std::string& oxts_dir) {
+  const fs::path data = fs::path(oxts_dir) / "data";
+  std::error_code ec;
+  if (!fs::is_directory(data, ec)) throw InputError(oxts_dir, "", "no data/ folder with oxts records");
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(data))
+    if (e.path().extension() == ".txt") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  std::vector<OxtsRecord> records;
+  for (const auto& f : files) records.push_back(ReadOxtsRecord(f));
+  return records;
+}
+
+std::vector<Rigid3d> OxtsToPoses(const std::vector<OxtsRecord>& records) {
+  std::vector<Rigid3d> poses;
+  if (records.empty()) return poses;
+  constexpr double kEarthRadius = 6378137.0;  // devkit latToScale / latlonToMercator
+  const double scale = std::cos(records[0].lat_deg() * M_PI / 180.0);
+  Rigid3d first_inv;
+  for (size_t i = 0; i < records.size(); ++i) {
+    const OxtsRecord& r = records[i];
+    const Eigen::Vector3d t(scale * kEarthRadius * r.lon_deg() * M_PI / 180.0,
+                            scale * kEarthRadius * std::log(std::tan(M_PI * (90.0 + r.lat_deg()) / 360.0)), r.alt_m());
+    const Eigen::Quaterniond q = Eigen::AngleAxisd(r.yaw(), Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(r.pitch(), Eigen::Vector3d::UnitY()) *
+                                 Eigen::AngleAxisd(r.roll(), Eigen::Vector3d::UnitX());
+    const Rigid3d mercator_from_imu(q, t);
+    if (i == 0) first_inv = mercator_from_imu.Inverse();
+    poses.push_back(first_inv * mercator_from_imu);
+  }
+  return poses;
+}
+
+}  // namespace calica

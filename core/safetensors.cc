@@ -1,0 +1,114 @@
+#include "core/safetensors.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+
+namespace calica {
+
+namespace fs = std::filesystem;
+
+int64_t SafetensorsTensor::NumElements() const {
+  int64_t n = 1;
+  for (int64_t d : shape) n *= d;
+  return n;
+}
+
+int64_t SafetensorsHeader::NumParameters() const {
+  int64_t n = 0;
+  for (const auto& t : tensors) n += t.NumElements();
+  return n;
+}
+
+int SafetensorsDtypeSize(const std::string& dtype) {
+  static const std::map<std::string, int> kSizes = {
+      {"BOOL", 1}, {"U8", 1},  {"I8", 1},  {"F8_E4M3", 1}, {"F8_E5M2", 1}, {"U16", 2}, {"I16", 2},
+      {"F16", 2},  {"BF16", 2}, {"U32", 4}, {"I32", 4},     {"F32", 4},     {"U64", 8}, {"I64", 8},
+      {"F64", 8}};
+  const auto it = kSizes.find(dtype);
+  return it == kSizes.end() ? 0 : it->second;
+}
+
+SafetensorsHeader ReadSafetensorsHeader(const std::string& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw InputError(path, "", "not a readable file");
+  SafetensorsHeader out;
+  out.file_bytes = fs::file_size(path, ec);
+  if (ec) throw InputError(path, "", "cannot read file size");
+  if (out.file_bytes < 8)
+    throw InputError(path, "byte 0", "file of " + std::to_string(out.file_bytes) + " bytes is too short for a safetensors header");
+  std::ifstream in(path, std::ios::binary);
+  unsigned char len[8];
+  in.read(reinterpret_cast<char*>(len), 8);
+  if (!in) throw InputError(path, "byte 0", "cannot read header length");
+  uint64_t n = 0;
+  for (int i = 7; i >= 0; --i) n = (n << 8) | len[i];  // little-endian, independent of the host
+  if (n < 2 || n > out.file_bytes - 8)
+    throw InputError(path, "byte 0", "header length " + std::to_string(n) + " does not fit in a file of " +
+                                         std::to_string(out.file_bytes) + " bytes");
+  out.header_bytes = n;
+  std::string text(static_cast<size_t>(n), '\0');
+  in.read(text.data(), static_cast<std::streamsize>(n));
+  if (!in) throw InputError(path, "byte 8", "short read of the JSON header");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path, "byte " + std::to_string(8 + e.byte), "header is not valid JSON");
+  }
+  if (!j.is_object()) throw InputError(path, "byte 8", "header is not a JSON object");
+  const uint64_t buffer = out.file_bytes - 8 - n;
+  for (const auto& [name, value] : j.items()) {
+    const std::string where = "key " + name;
+    if (name == "__metadata__") {
+      if (!value.is_object()) throw InputError(path, where, "__metadata__ must be an object of strings");
+      for (const auto& [k, v] : value.items()) {
+        if (!v.is_string()) throw InputError(path, where + "." + k, "metadata values must be strings");
+        out.metadata[k] = v.get<std::string>();
+      }
+      continue;
+    }
+    if (!value.is_object() || !value.contains("dtype") || !value.contains("shape") || !value.contains("data_offsets"))
+      throw InputError(path, where, "tensor entry needs dtype, shape and data_offsets");
+    SafetensorsTensor t;
+    t.name = name;
+    if (!value["dtype"].is_string()) throw InputError(path, where, "dtype must be a string");
+    t.dtype = value["dtype"].get<std::string>();
+    const int elem = SafetensorsDtypeSize(t.dtype);
+    if (elem == 0) throw InputError(path, where, "unknown dtype '" + t.dtype + "'");
+    if (!value["shape"].is_array()) throw InputError(path, where, "shape must be an array");
+    uint64_t numel = 1;
+    for (const auto& d : value["shape"]) {
+      if (!d.is_number_unsigned()) throw InputError(path, where, "shape entries must be non-negative integers");
+      const uint64_t dim = d.get<uint64_t>();
+      if (dim != 0 && numel > std::numeric_limits<uint64_t>::max() / 16 / dim)
+        throw InputError(path, where, "shape overflows");
+      numel *= dim;
+      t.shape.push_back(static_cast<int64_t>(dim));
+    }
+    const auto& off = value["data_offsets"];
+    if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() || !off[1].is_number_unsigned())
+      throw InputError(path, where, "data_offsets must be [begin, end]");
+    t.begin = off[0].get<uint64_t>();
+    t.end = off[1].get<uint64_t>();
+    if (t.begin > t.end || t.end > buffer)
+      throw InputError(path, where, "data_offsets [" + std::to_string(t.begin) + ", " + std::to_string(t.end) +
+                                        "] outside the data buffer of " + std::to_string(buffer) + " bytes");
+    if (t.end - t.begin != numel * static_cast<uint64_t>(elem))
+      throw InputError(path, where, "data_offsets span " + std::to_string(t.end - t.begin) + " bytes, shape and dtype need " +
+                                        std::to_string(numel * elem));
+    out.tensors.push_back(std::move(t));
+  }
+  std::sort(out.tensors.begin(), out.tensors.end(),
+            [](const SafetensorsTensor& a, const SafetensorsTensor& b) { return a.begin < b.begin; });
+  for (size_t i = 1; i < out.tensors.size(); ++i)
+    if (out.tensors[i].begin < out.tensors[i - 1].end)
+      throw InputError(path, "key " + out.tensors[i].name, "data overlaps tensor " + out.tensors[i - 1].name);
+  return out;
+}
+
+}  // namespace calica
