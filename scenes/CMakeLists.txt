@@ -1,5 +1,12 @@
 # calica_scenes: procedural scene generators, scene descriptions, drift profiles.
 add_library(calica_scenes
   scene.cc
+  mesh_builder.cc
+  description.cc
+  street_kit.cc
+  generate.cc
+  city.cc
+  not_yet.cc
 )
-target_link_libraries(calica_scenes PUBLIC calica_core)
+target_link_libraries(calica_scenes PUBLIC calica_core PRIVATE yaml-cpp)
+target_compile_definitions(calica_scenes PRIVATE CALICA_ASSETS_DIR="${CALICA_ASSETS_DIR}")

@@ -26,6 +26,9 @@ enum class TextureKind {
   kCarPaint,      // flat, glossy-looking
   kCheckerboard,  // squares of `scale` metres in (u, v)
   kImage,         // `image` sampled at (u, v) in [0, 1]^2 (painted tunnel)
+  kFacade,        // building front: floors of `scale` m, bays of windows (glass
+                  // albedo2, frames albedo3) over a `wall_texture` wall; the
+                  // ground floor has shop windows and doors
 };
 
 // An RGB image texture, row-major, linear floats in [0, 1].
@@ -44,6 +47,11 @@ struct Material {
   bool retroreflective = false;  // lane paint, signs
   uint64_t seed = 0;             // noise seed (from the scene seed)
   std::shared_ptr<const ImageTexture> image;  // for kImage
+  // Additions for kFacade and the noise kinds (defaults keep older scenes).
+  Eigen::Vector3f albedo3 = Eigen::Vector3f(0.8f, 0.8f, 0.78f);  // third colour (window frames, doors)
+  TextureKind wall_texture = TextureKind::kFlat;  // kFacade wall: kFlat, kBrick or kConcrete
+  float wall_scale = 0.08f;      // brick course height / concrete feature size of that wall [m]
+  float contrast = 1.0f;         // amplitude of the noise of kAsphalt / kVegetation / kConcrete (1: default)
 
   // Camera albedo at a surface point: `uv` are the surface coordinates of the
   // hit (metres along the surface for procedural kinds, [0,1]^2 for kImage).
@@ -87,6 +95,24 @@ struct Trajectory {
   Rigid3d At(double t_s) const;
 };
 
+// A planar calibration target. Board frame: origin at the outer corner of
+// the squares' area, x along the `squares_x` squares, y along the
+// `squares_y` squares, z the normal facing the sensors; square (0, 0) is
+// dark (albedo2), and a white margin surrounds the squares.
+struct CheckerboardTarget {
+  Rigid3d world_from_board;
+  int squares_x = 8;
+  int squares_y = 6;
+  double square_m = 0.1;
+  double margin_m = 0.1;
+  int object_id = 0;
+  // Inner corner (i, j), 0 <= i < squares_x - 1, 0 <= j < squares_y - 1, in
+  // the world frame: the corner shared by squares (i, j) and (i + 1, j + 1).
+  Eigen::Vector3d InnerCornerInWorld(int i, int j) const {
+    return world_from_board * Eigen::Vector3d((i + 1) * square_m, (j + 1) * square_m, 0.0);
+  }
+};
+
 struct Scene {
   std::string name;
   std::vector<Material> materials;
@@ -100,6 +126,8 @@ struct Scene {
   // self-hits and are dropped.
   Eigen::Vector3f ego_box_min = Eigen::Vector3f(-2.7f, -0.9f, -1.75f);
   Eigen::Vector3f ego_box_max = Eigen::Vector3f(1.2f, 0.9f, -0.05f);
+  // Calibration targets present in the scene (their meshes are in `meshes`).
+  std::vector<CheckerboardTarget> checkerboards;
 };
 
 }  // namespace calica
