@@ -1,1 +1,6 @@
 # tests of sim/ (ctest names sim/...)
+calica_add_test(sim embree_scene embree_scene_test.cc LIBS calica_sim)
+calica_add_test(sim lidar lidar_test.cc LIBS calica_sim)
+#calica_add_test(sim camera camera_test.cc LIBS calica_sim ${OpenCV_LIBS})
+#calica_add_test(sim cross_sensor cross_sensor_test.cc LIBS calica_sim)
+#calica_add_test(sim determinism determinism_test.cc LIBS calica_sim TBB::tbb)

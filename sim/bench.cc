@@ -1,0 +1,143 @@
+#include "sim/bench.h"
+
+#include <tbb/info.h>
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdarg>
+#include <cstdio>
+#include <sstream>
+
+#include "core/error.h"
+#include "sim/camera_renderer.h"
+#include "sim/embree_scene.h"
+#include "sim/lidar.h"
+
+namespace calica {
+
+const char* EmbreeVersionString();  // version.cc
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+template <typename F>
+double MedianMs(int warmup, int repetitions, F&& work) {
+  for (int i = 0; i < warmup; ++i) work();
+  std::vector<double> ms(repetitions);
+  for (int i = 0; i < repetitions; ++i) {
+    const auto start = Clock::now();
+    work();
+    ms[i] = MsSince(start);
+  }
+  std::nth_element(ms.begin(), ms.begin() + repetitions / 2, ms.end());
+  double median = ms[repetitions / 2];
+  if (repetitions % 2 == 0) {
+    const double lower = *std::max_element(ms.begin(), ms.begin() + repetitions / 2);
+    median = 0.5 * (median + lower);
+  }
+  return median;
+}
+
+std::string Line(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+std::string Line(const char* fmt, ...) {
+  char buf[512];
+  va_list args;
+  va_start(args, fmt);
+  std::vsnprintf(buf, sizeof(buf), fmt, args);
+  va_end(args);
+  return std::string(buf) + "\n";
+}
+
+}  // namespace
+
+std::string SimBenchOptions::Check() const {
+  if (repetitions < 1) return "bench option repetitions must be >= 1";
+  if (warmup < 0) return "bench option warmup must be >= 0";
+  for (const ExtraBenchCase& e : extra)
+    if (e.name.empty() || !e.run) return "bench extra cases need a name and a callable";
+  return "";
+}
+
+SimBenchResult RunSimBench(const Scene& scene, const Calibration& theta, const SimBenchOptions& options) {
+  if (const std::string p = options.Check(); !p.empty()) throw ConfigError(p);
+  SimBenchResult r;
+  r.scene_name = scene.name;
+  r.embree_version = EmbreeVersionString();
+  r.threads = static_cast<int>(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+  r.repetitions = options.repetitions;
+  r.width = theta.width;
+  r.height = theta.height;
+
+  auto start = Clock::now();
+  const EmbreeScene embree(scene);
+  r.scene_build_ms = MsSince(start);
+  const LidarSimulator lidar(embree, LidarModelByName(options.lidar));
+  const CameraRenderer camera(embree);
+  const double time_s = options.frame * scene.frame_period_s;
+
+  // Lidar: full model vs. the same rays intersected only.
+  LidarOptions lidar_options;
+  lidar_options.seed = options.seed;
+  const RayPackets sweep_rays = lidar.SweepPackets(time_s);
+  r.lidar_rays = sweep_rays.NumRays();
+  r.lidar_ceiling = {"embree ceiling, lidar rays", MedianMs(options.warmup, options.repetitions, [&] {
+                       embree.IntersectOnly(sweep_rays);
+                     }), static_cast<double>(r.lidar_rays), 0.0, ""};
+  r.lidar = {"lidar sweep (" + options.lidar + ")", MedianMs(options.warmup, options.repetitions, [&] {
+               r.lidar_points = static_cast<long>(lidar.SimulateAt(time_s, options.frame, lidar_options).points.size());
+             }), static_cast<double>(r.lidar_rays), r.lidar_ceiling.median_ms, ""};
+
+  // Camera: the ray table is built once per intrinsics; time it apart.
+  start = Clock::now();
+  const RayPackets pixel_rays = camera.CentrePackets(time_s, theta);
+  r.ray_table_ms = MsSince(start);
+  r.camera_primary_rays = pixel_rays.NumRays();
+  r.camera_ceiling = {"embree ceiling, camera rays", MedianMs(options.warmup, options.repetitions, [&] {
+                        embree.IntersectOnly(pixel_rays);
+                      }), static_cast<double>(r.camera_primary_rays), 0.0, ""};
+  CameraRenderOptions cam_options;
+  cam_options.seed = options.seed;
+  cam_options.samples_per_pixel = 1;
+  r.camera_1spp = {"camera frame 1 spp", MedianMs(options.warmup, options.repetitions, [&] {
+                     camera.RenderAt(time_s, options.frame, theta, cam_options);
+                   }), 0.0, r.camera_ceiling.median_ms, ""};
+  cam_options.samples_per_pixel = 4;
+  r.camera_4spp = {"camera frame 4 spp", MedianMs(options.warmup, options.repetitions, [&] {
+                     camera.RenderAt(time_s, options.frame, theta, cam_options);
+                   }), 0.0, 0.0, ""};
+
+  for (const ExtraBenchCase& e : options.extra)
+    r.extra.push_back({e.name, MedianMs(options.warmup, options.repetitions, e.run), 0.0, 0.0, e.rate_unit});
+  return r;
+}
+
+std::string SimBenchResult::Report() const {
+  std::string s;
+  s += Line("calica bench sim: scene '%s', Embree %s, %d threads, median of %d runs", scene_name.c_str(),
+            embree_version.c_str(), threads, repetitions);
+  s += Line("  scene build (BVH)              %8.2f ms (once per scene)", scene_build_ms);
+  s += Line("  %-30s %8.2f ms  %ld rays, %ld points  ratio %.2fx ceiling (target <= 2x: %s)", lidar.name.c_str(),
+            lidar.median_ms, lidar_rays, lidar_points, lidar.median_ms / lidar_ceiling.median_ms,
+            LidarWithinTarget() ? "met" : "NOT met");
+  s += Line("  %-30s %8.2f ms  %.1f Mrays/s", lidar_ceiling.name.c_str(), lidar_ceiling.median_ms,
+            lidar_rays / lidar_ceiling.median_ms / 1e3);
+  s += Line("  %-30s %8.2f ms  %dx%d  ratio %.2fx ceiling (target <= 3x: %s)", camera_1spp.name.c_str(),
+            camera_1spp.median_ms, width, height, camera_1spp.median_ms / camera_ceiling.median_ms,
+            CameraWithinTarget() ? "met" : "NOT met");
+  s += Line("  %-30s %8.2f ms  %dx%d  ratio %.2fx ceiling", camera_4spp.name.c_str(), camera_4spp.median_ms, width,
+            height, camera_4spp.median_ms / camera_ceiling.median_ms);
+  s += Line("  %-30s %8.2f ms  %ld primary rays, %.1f Mrays/s", camera_ceiling.name.c_str(), camera_ceiling.median_ms,
+            camera_primary_rays, camera_primary_rays / camera_ceiling.median_ms / 1e3);
+  s += Line("  camera ray table (USM unproject) %6.2f ms (once per intrinsics, cached across frames)", ray_table_ms);
+  for (const BenchLine& e : extra)
+    s += Line("  %-30s %8.2f ms  %.2f %s", e.name.c_str(), e.median_ms, 1000.0 / e.median_ms, e.rate_unit.c_str());
+  return s;
+}
+
+}  // namespace calica

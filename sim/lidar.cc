@@ -1,0 +1,213 @@
+#include "sim/lidar.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+#include "core/random.h"
+#include "sim/embree_packet.h"
+
+namespace calica {
+
+namespace {
+
+enum class RayStatus : uint8_t { kPoint, kNoHit, kSelfHit, kTooClose, kLowEnergy, kDropout };
+
+struct RayResult {
+  std::array<float, 4> xyzr;
+  RayStatus status;
+};
+
+constexpr uint64_t kNoisePurpose = HashPurpose("lidar_noise");
+
+Rigid3d PoseAt(const Scene& scene, double t) {
+  return scene.trajectory.times_s.empty() ? Rigid3d() : scene.trajectory.At(t);
+}
+
+bool InBox(const Eigen::Vector3d& p, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+  return p.x() >= lo.x() && p.y() >= lo.y() && p.z() >= lo.z() && p.x() <= hi.x() && p.y() <= hi.y() &&
+         p.z() <= hi.z();
+}
+
+}  // namespace
+
+std::string LidarOptions::Check() const {
+  if (range_noise_sigma_m && !(*range_noise_sigma_m >= 0.0 && std::isfinite(*range_noise_sigma_m)))
+    return "lidar option range_noise_sigma_m must be finite and >= 0";
+  return "";
+}
+
+LidarSimulator::LidarSimulator(const EmbreeScene& scene, LidarModel model) : scene_(&scene), model_(std::move(model)) {
+  const std::string problem = model_.Check();
+  if (!problem.empty()) throw ConfigError("lidar model '" + model_.name + "': " + problem);
+  block_lasers_ = model_.BlockLasers();
+  const int n = model_.columns_per_revolution;
+  column_first_ray_.assign(n + 1, 0);
+  column_time_offset_s_.resize(n);
+  for (int c = 0; c < n; ++c) {
+    const auto& lasers = block_lasers_[c % model_.num_blocks];
+    column_first_ray_[c + 1] = column_first_ray_[c] + static_cast<long>(lasers.size());
+    const double azimuth = M_PI - 2.0 * M_PI * (c + 0.5) / n;
+    column_time_offset_s_[c] = -azimuth / (2.0 * M_PI * model_.rotation_hz);
+    for (int l : lasers) {
+      const LidarLaser& laser = model_.lasers[l];
+      const double a = azimuth + laser.azimuth_offset_rad, e = laser.elevation_rad;
+      dir_in_lidar_.push_back(static_cast<float>(std::cos(e) * std::cos(a)));
+      dir_in_lidar_.push_back(static_cast<float>(std::cos(e) * std::sin(a)));
+      dir_in_lidar_.push_back(static_cast<float>(std::sin(e)));
+      ray_laser_.push_back(l);
+    }
+  }
+}
+
+LidarSweep LidarSimulator::Simulate(int frame, const LidarOptions& options) const {
+  return SimulateAt(frame * scene_->scene().frame_period_s, frame, options);
+}
+
+RayPackets LidarSimulator::SweepPackets(double time_s) const {
+  const Scene& scene = scene_->scene();
+  RayPackets packets;
+  for (int c = 0; c < model_.columns_per_revolution; ++c) {
+    const Rigid3d world_from_lidar = PoseAt(scene, time_s + column_time_offset_s_[c]);
+    const Eigen::Matrix3d rot = world_from_lidar.rotation.toRotationMatrix();
+    const Eigen::Vector3f origin = world_from_lidar.translation.cast<float>();
+    for (long r = column_first_ray_[c]; r < column_first_ray_[c + 1]; ++r) {
+      const Eigen::Vector3d d = rot * Eigen::Map<const Eigen::Vector3f>(&dir_in_lidar_[3 * r]).cast<double>();
+      packets.Push(origin, d.cast<float>(), static_cast<float>(model_.max_range_m));
+    }
+    packets.ClosePacket();  // packets never straddle columns, as in Simulate
+  }
+  return packets;
+}
+
+LidarSweep LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& options) const {
+  const std::string problem = options.Check();
+  if (!problem.empty()) throw ConfigError(problem);
+  const Scene& scene = scene_->scene();
+  const LidarModel& m = model_;
+  const double sigma = options.range_noise_sigma_m.value_or(m.range_noise_sigma_m);
+  const Rigid3d lidar_ref_from_world = PoseAt(scene, time_s).Inverse();
+  const long num_rays = column_first_ray_.back();
+  std::vector<RayResult> results(num_rays);
+  RTCScene rtc = internal::ToRtc(scene_->rtc_scene());
+
+  auto trace_columns = [&](const tbb::blocked_range<int>& range) {
+    RTCIntersectContext context = internal::CoherentContext();
+    alignas(64) RTCRayHit16 packet;
+    alignas(64) int valid[internal::kPacketSize];
+    for (int c = range.begin(); c != range.end(); ++c) {
+      const Rigid3d world_from_lidar = PoseAt(scene, time_s + column_time_offset_s_[c]);
+      const Rigid3d lidar_ref_from_lidar = lidar_ref_from_world * world_from_lidar;
+      const Eigen::Matrix3d rot = world_from_lidar.rotation.toRotationMatrix();
+      const Eigen::Vector3d& origin = world_from_lidar.translation;
+      const long first = column_first_ray_[c], last = column_first_ray_[c + 1];
+      for (long p0 = first; p0 < last; p0 += internal::kPacketSize) {
+        const int lanes = static_cast<int>(std::min<long>(internal::kPacketSize, last - p0));
+        Eigen::Vector3d dir_in_world[internal::kPacketSize];
+        for (int i = 0; i < internal::kPacketSize; ++i) {
+          if (i < lanes) {
+            dir_in_world[i] = rot * Eigen::Map<const Eigen::Vector3f>(&dir_in_lidar_[3 * (p0 + i)]).cast<double>();
+            internal::SetRay16(packet.ray, i, static_cast<float>(origin.x()), static_cast<float>(origin.y()),
+                               static_cast<float>(origin.z()), static_cast<float>(dir_in_world[i].x()),
+                               static_cast<float>(dir_in_world[i].y()), static_cast<float>(dir_in_world[i].z()), 0.0f,
+                               static_cast<float>(m.max_range_m));
+            valid[i] = -1;
+          } else {
+            internal::SetInactive16(packet.ray, i);
+            valid[i] = 0;
+          }
+        }
+        internal::ClearHit16(packet.hit);
+        rtcIntersect16(valid, rtc, &context, &packet);
+        for (int i = 0; i < lanes; ++i) {
+          const long r = p0 + i;
+          RayResult& out = results[r];
+          out.xyzr = {0, 0, 0, 0};
+          if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
+            out.status = RayStatus::kNoHit;
+            continue;
+          }
+          const float ng[3] = {packet.hit.Ng_x[i], packet.hit.Ng_y[i], packet.hit.Ng_z[i]};
+          const SurfaceHit hit = scene_->DecodeHit(origin, dir_in_world[i], packet.hit.geomID[i], packet.hit.primID[i],
+                                                   packet.hit.u[i], packet.hit.v[i], ng, packet.ray.tfar[i], false);
+          const double range = hit.distance_m;
+          const Eigen::Vector3d dir_lidar = Eigen::Map<const Eigen::Vector3f>(&dir_in_lidar_[3 * r]).cast<double>();
+          if (range > m.max_range_m) {
+            out.status = RayStatus::kNoHit;
+            continue;
+          }
+          if (InBox(range * dir_lidar, scene.ego_box_min, scene.ego_box_max)) {
+            out.status = RayStatus::kSelfHit;
+            continue;
+          }
+          if (range < m.min_range_m) {
+            out.status = RayStatus::kTooClose;
+            continue;
+          }
+          const Material& mat = scene.materials[hit.material];
+          const double rho = std::clamp(static_cast<double>(mat.lidar_reflectivity), 0.0, 1.0);
+          const double cos_inc = hit.cos_incidence;
+          const double rho_eff = mat.retroreflective ? std::min(1.0, m.retro_gain * rho) : rho;
+          const double cos_term = mat.retroreflective ? std::pow(cos_inc, 0.2) : cos_inc;
+          if (rho_eff * cos_term < m.min_energy * range * range) {
+            out.status = RayStatus::kLowEnergy;
+            continue;
+          }
+          double measured = range;
+          if (options.noise) {
+            RandomStream rng(HashKey(options.seed, static_cast<uint64_t>(frame),
+                                     (static_cast<uint64_t>(ray_laser_[r]) << 32) | static_cast<uint64_t>(c),
+                                     kNoisePurpose));
+            measured = std::max(0.0, range + sigma * rng.Normal());
+            if (m.random_dropout > 0.0 && rng.Uniform() < m.random_dropout) {
+              out.status = RayStatus::kDropout;
+              continue;
+            }
+          }
+          const Eigen::Vector3d p_lidar = measured * dir_lidar;
+          const Eigen::Vector3d p = options.motion_compensation ? lidar_ref_from_lidar * p_lidar : p_lidar;
+          const double reflectance = std::clamp(rho_eff * cos_term * std::exp(-m.attenuation_per_m * range), 0.0, 1.0);
+          out.xyzr = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()),
+                      static_cast<float>(reflectance)};
+          out.status = RayStatus::kPoint;
+        }
+      }
+    }
+  };
+  // Each column writes only its own slots of `results`: the output does not
+  // depend on how TBB splits the range.
+  tbb::parallel_for(tbb::blocked_range<int>(0, m.columns_per_revolution, 32), trace_columns);
+
+  LidarSweep sweep;
+  sweep.frame = frame;
+  sweep.time_s = time_s;
+  sweep.motion_compensated = options.motion_compensation;
+  sweep.num_rays = num_rays;
+  sweep.points.reserve(num_rays);
+  sweep.laser.reserve(num_rays);
+  sweep.column.reserve(num_rays);
+  sweep.time_offset_s.reserve(num_rays);
+  for (int c = 0; c < m.columns_per_revolution; ++c) {
+    for (long r = column_first_ray_[c]; r < column_first_ray_[c + 1]; ++r) {
+      switch (results[r].status) {
+        case RayStatus::kPoint:
+          sweep.points.push_back(results[r].xyzr);
+          sweep.laser.push_back(static_cast<uint16_t>(ray_laser_[r]));
+          sweep.column.push_back(static_cast<uint32_t>(c));
+          sweep.time_offset_s.push_back(static_cast<float>(column_time_offset_s_[c]));
+          break;
+        case RayStatus::kNoHit: ++sweep.num_no_hit; break;
+        case RayStatus::kSelfHit: ++sweep.num_self_hits; break;
+        case RayStatus::kTooClose: ++sweep.num_too_close; break;
+        case RayStatus::kLowEnergy: ++sweep.num_low_energy; break;
+        case RayStatus::kDropout: ++sweep.num_random_dropouts; break;
+      }
+    }
+  }
+  return sweep;
+}
+
+}  // namespace calica

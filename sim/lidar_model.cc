@@ -1,0 +1,133 @@
+#include "sim/lidar_model.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+
+#include "core/error.h"
+
+namespace calica {
+
+namespace {
+
+constexpr double kRadPerDeg = M_PI / 180.0;
+
+std::string LineOf(const YAML::Node& node) {
+  const YAML::Mark mark = node.Mark();
+  return mark.line >= 0 ? "line " + std::to_string(mark.line + 1) : "";
+}
+
+template <typename T>
+T Get(const YAML::Node& root, const std::string& key, const std::string& path, bool required, T fallback) {
+  const YAML::Node node = root[key];
+  if (!node) {
+    if (required) throw InputError(path, LineOf(root), "missing key '" + key + "'");
+    return fallback;
+  }
+  try {
+    return node.as<T>();
+  } catch (const YAML::Exception&) {
+    throw InputError(path, LineOf(node), "key '" + key + "' has the wrong type");
+  }
+}
+
+}  // namespace
+
+std::string LidarModel::Check() const {
+  if (lasers.empty()) return "lasers: at least one laser is required";
+  if (columns_per_revolution <= 0) return "columns_per_revolution must be > 0";
+  if (num_blocks <= 0) return "blocks must be > 0";
+  if (!(rotation_hz > 0) || !std::isfinite(rotation_hz)) return "rotation_hz must be > 0";
+  if (!(min_range_m >= 0) || !(max_range_m > min_range_m) || !std::isfinite(max_range_m))
+    return "ranges must satisfy 0 <= min_range_m < max_range_m < inf";
+  if (!(range_noise_sigma_m >= 0) || !std::isfinite(range_noise_sigma_m)) return "range_noise_sigma_m must be >= 0";
+  if (!(min_energy >= 0) || !std::isfinite(min_energy)) return "detection.min_energy must be >= 0";
+  if (!(attenuation_per_m >= 0) || !std::isfinite(attenuation_per_m)) return "detection.attenuation_per_m must be >= 0";
+  if (!(retro_gain >= 1) || !std::isfinite(retro_gain)) return "detection.retro_gain must be >= 1";
+  if (!(random_dropout >= 0 && random_dropout < 1)) return "detection.random_dropout must be in [0, 1)";
+  for (size_t i = 0; i < lasers.size(); ++i) {
+    const LidarLaser& l = lasers[i];
+    if (!std::isfinite(l.elevation_rad) || std::abs(l.elevation_rad) >= M_PI / 2)
+      return "lasers[" + std::to_string(i) + "]: elevation must be in (-90, 90) deg";
+    if (!std::isfinite(l.azimuth_offset_rad)) return "lasers[" + std::to_string(i) + "]: azimuth offset not finite";
+    if (l.block < 0 || l.block >= num_blocks)
+      return "lasers[" + std::to_string(i) + "]: block must be in [0, blocks)";
+  }
+  for (const auto& b : BlockLasers())
+    if (b.empty()) return "every block needs at least one laser";
+  return "";
+}
+
+std::vector<std::vector<int>> LidarModel::BlockLasers() const {
+  std::vector<std::vector<int>> blocks(static_cast<size_t>(std::max(num_blocks, 0)));
+  for (size_t i = 0; i < lasers.size(); ++i)
+    if (lasers[i].block >= 0 && lasers[i].block < num_blocks) blocks[lasers[i].block].push_back(static_cast<int>(i));
+  return blocks;
+}
+
+long LidarModel::NumRaysPerSweep() const {
+  const auto blocks = BlockLasers();
+  long n = 0;
+  for (int c = 0; c < columns_per_revolution; ++c) n += static_cast<long>(blocks[c % num_blocks].size());
+  return n;
+}
+
+LidarModel LoadLidarModel(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, "", "cannot open Lidar table");
+  YAML::Node root;
+  try {
+    root = YAML::Load(in);
+  } catch (const YAML::ParserException& e) {
+    throw InputError(path, "line " + std::to_string(e.mark.line + 1), e.msg);
+  }
+  if (!root.IsMap()) throw InputError(path, "", "a Lidar table must be a YAML map");
+  LidarModel m;
+  m.name = Get<std::string>(root, "name", path, true, "");
+  m.columns_per_revolution = Get<int>(root, "columns_per_revolution", path, true, 0);
+  m.num_blocks = Get<int>(root, "blocks", path, false, 1);
+  m.rotation_hz = Get<double>(root, "rotation_hz", path, true, 10.0);
+  m.min_range_m = Get<double>(root, "min_range_m", path, false, m.min_range_m);
+  m.max_range_m = Get<double>(root, "max_range_m", path, true, m.max_range_m);
+  m.range_noise_sigma_m = Get<double>(root, "range_noise_sigma_m", path, false, m.range_noise_sigma_m);
+  if (const YAML::Node det = root["detection"]) {
+    if (!det.IsMap()) throw InputError(path, LineOf(det), "'detection' must be a map");
+    m.min_energy = Get<double>(det, "min_energy", path, false, m.min_energy);
+    m.attenuation_per_m = Get<double>(det, "attenuation_per_m", path, false, m.attenuation_per_m);
+    m.retro_gain = Get<double>(det, "retro_gain", path, false, m.retro_gain);
+    m.random_dropout = Get<double>(det, "random_dropout", path, false, m.random_dropout);
+  }
+  const YAML::Node lasers = root["lasers"];
+  if (!lasers || !lasers.IsSequence()) throw InputError(path, LineOf(root), "'lasers' must be a list");
+  for (const YAML::Node& row : lasers) {
+    // [elevation_deg, azimuth_offset_deg, block]
+    if (!row.IsSequence() || row.size() != 3)
+      throw InputError(path, LineOf(row), "a laser row is [elevation_deg, azimuth_offset_deg, block]");
+    LidarLaser laser;
+    try {
+      laser.elevation_rad = row[0].as<double>() * kRadPerDeg;
+      laser.azimuth_offset_rad = row[1].as<double>() * kRadPerDeg;
+      laser.block = row[2].as<int>();
+    } catch (const YAML::Exception&) {
+      throw InputError(path, LineOf(row), "a laser row is [elevation_deg, azimuth_offset_deg, block] (numbers)");
+    }
+    m.lasers.push_back(laser);
+  }
+  const std::string problem = m.Check();
+  if (!problem.empty()) throw InputError(path, "", problem);
+  return m;
+}
+
+std::string LidarAssetsDir() {
+  if (const char* env = std::getenv("CALICA_ASSETS_DIR"); env && *env) return std::string(env) + "/lidars";
+  return std::string(CALICA_DEFAULT_ASSETS_DIR) + "/lidars";
+}
+
+LidarModel LidarModelByName(const std::string& name_or_path) {
+  const bool is_path = name_or_path.size() > 5 && name_or_path.substr(name_or_path.size() - 5) == ".yaml";
+  return LoadLidarModel(is_path ? name_or_path : LidarAssetsDir() + "/" + name_or_path + ".yaml");
+}
+
+}  // namespace calica
