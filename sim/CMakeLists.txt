@@ -10,6 +10,7 @@ add_library(calica_sim
   shading.cc
   camera_renderer.cc
   bench.cc
+  sequence_writer.cc
 )
 target_link_libraries(calica_sim
   PUBLIC calica_scenes calica_core opencv_core

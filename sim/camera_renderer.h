@@ -48,7 +48,9 @@ struct CameraRenderOptions {
 struct CameraFrame {
   cv::Mat rgb;        // CV_8UC3, channel order R, G, B (convert to BGR for cv::imwrite)
   cv::Mat valid;      // CV_8UC1: 255 where the pixel unprojects (USM valid region), else 0
-  cv::Mat depth;      // CV_32FC1: camera-frame z [m] of the centre ray's first hit; 0 = no hit (sky) or invalid
+  // CV_32FC1: camera-frame z [m] of the centre ray's first hit; 0 = no hit (sky)
+  // or invalid pixel. Negative for hits behind the camera plane (xi > 1 lenses).
+  cv::Mat depth;
   cv::Mat normal;     // CV_32FC3 (if requested): unit normal in the camera frame, facing the camera; 0 = none
   cv::Mat object_id;  // CV_32SC1 (if requested): Mesh / Sphere object_id; -1 = none
 };

@@ -1,0 +1,311 @@
+#include "sim/sequence_writer.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <future>
+#include <memory>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/calib_json.h"
+#include "core/error.h"
+#include "core/image_io.h"
+#include "core/kitti_io.h"
+#include "core/point_cloud_io.h"
+#include "scenes/description.h"
+#include "scenes/drift.h"
+#include "scenes/generate.h"
+#include "sim/camera_renderer.h"
+#include "sim/embree_scene.h"
+#include "sim/lidar.h"
+#include "sim/lidar_model.h"
+
+namespace calica {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string FrameName(int frame, const char* extension) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%010d%s", frame, extension);
+  return name;
+}
+
+// Everything needed to render frames of one sequence; built once.
+class FrameSource {
+ public:
+  FrameSource(const SceneDescription& description, int frames, uint64_t seed, const DriftSpec& drift,
+              int samples_per_pixel)
+      : description_(description),
+        scene_(GenerateScene(description, seed)),
+        embree_(scene_),
+        lidar_(embree_, LidarModelByName(description.rig.lidar)),
+        camera_(embree_),
+        thetas_(DriftedCalibrations(drift, description.rig.theta0, frames, scene_.frame_period_s, seed)) {
+    camera_options_.samples_per_pixel = samples_per_pixel;
+    camera_options_.seed = seed;
+    lidar_options_.seed = seed;
+    const std::string why = camera_options_.Check();
+    if (!why.empty()) throw ConfigError(why);
+  }
+
+  const Scene& scene() const { return scene_; }
+  const std::vector<Calibration>& thetas() const { return thetas_; }
+  double TimeOf(int frame) const { return frame * scene_.frame_period_s; }
+
+  struct Rendered {
+    int frame = 0;
+    cv::Mat bgr;
+    ExrImage depth;
+    LidarCloud cloud;
+  };
+
+  Rendered Render(int frame) const {
+    Rendered r;
+    r.frame = frame;
+    const Calibration& theta = thetas_[static_cast<size_t>(frame)];
+    CameraFrame image = camera_.Render(frame, theta, camera_options_);
+    r.bgr.create(image.rgb.size(), CV_8UC3);
+    const int rgb_to_bgr[] = {0, 2, 1, 1, 2, 0};
+    cv::mixChannels(&image.rgb, 1, &r.bgr, 1, rgb_to_bgr, 3);
+    r.depth.width = theta.width;
+    r.depth.height = theta.height;
+    r.depth.channels["Z"] = image.depth;
+    const Rigid3d world_from_lidar = scene_.trajectory.At(TimeOf(frame));
+    r.depth.poses["world_from_camera"] = world_from_lidar * theta.cam_from_lidar.Inverse();
+    r.depth.poses["cam_from_lidar"] = theta.cam_from_lidar;
+    const LidarSweep sweep = lidar_.Simulate(frame, lidar_options_);
+    r.cloud.resize(sweep.points.size());
+    for (size_t i = 0; i < sweep.points.size(); ++i) {
+      const auto& p = sweep.points[i];
+      r.cloud[i] = LidarPoint{p[0], p[1], p[2], p[3]};
+    }
+    return r;
+  }
+
+  static void Write(const Rendered& r, const std::string& dir) {
+    WritePng(dir + "/image_02/data/" + FrameName(r.frame, ".png"), r.bgr);
+    WriteExr(dir + "/depth_02/data/" + FrameName(r.frame, ".exr"), r.depth);
+    WriteVelodyneBin(dir + "/velodyne_points/data/" + FrameName(r.frame, ".bin"), r.cloud);
+  }
+
+ private:
+  SceneDescription description_;
+  Scene scene_;
+  EmbreeScene embree_;
+  LidarSimulator lidar_;
+  CameraRenderer camera_;
+  std::vector<Calibration> thetas_;
+  CameraRenderOptions camera_options_;
+  LidarOptions lidar_options_;
+};
+
+void MakeFrameFolders(const std::string& dir) {
+  for (const char* sub : {"image_02/data", "velodyne_points/data", "depth_02/data"}) {
+    std::error_code ec;
+    fs::create_directories(fs::path(dir) / sub, ec);
+    if (ec) throw InputError(dir + "/" + sub, "", "cannot create folder: " + ec.message());
+  }
+}
+
+// The files shared by all frames (identical in every shard).
+void WriteSharedFiles(const std::string& dir, const SceneDescription& description, const SequenceOptions& options,
+                      const DriftSpec& drift, const FrameSource& source) {
+  const Calibration& theta0 = description.rig.theta0;
+  // KITTI files cannot hold xi: write the pinhole with the same central
+  // magnification (USM: u ~ f x / ((1 + xi) z) near the axis).
+  Calibration pinhole = theta0;
+  pinhole.f = theta0.f / (1.0 + theta0.xi);
+  pinhole.xi = 0.0;
+  pinhole.k = {0, 0, 0, 0};
+  WriteKittiRawCalib(dir, pinhole);
+  WriteCalibUsmJson(dir + "/calib_usm.json", theta0);
+  std::vector<TruthRow> rows;
+  std::vector<Rigid3d> poses;
+  for (int i = 0; i < options.frames; ++i) {
+    rows.push_back(TruthRow{i, source.TimeOf(i), source.thetas()[static_cast<size_t>(i)]});
+    poses.push_back(source.scene().trajectory.At(source.TimeOf(i)));
+  }
+  WriteCalibrationTruthCsv(dir + "/calibration_truth.csv", rows);
+  WritePoses(dir + "/poses.txt", poses);
+  std::ostringstream yaml;
+  yaml << "# Written by: calica sim --scene " << description.source << " --frames " << options.frames << " --seed "
+       << options.seed << " --drift " << options.drift << "\n";
+  yaml << "# Re-run with --scene <this file> and the same --frames/--seed/--drift.\n";
+  yaml << "# Drift profile (resolved):\n";
+  std::istringstream drift_lines(DriftSpecYaml(drift));
+  for (std::string line; std::getline(drift_lines, line);) yaml << "#   " << line << "\n";
+  yaml << ResolvedYaml(description);
+  WriteFileAtomically(dir + "/scene.yaml", yaml.str());
+}
+
+// A progress bar on a terminal, plain lines (every ~10% or 10 s) otherwise.
+class Progress {
+ public:
+  Progress(bool enabled, int total, const std::string& label)
+      : enabled_(enabled), total_(total), label_(label), tty_(isatty(2) != 0), start_(Clock::now()),
+        last_line_(start_) {}
+  void Update(int done) {
+    if (!enabled_) return;
+    const double elapsed = Seconds(start_);
+    const double rate = elapsed > 0 ? done / elapsed : 0.0;
+    const double eta = rate > 0 ? (total_ - done) / rate : 0.0;
+    if (tty_) {
+      const int width = 30, filled = total_ > 0 ? width * done / total_ : width;
+      std::fprintf(stderr, "\r%s [%s%s] %d/%d frames  %.2f frames/s  ETA %.0f s ", label_.c_str(),
+                   std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(), done, total_, rate, eta);
+      if (done == total_) std::fprintf(stderr, "\n");
+      std::fflush(stderr);
+      return;
+    }
+    const int step = std::max(1, total_ / 10);
+    if (done == total_ || done % step == 0 || Seconds(last_line_) > 10.0) {
+      std::fprintf(stderr, "%s: %d/%d frames, %.2f frames/s, ETA %.0f s\n", label_.c_str(), done, total_, rate, eta);
+      last_line_ = Clock::now();
+    }
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  static double Seconds(Clock::time_point since) {
+    return std::chrono::duration<double>(Clock::now() - since).count();
+  }
+  bool enabled_;
+  int total_;
+  std::string label_;
+  bool tty_;
+  Clock::time_point start_, last_line_;
+};
+
+// Renders frames [begin, end) into `dir`; the encoding and writing of frame
+// i overlaps the rendering of frame i + 1.
+void RenderFrames(const FrameSource& source, int begin, int end, const std::string& dir, Progress* progress) {
+  std::future<void> pending;
+  for (int i = begin; i < end; ++i) {
+    auto rendered = std::make_shared<FrameSource::Rendered>(source.Render(i));
+    if (pending.valid()) {
+      pending.get();
+      progress->Update(i - begin);
+    }
+    pending = std::async(std::launch::async, [rendered, dir] { FrameSource::Write(*rendered, dir); });
+  }
+  if (pending.valid()) pending.get();
+  progress->Update(end - begin);
+}
+
+bool LooksLikeSequence(const fs::path& p) {
+  std::error_code ec;
+  if (!fs::exists(p, ec)) return false;
+  if (fs::is_directory(p, ec) && fs::is_empty(p, ec)) return true;
+  return fs::exists(p / "calib_usm.json", ec) && fs::exists(p / "calibration_truth.csv", ec);
+}
+
+}  // namespace
+
+std::string SequenceOptions::Check() const {
+  if (frames < 1) return "--frames must be >= 1 (got " + std::to_string(frames) + ")";
+  if (out.empty()) return "--out is required";
+  if (shard_count < 1 || shard_index < 0 || shard_index >= shard_count)
+    return "--shard K/N needs 0 <= K < N (got " + std::to_string(shard_index) + "/" + std::to_string(shard_count) + ")";
+  if (samples_per_pixel < 1 || samples_per_pixel > 64) return "--spp must be in [1, 64]";
+  return "";
+}
+
+void ParseShard(const std::string& text, int* index, int* count) {
+  const size_t slash = text.find('/');
+  try {
+    if (slash == std::string::npos) throw std::invalid_argument("no slash");
+    size_t used = 0;
+    *index = std::stoi(text.substr(0, slash), &used);
+    if (used != slash) throw std::invalid_argument("K");
+    const std::string n = text.substr(slash + 1);
+    *count = std::stoi(n, &used);
+    if (used != n.size()) throw std::invalid_argument("N");
+  } catch (const std::exception&) {
+    throw ConfigError("--shard: expected K/N with integers 0 <= K < N, got '" + text + "'");
+  }
+  if (*count < 1 || *index < 0 || *index >= *count)
+    throw ConfigError("--shard: expected 0 <= K < N, got '" + text + "'");
+}
+
+void ShardRange(int frames, int index, int count, int* begin, int* end) {
+  CALICA_CHECK(count >= 1 && index >= 0 && index < count && frames >= 0);
+  *begin = static_cast<int>(static_cast<long long>(frames) * index / count);
+  *end = static_cast<int>(static_cast<long long>(frames) * (index + 1) / count);
+}
+
+SequenceSummary WriteSequence(const SequenceOptions& options) {
+  const std::string why = options.Check();
+  if (!why.empty()) throw ConfigError(why);
+  const auto start = std::chrono::steady_clock::now();
+  const SceneDescription description = LoadSceneDescription(options.scene);
+  const DriftSpec drift = LoadDriftSpec(options.drift);
+  const FrameSource source(description, options.frames, options.seed, drift, options.samples_per_pixel);
+  int begin = 0, end = 0;
+  ShardRange(options.frames, options.shard_index, options.shard_count, &begin, &end);
+
+  const fs::path out = fs::absolute(fs::path(options.out)).lexically_normal();
+  const std::string label = "calica sim " + std::string(SceneKindName(description.kind)) +
+                            (options.shard_count > 1 ? " shard " + std::to_string(options.shard_index) + "/" +
+                                                           std::to_string(options.shard_count)
+                                                     : "");
+  Progress progress(options.progress, end - begin, label);
+  if (options.shard_count > 1) {
+    // Shards write straight into SEQ, file by file atomically.
+    MakeFrameFolders(out.string());
+    WriteSharedFiles(out.string(), description, options, drift, source);
+    RenderFrames(source, begin, end, out.string(), &progress);
+  } else {
+    std::error_code ec;
+    if (fs::exists(out, ec) && !LooksLikeSequence(out))
+      throw ConfigError("--out " + out.string() + " exists and is not a calica sequence; refusing to replace it");
+    fs::create_directories(out.parent_path(), ec);
+    const fs::path tmp = out.parent_path() / ("." + out.filename().string() + ".tmp-" + std::to_string(getpid()));
+    fs::remove_all(tmp, ec);
+    try {
+      MakeFrameFolders(tmp.string());
+      WriteSharedFiles(tmp.string(), description, options, drift, source);
+      RenderFrames(source, begin, end, tmp.string(), &progress);
+      // Swap in: move an old SEQ aside, rename, then delete the old one.
+      const fs::path old = out.parent_path() / ("." + out.filename().string() + ".old-" + std::to_string(getpid()));
+      const bool had_old = fs::exists(out, ec);
+      if (had_old) fs::rename(out, old);
+      fs::rename(tmp, out);
+      if (had_old) fs::remove_all(old, ec);
+    } catch (const fs::filesystem_error& e) {
+      fs::remove_all(tmp, ec);
+      throw InputError(out.string(), "", std::string("cannot write the sequence: ") + e.what());
+    } catch (...) {
+      fs::remove_all(tmp, ec);
+      throw;
+    }
+  }
+  SequenceSummary summary;
+  summary.out = out.string();
+  summary.first_frame = begin;
+  summary.frames_written = end - begin;
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return summary;
+}
+
+ExtraBenchCase SequenceFrameBenchCase(const std::string& scene_name, const std::string& scratch_dir) {
+  constexpr int kFrames = 1000;  // frames available to successive calls (wraps)
+  const SceneDescription description = LoadSceneDescription(scene_name);
+  auto source = std::make_shared<FrameSource>(description, kFrames, 0, LoadDriftSpec("none"), 1);
+  MakeFrameFolders(scratch_dir);
+  auto next = std::make_shared<int>(0);
+  ExtraBenchCase c;
+  c.name = "calica sim frame (" + scene_name + ", 1242x375 1 spp + full sweep, PNG+EXR+bin written)";
+  c.run = [source, next, scratch_dir] {
+    const FrameSource::Rendered r = source->Render((*next)++ % kFrames);
+    FrameSource::Write(r, scratch_dir);
+  };
+  return c;
+}
+
+}  // namespace calica
