@@ -115,6 +115,35 @@ LidarCloud ReadPcd(const std::string& path) {
   QuietPcl();
   pcl::PointCloud<pcl::PointXYZI> cloud;
   pcl::PCDReader reader;
+  // PCL 1.13's PCDReader::read dereferences an empty field list (segfault)
+  // when the header parses without FIELDS, e.g. for a text file that is not a
+  // PCD at all; check the header first (fields x y z, points, binary size).
+  {
+    pcl::PCLPointCloud2 header;
+    Eigen::Vector4f origin;
+    Eigen::Quaternionf orientation;
+    int version = 0, data_type = 0;
+    unsigned int data_offset = 0;
+    int rc = -1;
+    try {
+      rc = reader.readHeader(path, header, origin, orientation, version, data_type, data_offset);
+    } catch (const std::exception& e) {
+      throw InputError(path, "", std::string("not a readable PCD file: ") + OneLine(e.what()));
+    }
+    if (rc < 0) throw InputError(path, "", "not a readable PCD file (bad header)");
+    bool has_x = false, has_y = false, has_z = false;
+    for (const auto& f : header.fields) {
+      has_x |= f.name == "x";
+      has_y |= f.name == "y";
+      has_z |= f.name == "z";
+    }
+    if (!has_x || !has_y || !has_z) throw InputError(path, "", "not a PCD file with fields x y z");
+    const uint64_t points = uint64_t(header.width) * header.height;
+    if (points == 0) throw InputError(path, "", "PCD file has no points");
+    std::error_code ec;
+    if (data_type == 1 && fs::file_size(path, ec) < data_offset + points * header.point_step)
+      throw InputError(path, "byte " + std::to_string(data_offset), "PCD binary data shorter than its header says");
+  }
   int rc = -1;
   try {
     rc = reader.read(path, cloud);
