@@ -6,7 +6,12 @@ add_library(calica_scenes
   street_kit.cc
   generate.cc
   city.cc
-  not_yet.cc
+  residential.cc
+  highway.cc
+  tunnel_painting.cc
+  tunnel_wall.cc
+  checkerboard.cc
+  drift.cc
 )
 target_link_libraries(calica_scenes PUBLIC calica_core PRIVATE yaml-cpp)
 target_compile_definitions(calica_scenes PRIVATE CALICA_ASSETS_DIR="${CALICA_ASSETS_DIR}")

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "scenes/yaml_fields.h"
 
 #ifndef CALICA_ASSETS_DIR
 #define CALICA_ASSETS_DIR "assets"
@@ -21,6 +22,9 @@
 namespace calica {
 
 namespace {
+
+using scenes_internal::Reader;
+using scenes_internal::Writer;
 
 // ---------------------------------------------------------------------------
 // One list of keys, defaults and ranges, walked by both the reader and the
@@ -81,7 +85,7 @@ void VisitLight(V& v, LightParams& p) {
 
 template <typename V>
 void VisitRig(V& v, RigParams& p) {
-  v.Field("lidar", p.lidar, {"hdl64e", "hdl32e", "vlp16", "os128"});
+  v.Field("lidar", p.lidar);  // a table name (hdl64e, hdl32e, vlp16, os1_128) or a .yaml file
   v.Field("lidar_height_m", p.lidar_height_m, 0.3, 5.0);
   v.Section("camera", [&] { VisitCamera(v, p.theta0); });
   v.Section("cam_from_lidar", [&] { VisitExtrinsics(v, p.theta0.cam_from_lidar); });
@@ -171,171 +175,6 @@ void VisitDescription(V& v, SceneDescription& d) {
     case SceneKind::kCheckerboard: v.Section("checkerboard", [&] { VisitCheckerboard(v, d.checkerboard); }); break;
   }
 }
-
-std::string FormatDouble(double x) {
-  // Shortest representation that reads back to the same double.
-  char buffer[40];
-  if (x == std::floor(x) && std::abs(x) < 1e15) {
-    std::snprintf(buffer, sizeof(buffer), "%.1f", x);
-    return buffer;
-  }
-  for (int precision = 1; precision <= 17; ++precision) {
-    std::snprintf(buffer, sizeof(buffer), "%.*g", precision, x);
-    if (std::strtod(buffer, nullptr) == x) break;
-  }
-  std::string s = buffer;
-  // Keep it a float for readers that care (1 -> 1.0).
-  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
-  return s;
-}
-
-// ---------------------------------------------------------------------------
-// Reader: applies a YAML document onto defaults, checking every key.
-
-class Reader {
- public:
-  Reader(const YAML::Node& root, std::string source) : source_(std::move(source)) { stack_.push_back({root, "", {}, {}}); }
-
-  template <typename T>
-  void Field(const char* key, T& value, T lo, T hi) {
-    const YAML::Node node = Lookup(key);
-    if (!node) return;
-    if (!node.IsScalar()) Throw(node, key, "expected a number");
-    T parsed{};
-    if (!YAML::convert<T>::decode(node, parsed)) Throw(node, key, "expected a number, got '" + node.Scalar() + "'");
-    if constexpr (std::is_floating_point_v<T>) {
-      if (!std::isfinite(parsed)) Throw(node, key, "value must be finite");
-    }
-    if (parsed < lo || parsed > hi) {
-      std::ostringstream s;
-      s << "value " << node.Scalar() << " outside [" << lo << ", " << hi << "]";
-      Throw(node, key, s.str());
-    }
-    value = parsed;
-  }
-  void Field(const char* key, bool& value) {
-    const YAML::Node node = Lookup(key);
-    if (!node) return;
-    if (!node.IsScalar() || !YAML::convert<bool>::decode(node, value))
-      Throw(node, key, "expected true or false, got '" + (node.IsScalar() ? node.Scalar() : std::string("?")) + "'");
-  }
-  void Field(const char* key, std::string& value, std::initializer_list<const char*> allowed) {
-    const YAML::Node node = Lookup(key);
-    if (!node) return;
-    if (!node.IsScalar()) Throw(node, key, "expected a string");
-    std::string options;
-    for (const char* a : allowed) {
-      if (node.Scalar() == a) {
-        value = node.Scalar();
-        return;
-      }
-      options += (options.empty() ? "" : ", ") + std::string(a);
-    }
-    Throw(node, key, "value '" + node.Scalar() + "' is not one of: " + options);
-  }
-  template <size_t N>
-  void Field(const char* key, std::array<double, N>& value, double lo, double hi) {
-    const YAML::Node node = Lookup(key);
-    if (!node) return;
-    if (!node.IsSequence() || node.size() != N) Throw(node, key, "expected a list of " + std::to_string(N) + " numbers");
-    for (size_t i = 0; i < N; ++i) {
-      double x = 0;
-      if (!node[i].IsScalar() || !YAML::convert<double>::decode(node[i], x) || !std::isfinite(x))
-        Throw(node[i], key, "expected a finite number at index " + std::to_string(i));
-      if (x < lo || x > hi) Throw(node[i], key, "value " + node[i].Scalar() + " outside [" + FormatDouble(lo) + ", " + FormatDouble(hi) + "]");
-      value[i] = x;
-    }
-  }
-
-  void Section(const char* key, const std::function<void()>& body) {
-    const YAML::Node node = Lookup(key);
-    if (!node) return;
-    if (!node.IsMap()) Throw(node, key, "expected a map of keys");
-    stack_.push_back({node, Prefix() + key, {}, {}});
-    body();
-    CheckNoUnknownKeys();
-    stack_.pop_back();
-  }
-
-  // A cross-field error reported at `key` of the current section.
-  void Fail(const char* key, const std::string& reason) {
-    const YAML::Node& here = stack_.back().node;
-    const YAML::Node node = here[key];
-    Throw(node ? node : here, key, reason);
-  }
-
-  void CheckNoUnknownKeys() {
-    const Level& level = stack_.back();
-    for (const auto& kv : level.node) {
-      const std::string k = kv.first.Scalar();
-      if (!level.seen.count(k)) {
-        std::string known;
-        for (const std::string& s : level.order) known += (known.empty() ? "" : ", ") + s;
-        Throw(kv.first, k.c_str(), "unknown key (known here: " + known + ")");
-      }
-    }
-  }
-
-  void MarkSeen(const char* key) {
-    stack_.back().seen.insert(key);
-    stack_.back().order.push_back(key);
-  }
-
-  [[noreturn]] void Throw(const YAML::Node& node, const std::string& key, const std::string& reason) const {
-    const int line = node.Mark().line >= 0 ? node.Mark().line + 1 : 0;
-    throw InputError(source_, line > 0 ? std::to_string(line) : "", "key '" + Prefix() + key + "': " + reason);
-  }
-
- private:
-  struct Level {
-    YAML::Node node;
-    std::string name;
-    std::set<std::string> seen;
-    std::vector<std::string> order;
-  };
-  YAML::Node Lookup(const char* key) {
-    MarkSeen(key);
-    const YAML::Node node = stack_.back().node;  // const: lookups never insert
-    return node[key];
-  }
-  std::string Prefix() const { return stack_.back().name.empty() ? "" : stack_.back().name + "."; }
-
-  std::string source_;
-  std::vector<Level> stack_;
-};
-
-// ---------------------------------------------------------------------------
-// Writer: emits every key in visiting order.
-
-class Writer {
- public:
-  explicit Writer(YAML::Emitter& out) : out_(out) {}
-  template <typename T>
-  void Field(const char* key, T& value, T, T) {
-    out_ << YAML::Key << key << YAML::Value;
-    if constexpr (std::is_floating_point_v<T>) out_ << FormatDouble(value);
-    else out_ << value;
-  }
-  void Field(const char* key, bool& value) { out_ << YAML::Key << key << YAML::Value << (value ? "true" : "false"); }
-  void Field(const char* key, std::string& value, std::initializer_list<const char*>) {
-    out_ << YAML::Key << key << YAML::Value << value;
-  }
-  template <size_t N>
-  void Field(const char* key, std::array<double, N>& value, double, double) {
-    out_ << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq;
-    for (double x : value) out_ << FormatDouble(x);
-    out_ << YAML::EndSeq;
-  }
-  void Section(const char* key, const std::function<void()>& body) {
-    out_ << YAML::Key << key << YAML::Value << YAML::BeginMap;
-    body();
-    out_ << YAML::EndMap;
-  }
-  void Fail(const char*, const std::string&) {}
-
- private:
-  YAML::Emitter& out_;
-};
 
 std::optional<SceneKind> KindFromName(const std::string& name) {
   for (SceneKind k : AllSceneKinds())

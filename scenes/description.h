@@ -62,7 +62,7 @@ struct LightParams {
 };
 
 struct RigParams {
-  std::string lidar = "hdl64e";     // Lidar table name (sim/ resolves it)
+  std::string lidar = "hdl64e";     // Lidar table name or .yaml (sim/ LidarModelByName resolves it)
   double lidar_height_m = 1.73;     // KITTI: 1.73 m
   Calibration theta0;               // nominal calibration (camera + cam_from_lidar)
 };
@@ -116,9 +116,9 @@ struct TunnelWallParams {
   double wall_height_m = 24.0;
   double paint_eye_distance_m = 40.0;  // where the illusion is exact
   double stop_distance_m = 8.0;        // ego stops this far in front of the wall
-  double portal_setback_m = 18.0;      // painted road before the painted portal
-  double tunnel_width_m = 11.0;
-  double tunnel_height_m = 7.0;
+  double portal_setback_m = 8.0;       // painted road before the painted portal
+  double tunnel_width_m = 12.0;
+  double tunnel_height_m = 7.5;
   double tunnel_length_m = 600.0;
   double texture_px_per_m = 40.0;
 };
@@ -126,13 +126,13 @@ struct TunnelWallParams {
 // Planar checkerboards (white margin, squares_x x squares_y squares of
 // square_m) at varied poses in front of the sensors; the ego creeps along +x.
 struct CheckerboardParams {
-  int boards = 6;
+  int boards = 4;
   int squares_x = 8;
   int squares_y = 6;
   double square_m = 0.15;
   double margin_m = 0.12;
   double distance_min_m = 5.0;
-  double distance_max_m = 11.0;
+  double distance_max_m = 12.0;
   double max_tilt_deg = 35.0;
 };
 

@@ -36,11 +36,11 @@ rig:
     q: [0.5, 0.5, -0.5, 0.5]
     t: [-0.06, -0.08, -0.27]
 checkerboard:
-  boards: 6
+  boards: 4
   squares_x: 8
   squares_y: 6
   square_m: 0.15
   margin_m: 0.12
   distance_min_m: 5.0
-  distance_max_m: 11.0
+  distance_max_m: 12.0
   max_tilt_deg: 35.0

@@ -41,8 +41,8 @@ tunnel_wall:
   wall_height_m: 24.0
   paint_eye_distance_m: 40.0
   stop_distance_m: 8.0
-  portal_setback_m: 18.0
-  tunnel_width_m: 11.0
-  tunnel_height_m: 7.0
+  portal_setback_m: 8.0
+  tunnel_width_m: 12.0
+  tunnel_height_m: 7.5
   tunnel_length_m: 600.0
   texture_px_per_m: 40.0

@@ -1,0 +1,202 @@
+// Internal to scenes/: reading and writing YAML parameter lists.
+//
+// A parameter list is a template `Visit(V& v, Params& p)` that calls
+// v.Field(key, value, lo, hi) / v.Section(key, body) in a fixed order; the
+// Reader applies a YAML node onto defaults (checking type, range and unknown
+// keys, errors "FILE:LINE: key 'a.b': reason" as calica::InputError), the
+// Writer emits every key in that order (the resolved form).
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "core/error.h"
+
+namespace calica::scenes_internal {
+
+// Shortest decimal text that reads back to the same double ("1.0" for 1).
+inline std::string FormatDouble(double x) {
+  // Shortest representation that reads back to the same double.
+  char buffer[40];
+  if (x == std::floor(x) && std::abs(x) < 1e15) {
+    std::snprintf(buffer, sizeof(buffer), "%.1f", x);
+    return buffer;
+  }
+  for (int precision = 1; precision <= 17; ++precision) {
+    std::snprintf(buffer, sizeof(buffer), "%.*g", precision, x);
+    if (std::strtod(buffer, nullptr) == x) break;
+  }
+  std::string s = buffer;
+  // Keep it a float for readers that care (1 -> 1.0).
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+// Applies a YAML map onto defaults, checking every key.
+
+class Reader {
+ public:
+  // `prefix` names the node in messages ("components[2]").
+  Reader(const YAML::Node& root, std::string source, std::string prefix = "") : source_(std::move(source)) {
+    stack_.push_back({root, std::move(prefix), {}, {}});
+  }
+
+  template <typename T>
+  void Field(const char* key, T& value, T lo, T hi) {
+    const YAML::Node node = Lookup(key);
+    if (!node) return;
+    if (!node.IsScalar()) Throw(node, key, "expected a number");
+    T parsed{};
+    if (!YAML::convert<T>::decode(node, parsed)) Throw(node, key, "expected a number, got '" + node.Scalar() + "'");
+    if constexpr (std::is_floating_point_v<T>) {
+      if (!std::isfinite(parsed)) Throw(node, key, "value must be finite");
+    }
+    if (parsed < lo || parsed > hi) {
+      std::ostringstream s;
+      s << "value " << node.Scalar() << " outside [" << lo << ", " << hi << "]";
+      Throw(node, key, s.str());
+    }
+    value = parsed;
+  }
+  void Field(const char* key, bool& value) {
+    const YAML::Node node = Lookup(key);
+    if (!node) return;
+    if (!node.IsScalar() || !YAML::convert<bool>::decode(node, value))
+      Throw(node, key, "expected true or false, got '" + (node.IsScalar() ? node.Scalar() : std::string("?")) + "'");
+  }
+  // Any non-empty string.
+  void Field(const char* key, std::string& value) {
+    const YAML::Node node = Lookup(key);
+    if (!node) return;
+    if (!node.IsScalar() || node.Scalar().empty()) Throw(node, key, "expected a non-empty string");
+    value = node.Scalar();
+  }
+  void Field(const char* key, std::string& value, std::initializer_list<const char*> allowed) {
+    const YAML::Node node = Lookup(key);
+    if (!node) return;
+    if (!node.IsScalar()) Throw(node, key, "expected a string");
+    std::string options;
+    for (const char* a : allowed) {
+      if (node.Scalar() == a) {
+        value = node.Scalar();
+        return;
+      }
+      options += (options.empty() ? "" : ", ") + std::string(a);
+    }
+    Throw(node, key, "value '" + node.Scalar() + "' is not one of: " + options);
+  }
+  template <size_t N>
+  void Field(const char* key, std::array<double, N>& value, double lo, double hi) {
+    const YAML::Node node = Lookup(key);
+    if (!node) return;
+    if (!node.IsSequence() || node.size() != N) Throw(node, key, "expected a list of " + std::to_string(N) + " numbers");
+    for (size_t i = 0; i < N; ++i) {
+      double x = 0;
+      if (!node[i].IsScalar() || !YAML::convert<double>::decode(node[i], x) || !std::isfinite(x))
+        Throw(node[i], key, "expected a finite number at index " + std::to_string(i));
+      if (x < lo || x > hi) Throw(node[i], key, "value " + node[i].Scalar() + " outside [" + FormatDouble(lo) + ", " + FormatDouble(hi) + "]");
+      value[i] = x;
+    }
+  }
+
+  void Section(const char* key, const std::function<void()>& body) {
+    const YAML::Node node = Lookup(key);
+    if (!node) return;
+    if (!node.IsMap()) Throw(node, key, "expected a map of keys");
+    stack_.push_back({node, Prefix() + key, {}, {}});
+    body();
+    CheckNoUnknownKeys();
+    stack_.pop_back();
+  }
+
+  // A cross-field error reported at `key` of the current section.
+  void Fail(const char* key, const std::string& reason) {
+    const YAML::Node& here = stack_.back().node;
+    const YAML::Node node = here[key];
+    Throw(node ? node : here, key, reason);
+  }
+
+  void CheckNoUnknownKeys() {
+    const Level& level = stack_.back();
+    for (const auto& kv : level.node) {
+      const std::string k = kv.first.Scalar();
+      if (!level.seen.count(k)) {
+        std::string known;
+        for (const std::string& s : level.order) known += (known.empty() ? "" : ", ") + s;
+        Throw(kv.first, k.c_str(), "unknown key (known here: " + known + ")");
+      }
+    }
+  }
+
+  void MarkSeen(const char* key) {
+    stack_.back().seen.insert(key);
+    stack_.back().order.push_back(key);
+  }
+
+  [[noreturn]] void Throw(const YAML::Node& node, const std::string& key, const std::string& reason) const {
+    const int line = node.Mark().line >= 0 ? node.Mark().line + 1 : 0;
+    throw InputError(source_, line > 0 ? std::to_string(line) : "", "key '" + Prefix() + key + "': " + reason);
+  }
+
+ private:
+  struct Level {
+    YAML::Node node;
+    std::string name;
+    std::set<std::string> seen;
+    std::vector<std::string> order;
+  };
+  YAML::Node Lookup(const char* key) {
+    MarkSeen(key);
+    const YAML::Node node = stack_.back().node;  // const: lookups never insert
+    return node[key];
+  }
+  std::string Prefix() const { return stack_.back().name.empty() ? "" : stack_.back().name + "."; }
+
+  std::string source_;
+  std::vector<Level> stack_;
+};
+
+// Emits every key in visiting order.
+
+class Writer {
+ public:
+  explicit Writer(YAML::Emitter& out) : out_(out) {}
+  template <typename T>
+  void Field(const char* key, T& value, T, T) {
+    out_ << YAML::Key << key << YAML::Value;
+    if constexpr (std::is_floating_point_v<T>) out_ << FormatDouble(value);
+    else out_ << value;
+  }
+  void Field(const char* key, bool& value) { out_ << YAML::Key << key << YAML::Value << (value ? "true" : "false"); }
+  void Field(const char* key, std::string& value) { out_ << YAML::Key << key << YAML::Value << value; }
+  void Field(const char* key, std::string& value, std::initializer_list<const char*>) {
+    out_ << YAML::Key << key << YAML::Value << value;
+  }
+  template <size_t N>
+  void Field(const char* key, std::array<double, N>& value, double, double) {
+    out_ << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    for (double x : value) out_ << FormatDouble(x);
+    out_ << YAML::EndSeq;
+  }
+  void Section(const char* key, const std::function<void()>& body) {
+    out_ << YAML::Key << key << YAML::Value << YAML::BeginMap;
+    body();
+    out_ << YAML::EndMap;
+  }
+  void Fail(const char*, const std::string&) {}
+
+ private:
+  YAML::Emitter& out_;
+};
+
+}  // namespace calica::scenes_internal

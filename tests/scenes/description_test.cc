@@ -1,0 +1,106 @@
+// Scene descriptions: shipped files load, the resolved form round-trips, and
+// bad files are reported with file, line and key.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "core/error.h"
+#include "scenes/description.h"
+
+namespace calica {
+namespace {
+
+std::string ErrorOf(const std::string& yaml) {
+  try {
+    ParseSceneDescription(yaml, "test.yaml");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(SceneDescription, EveryShippedSceneLoadsAndRoundTrips) {
+  for (SceneKind kind : AllSceneKinds()) {
+    const SceneDescription d = LoadSceneDescription(SceneKindName(kind));
+    EXPECT_EQ(d.kind, kind);
+    const std::string yaml = ResolvedYaml(d);
+    const SceneDescription back = ParseSceneDescription(yaml, "resolved");
+    EXPECT_EQ(ResolvedYaml(back), yaml) << SceneKindName(kind);
+    // The shipped file holds exactly the built-in defaults (so a file with
+    // only `scene: KIND` means the same scene).
+    EXPECT_EQ(yaml, ResolvedYaml(DefaultSceneDescription(kind))) << SceneKindName(kind);
+  }
+}
+
+TEST(SceneDescription, OverridesApplyAndKeepTheRest) {
+  const SceneDescription d = ParseSceneDescription(
+      "scene: highway\nroad:\n  length_m: 300\nego:\n  speed_mps: 30\nhighway:\n  guard_rails: false\n", "x.yaml");
+  EXPECT_EQ(d.kind, SceneKind::kHighway);
+  EXPECT_DOUBLE_EQ(d.road.length_m, 300.0);
+  EXPECT_DOUBLE_EQ(d.ego.speed_mps, 30.0);
+  EXPECT_FALSE(d.highway.guard_rails);
+  EXPECT_EQ(d.road.lanes_per_direction, DefaultSceneDescription(SceneKind::kHighway).road.lanes_per_direction);
+}
+
+TEST(SceneDescription, RigIsReadIncludingTheta0) {
+  const SceneDescription d = ParseSceneDescription(
+      "scene: city\nrig:\n  lidar: vlp16\n  camera: {f: 900, xi: 0.3}\n"
+      "  cam_from_lidar: {q: [1, 0, 0, 0], t: [0, 0.1, 0]}\n",
+      "x.yaml");
+  EXPECT_EQ(d.rig.lidar, "vlp16");
+  EXPECT_DOUBLE_EQ(d.rig.theta0.f, 900.0);
+  EXPECT_DOUBLE_EQ(d.rig.theta0.xi, 0.3);
+  EXPECT_DOUBLE_EQ(d.rig.theta0.cam_from_lidar.translation.y(), 0.1);
+}
+
+TEST(SceneDescription, UnknownKeyNamesFileLineAndKey) {
+  const std::string e = ErrorOf("scene: city\ncity:\n  building_height_max_m: 20\n  window_colour: red\n");
+  EXPECT_NE(e.find("test.yaml:4:"), std::string::npos) << e;
+  EXPECT_NE(e.find("city.window_colour"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
+}
+
+TEST(SceneDescription, SectionOfAnotherKindIsUnknown) {
+  const std::string e = ErrorOf("scene: city\nhighway:\n  guard_rails: true\n");
+  EXPECT_NE(e.find("test.yaml:2:"), std::string::npos) << e;
+  EXPECT_NE(e.find("'highway'"), std::string::npos) << e;
+}
+
+TEST(SceneDescription, BadValuesNameFileLineAndKey) {
+  std::string e = ErrorOf("scene: city\nroad:\n  lanes_per_direction: 2\n  length_m: -5\n");
+  EXPECT_NE(e.find("test.yaml:4:"), std::string::npos) << e;
+  EXPECT_NE(e.find("road.length_m"), std::string::npos) << e;
+  EXPECT_NE(e.find("outside"), std::string::npos) << e;
+  e = ErrorOf("scene: city\nego:\n  speed_mps: fast\n");
+  EXPECT_NE(e.find("test.yaml:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("ego.speed_mps"), std::string::npos) << e;
+  e = ErrorOf("scene: city\ncity:\n  facade_texture: marble\n");
+  EXPECT_NE(e.find("city.facade_texture"), std::string::npos) << e;
+  // A range that depends on another key: max below min.
+  e = ErrorOf("scene: city\ncity:\n  building_height_min_m: 20\n  building_height_max_m: 10\n");
+  EXPECT_NE(e.find("test.yaml:4:"), std::string::npos) << e;
+  // The ego lane must exist.
+  e = ErrorOf("scene: city\nego:\n  lane: 1\n");
+  EXPECT_NE(e.find("ego.lane"), std::string::npos) << e;
+  // A non-unit quaternion.
+  e = ErrorOf("scene: city\nrig:\n  cam_from_lidar: {q: [1, 1, 0, 0]}\n");
+  EXPECT_NE(e.find("rig.cam_from_lidar.q"), std::string::npos) << e;
+  // Unknown kind and YAML syntax errors.
+  e = ErrorOf("scene: forest\n");
+  EXPECT_NE(e.find("test.yaml:1:"), std::string::npos) << e;
+  e = ErrorOf("scene: city\nroad: [unclosed\n");
+  EXPECT_NE(e.find("test.yaml:"), std::string::npos) << e;
+}
+
+TEST(SceneDescription, UnknownNameAndMissingFile) {
+  EXPECT_THROW(LoadSceneDescription("forest"), ConfigError);
+  try {
+    LoadSceneDescription("/nonexistent/scene.yaml");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.path(), "/nonexistent/scene.yaml");
+  }
+}
+
+}  // namespace
+}  // namespace calica
