@@ -1,8 +1,82 @@
+// calica bench [sim|net|all] [--scene NAME|FILE.yaml] [--seed S] [--repetitions N] [--threads N]
+//
+// sim: sensor simulation throughput on the default city (sim/bench.h): Lidar
+//      sweep, camera frame at 1 and 4 spp, each beside an Embree reference
+//      ceiling measured in the same run on the same scene, plus a full
+//      `calica sim` frame (render + write).
+// net: the network benchmark (issue 5).
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+
 #include "app/command.h"
+#include "core/error.h"
+#include "scenes/generate.h"
+#include "sim/bench.h"
+#include "sim/sequence_writer.h"
 
 namespace calica::app {
-// Owned by the sim/ work (issue 3).
-void RegisterBench(CLI::App& app, Runner& runner) {
-  RegisterUnavailable(app, runner, "bench", "Benchmarks: sim, net or all", "calica bench [sim|net|all]", "issue 3");
+namespace {
+
+struct BenchArgs {
+  std::string what = "sim";
+  std::string scene = "city";
+  uint64_t seed = 0;
+  int repetitions = 15;
+  int threads = 0;  // 0: TBB's default (all cores)
+  int frame = 10;
+  bool with_sequence_frame = true;
+};
+
+int RunBenchSim(const BenchArgs& args) {
+  const SceneDescription description = LoadSceneDescription(args.scene);
+  const Scene scene = GenerateScene(description, args.seed);
+  SimBenchOptions options;
+  options.repetitions = args.repetitions;
+  options.lidar = description.rig.lidar;
+  options.frame = args.frame;
+  options.seed = args.seed;
+  options.threads = args.threads;
+  std::string scratch;
+  if (args.with_sequence_frame) {
+    scratch = (std::filesystem::temp_directory_path() / "calica-bench-sim").string();
+    options.extra.push_back(SequenceFrameBenchCase(args.scene, scratch));
+  }
+  const SimBenchResult result = RunSimBench(scene, description.rig.theta0, options);
+  std::fputs(result.Report().c_str(), stdout);
+  if (!scratch.empty()) {
+    std::error_code ec;
+    std::filesystem::remove_all(scratch, ec);
+  }
+  return 0;
 }
+
+}  // namespace
+
+void RegisterBench(CLI::App& app, Runner& runner) {
+  auto args = std::make_shared<BenchArgs>();
+  CLI::App* cmd = app.add_subcommand("bench", "Benchmarks: sim (sensor simulation), net (issue 5) or all");
+  cmd->add_option("what", args->what, "sim, net or all")->check(CLI::IsMember({"sim", "net", "all"}))->capture_default_str();
+  cmd->add_option("--scene", args->scene, "Scene for `bench sim` (shipped name or YAML file)")->capture_default_str();
+  cmd->add_option("--seed", args->seed, "Scene and noise seed")->capture_default_str();
+  cmd->add_option("--repetitions", args->repetitions, "Timed runs per measurement (the median is reported)")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 1024))->capture_default_str();
+  cmd->add_option("--frame", args->frame, "Scene frame whose poses are used")->check(CLI::Range(0, 100000))->capture_default_str();
+  cmd->add_flag("!--no-sequence-frame", args->with_sequence_frame, "Skip the full `calica sim` frame line");
+  cmd->callback([&runner, args] {
+    runner = [args] {
+      int rc = 0;
+      if (args->what == "sim" || args->what == "all") rc = RunBenchSim(*args);
+      if (args->what == "net" || args->what == "all") {
+        std::printf("calica bench net: not available (issue 5)\n");
+        if (args->what == "net") rc = 2;
+      }
+      return rc;
+    };
+  });
+}
+
 }  // namespace calica::app

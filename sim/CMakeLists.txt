@@ -18,3 +18,9 @@ target_link_libraries(calica_sim
 # Where LidarModelByName() finds assets/lidars/<name>.yaml (overridable at
 # run time with the environment variable CALICA_ASSETS_DIR).
 target_compile_definitions(calica_sim PRIVATE CALICA_DEFAULT_ASSETS_DIR="${CALICA_ASSETS_DIR}")
+
+# The `calica sim` sequence writer (issue 4 work, lives in sim/ because it
+# drives the sensors); compiled when present.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sequence_writer.cc)
+  target_sources(calica_sim PRIVATE sequence_writer.cc)
+endif()

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdarg>
 #include <cstdio>
+#include <optional>
 #include <sstream>
 
 #include "core/error.h"
@@ -59,6 +60,7 @@ std::string Line(const char* fmt, ...) {
 std::string SimBenchOptions::Check() const {
   if (repetitions < 1) return "bench option repetitions must be >= 1";
   if (warmup < 0) return "bench option warmup must be >= 0";
+  if (threads < 0) return "bench option threads must be >= 0";
   for (const ExtraBenchCase& e : extra)
     if (e.name.empty() || !e.run) return "bench extra cases need a name and a callable";
   return "";
@@ -66,6 +68,8 @@ std::string SimBenchOptions::Check() const {
 
 SimBenchResult RunSimBench(const Scene& scene, const Calibration& theta, const SimBenchOptions& options) {
   if (const std::string p = options.Check(); !p.empty()) throw ConfigError(p);
+  std::optional<tbb::global_control> thread_limit;
+  if (options.threads > 0) thread_limit.emplace(tbb::global_control::max_allowed_parallelism, options.threads);
   SimBenchResult r;
   r.scene_name = scene.name;
   r.embree_version = EmbreeVersionString();

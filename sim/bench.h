@@ -34,6 +34,7 @@ struct SimBenchOptions {
   std::string lidar = "hdl64e";  // LidarModelByName
   int frame = 0;                 // the scene frame whose poses are used
   uint64_t seed = 0;
+  int threads = 0;               // worker threads; 0: TBB's default (all cores)
   std::vector<ExtraBenchCase> extra;
   std::string Check() const;     // empty when valid
 };
