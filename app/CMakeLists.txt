@@ -6,3 +6,4 @@ add_executable(calica
   cmd_info.cc
 )
 target_link_libraries(calica PRIVATE calica_core CLI11::CLI11)
+target_link_libraries(calica PRIVATE calica_sim)  # sim (sequence writer)

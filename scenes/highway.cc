@@ -12,6 +12,20 @@ namespace calica::scenes_internal {
 Scene GenerateHighway(const SceneDescription& d, uint64_t seed) {
   SceneBuilder b("highway");
   const Palette p = AddPalette(&b, d, seed);
+  // Dry mown verges close to the asphalt's brightness, smooth far hills and
+  // a plain barrier: few edges and little texture.
+  Material verge_mat = b.scene().materials[p.grass];
+  verge_mat.name = "dry_verge";
+  verge_mat.albedo = {0.21f, 0.22f, 0.15f};
+  verge_mat.contrast = 0.15f;
+  verge_mat.scale = 3.0f;
+  const int verge_grass = b.AddMaterial(verge_mat);
+  b.scene().materials[p.terrain].contrast = 0.15f;
+  Material barrier_mat;
+  barrier_mat.name = "barrier";
+  barrier_mat.albedo = {0.42f, 0.42f, 0.4f};
+  barrier_mat.lidar_reflectivity = 0.35f;
+  const int barrier_id = b.AddMaterial(barrier_mat);
   const HighwayParams& h = d.highway;
   const RoadParams& road = d.road;
   const double x0 = SceneBeginX(d), x1 = SceneEndX(d) + 400.0;  // long sight lines
@@ -23,7 +37,7 @@ Scene GenerateHighway(const SceneDescription& d, uint64_t seed) {
 
   for (int side : {-1, 1}) {
     Mesh* asphalt = b.NewMesh("carriageway", p.asphalt);
-    const float ya = float(side * inner), yb = float(side * paved);
+    const float ya = 0.0f, yb = float(side * paved);  // paved median
     const float lo = std::min(ya, yb), hi = std::max(ya, yb);
     AddQuad(asphalt, {fx0, lo, 0}, {fx1, lo, 0}, {fx1, hi, 0}, {fx0, hi, 0}, {fx0, lo}, {fx1, lo}, {fx1, hi}, {fx0, hi});
     // Solid edge lines, dashed lane separators.
@@ -32,9 +46,8 @@ Scene GenerateHighway(const SceneDescription& d, uint64_t seed) {
     for (int k = 1; k < road.lanes_per_direction; ++k)
       AddLaneLine(&b, p.lane_white, x0, x1, side * (inner + k * lw), 0.15, road.dash_length_m, road.dash_gap_m);
   }
-  // Median: grass strip with a concrete barrier.
-  AddGround(&b, p.grass, x0, x1, -inner, inner, -0.005);
-  Mesh* barrier = b.NewMesh("median_barrier", p.curb);
+  // Median: a concrete barrier on the paved strip.
+  Mesh* barrier = b.NewMesh("median_barrier", barrier_id);
   AddBox(barrier, Eigen::AlignedBox3f(Eigen::Vector3f(fx0, -0.25f, 0), Eigen::Vector3f(fx1, 0.25f, 0.8f)), false);
   // Guard rails on the outer shoulders: a rail on posts every 4 m.
   if (h.guard_rails) {
@@ -56,8 +69,8 @@ Scene GenerateHighway(const SceneDescription& d, uint64_t seed) {
       AddPole(&b, p, {float(x), 0.0f, 0.8f}, 10.0f, false, &rng);
   // Flat verges, then low smooth hills rising at terrain_distance_m.
   const double verge = paved + h.grass_width_m;
-  AddGround(&b, p.grass, x0, x1, -verge, -paved, -0.01);
-  AddGround(&b, p.grass, x0, x1, paved, verge, -0.01);
+  AddGround(&b, verge_grass, x0, x1, -verge, -paved, -0.01);
+  AddGround(&b, verge_grass, x0, x1, paved, verge, -0.01);
   RandomStream hill_rng(seed, 0, 0, "highway_hills");
   const double phase0 = hill_rng.Uniform(0, 2 * M_PI), phase1 = hill_rng.Uniform(0, 2 * M_PI);
   const double d0 = h.terrain_distance_m, far = d0 + 600.0;

@@ -2,3 +2,4 @@
 calica_add_test(scenes description description_test.cc LIBS calica_scenes)
 calica_add_test(scenes generate generate_test.cc LIBS calica_scenes)
 calica_add_test(scenes drift drift_test.cc LIBS calica_scenes)
+calica_add_test(scenes render render_test.cc LIBS calica_scenes calica_sim ${OpenCV_LIBS})

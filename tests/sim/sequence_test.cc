@@ -1,0 +1,197 @@
+// `calica sim` sequences: the layout reads back through core's loaders, the
+// cloud projected with the frame's truth row overlays the depth EXR (and with
+// the nominal theta0 it does not once the drift is large), same seed gives
+// identical bytes, and shards add up to the whole run.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <unistd.h>
+
+#include "core/atomic_file.h"
+#include "core/calib_json.h"
+#include "core/dataset.h"
+#include "core/image_io.h"
+#include "core/error.h"
+#include "core/point_cloud_io.h"
+#include "scenes/description.h"
+#include "sim/sequence_writer.h"
+
+namespace calica {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kFrames = 6;
+constexpr int kShockFrame = 3;
+
+std::string TempDir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("calica_sequence_test_" + std::to_string(::getpid())) / name;
+  fs::create_directories(p.parent_path());
+  return p.string();
+}
+
+std::string DriftFile() {
+  // A large shock (2 deg, 0.15 m, 60 px) at frame 3: frames 0..2 are nominal.
+  const std::string path = TempDir("shock.yaml");
+  std::ofstream(path) << "components:\n  - {profile: shock, frame: " << kShockFrame
+                      << ", f_px: 60, xi: 0.0, rot_deg: 2.0, trans_m: 0.15}\n";
+  return path;
+}
+
+SequenceOptions Options(const std::string& out) {
+  SequenceOptions o;
+  o.scene = "city";
+  o.frames = kFrames;
+  o.seed = 5;
+  o.drift = DriftFile();
+  o.out = out;
+  o.progress = false;
+  return o;
+}
+
+std::map<std::string, std::string> ReadTree(const std::string& root) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(root))
+    if (e.is_regular_file()) files[fs::relative(e.path(), root).string()] = ReadFileBytes(e.path().string());
+  return files;
+}
+
+// Fraction of Lidar points (projected with theta onto non-edge pixels) whose
+// camera z agrees with the EXR depth. Tolerance: 1% of the depth or 6 cm
+// (3 sigma of the 2 cm range noise), whichever is larger; "non-edge" = the
+// 3x3 depth neighbourhood varies by less than 2%, so a sub-pixel offset of the
+// projection cannot pick the other side of an edge.
+double Agreement(const LidarCloud& cloud, const cv::Mat& depth, const Calibration& theta) {
+  int tested = 0, agree = 0;
+  for (const LidarPoint& p : cloud) {
+    const Eigen::Vector3d in_cam = theta.cam_from_lidar * p.position();
+    const auto uv = theta.ProjectLidarPoint(p.position());
+    if (!uv) continue;
+    const int u = int(std::lround(uv->x())), v = int(std::lround(uv->y()));
+    if (u < 1 || v < 1 || u >= depth.cols - 1 || v >= depth.rows - 1) continue;
+    float lo = 1e9f, hi = 0;
+    for (int dv = -1; dv <= 1; ++dv)
+      for (int du = -1; du <= 1; ++du) {
+        const float z = depth.at<float>(v + dv, u + du);
+        lo = std::min(lo, z), hi = std::max(hi, z);
+      }
+    if (lo <= 0 || hi > 1.02f * lo) continue;
+    ++tested;
+    const double z = depth.at<float>(v, u);
+    if (std::abs(z - in_cam.z()) < std::max(0.01 * z, 0.06)) ++agree;
+  }
+  return tested > 0 ? double(agree) / tested : 0.0;
+}
+
+class SequenceTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    whole_ = TempDir("whole");
+    WriteSequence(Options(whole_));
+  }
+  static void TearDownTestSuite() { fs::remove_all(fs::path(whole_).parent_path()); }
+  static std::string whole_;
+};
+std::string SequenceTest::whole_;
+
+TEST_F(SequenceTest, LayoutReadsBackThroughTheCoreLoaders) {
+  const Dataset data = OpenDataset(whole_);
+  EXPECT_EQ(data.kind, DatasetKind::kCalicaSequence);
+  ASSERT_EQ(static_cast<int>(data.frames.size()), kFrames);
+  for (const char* f : {"calib_cam_to_cam.txt", "calib_velo_to_cam.txt", "calib_usm.json", "calibration_truth.csv",
+                        "poses.txt", "scene.yaml"})
+    EXPECT_TRUE(fs::exists(fs::path(whole_) / f)) << f;
+  const Calibration nominal = ReadCalibUsmJson(whole_ + "/calib_usm.json");
+  EXPECT_DOUBLE_EQ(nominal.xi, 0.48);
+  const std::vector<TruthRow> truth = ReadCalibrationTruthCsv(whole_ + "/calibration_truth.csv", nominal);
+  ASSERT_EQ(static_cast<int>(truth.size()), kFrames);
+  EXPECT_NEAR(truth[1].time_s, 0.1, 1e-12);
+  EXPECT_EQ(truth[0].theta.f, nominal.f);                            // before the shock
+  EXPECT_NEAR(std::abs(truth[kShockFrame].theta.f - nominal.f), 60.0, 1e-6);  // after it
+  const cv::Mat image = ReadImage(data.frames[0].image_path, cv::Size(1242, 375));
+  EXPECT_EQ(image.type(), CV_8UC3);
+  EXPECT_GT(ReadVelodyneBin(data.frames[0].cloud_path).size(), 20000u);
+  const ExrImage depth = ReadExr(whole_ + "/depth_02/data/0000000000.exr", {"Z"});
+  EXPECT_EQ(depth.width, 1242);
+  // The scene description is re-runnable.
+  EXPECT_NO_THROW(LoadSceneDescription(whole_ + "/scene.yaml"));
+}
+
+TEST_F(SequenceTest, TruthAlignsAndNominalDoesNotAfterTheShock) {
+  const Calibration nominal = ReadCalibUsmJson(whole_ + "/calib_usm.json");
+  const std::vector<TruthRow> truth = ReadCalibrationTruthCsv(whole_ + "/calibration_truth.csv", nominal);
+  for (int frame : {0, kFrames - 1}) {
+    char name[16];
+    std::snprintf(name, sizeof(name), "%010d", frame);
+    const LidarCloud cloud = ReadVelodyneBin(whole_ + "/velodyne_points/data/" + name + ".bin");
+    const cv::Mat depth = ReadExr(whole_ + "/depth_02/data/" + name + ".exr", {"Z"}).Channel("Z");
+    const double with_truth = Agreement(cloud, depth, truth[frame].theta);
+    const double with_nominal = Agreement(cloud, depth, nominal);
+    std::cout << "frame " << frame << ": agreement with truth " << with_truth << ", with nominal " << with_nominal << "\n";
+    EXPECT_GT(with_truth, 0.95) << frame;  // issue 3's cross-sensor bar
+    if (frame < kShockFrame) {
+      EXPECT_EQ(with_truth, with_nominal);  // no drift yet: the same theta
+    } else {
+      EXPECT_LT(with_nominal, with_truth - 0.2) << frame;  // measured: 0.97 vs 0.13
+    }
+  }
+}
+
+TEST_F(SequenceTest, SameSeedSameBytes) {
+  const std::string again = TempDir("again");
+  WriteSequence(Options(again));
+  EXPECT_EQ(ReadTree(again), ReadTree(whole_));
+}
+
+TEST_F(SequenceTest, ShardsAddUpToTheWholeRun) {
+  const std::string sharded = TempDir("sharded");
+  for (int k = 0; k < 2; ++k) {
+    SequenceOptions o = Options(sharded);
+    o.shard_index = k;
+    o.shard_count = 2;
+    WriteSequence(o);
+    // After the first shard only its frames exist.
+    if (k == 0) {
+      EXPECT_FALSE(fs::exists(sharded + "/image_02/data/0000000005.png"));
+    }
+  }
+  EXPECT_EQ(ReadTree(sharded), ReadTree(whole_));
+}
+
+TEST(Sequence, OptionsAndShardsAreChecked) {
+  int k = 0, n = 0;
+  ParseShard("1/4", &k, &n);
+  EXPECT_EQ(k, 1);
+  EXPECT_EQ(n, 4);
+  EXPECT_THROW(ParseShard("4/4", &k, &n), ConfigError);
+  EXPECT_THROW(ParseShard("1-4", &k, &n), ConfigError);
+  EXPECT_THROW(ParseShard("a/2", &k, &n), ConfigError);
+  int begin = 0, end = 0, covered = 0;
+  for (int i = 0; i < 3; ++i) {
+    ShardRange(10, i, 3, &begin, &end);
+    EXPECT_EQ(begin, covered);
+    covered = end;
+  }
+  EXPECT_EQ(covered, 10);
+  SequenceOptions o;
+  o.out = "x";
+  o.frames = 0;
+  EXPECT_FALSE(o.Check().empty());
+}
+
+TEST(Sequence, RefusesToReplaceAFolderThatIsNotASequence) {
+  const std::string dir = TempDir("precious");
+  fs::create_directories(dir);
+  std::ofstream(dir + "/thesis.tex") << "do not delete";
+  SequenceOptions o = Options(dir);
+  o.frames = 1;
+  EXPECT_THROW(WriteSequence(o), ConfigError);
+  EXPECT_TRUE(fs::exists(dir + "/thesis.tex"));
+  fs::remove_all(fs::path(dir).parent_path());
+}
+
+}  // namespace
+}  // namespace calica
