@@ -1,4 +1,32 @@
-# calica_net: CaLiCaNet (libtorch), label generation, training, inference, tracker.
-# Not built yet: see issue 5. The library exists so the layer order holds.
-add_library(calica_net INTERFACE)
-target_link_libraries(calica_net INTERFACE calica_core)
+# calica_net: CaLiCaNet (libtorch), label generation, datasets, training,
+# single-pass inference, benchmarks. libtorch stays PRIVATE: the public
+# headers (config.h, safetensors.h, train.h, calibrate.h, bench.h) are
+# torch-free; net.h / weights.h / data.h are internal and include torch.
+if(NOT CALICA_BUILD_NET)
+  add_library(calica_net INTERFACE)
+  target_link_libraries(calica_net INTERFACE calica_core)
+  return()
+endif()
+
+find_package(Torch REQUIRED)
+find_package(OpenSSL REQUIRED)  # SHA-256 of model files in RESULT.json
+
+add_library(calica_net
+  config.cc
+  safetensors.cc
+  model.cc
+  labels.cc
+  weights.cc
+  data.cc
+  train.cc
+  calibrate.cc
+  bench.cc
+)
+target_include_directories(calica_net PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(calica_net
+  PUBLIC calica_core yaml-cpp nlohmann_json::nlohmann_json
+  PRIVATE ${TORCH_LIBRARIES} opencv_core opencv_imgproc opencv_features2d opencv_imgcodecs OpenSSL::Crypto
+)
+target_compile_definitions(calica_net PUBLIC CALICA_HAVE_NET=1)
+# libtorch's headers are noisy under -Wall -Wextra.
+target_compile_options(calica_net PRIVATE -Wno-unused-parameter)

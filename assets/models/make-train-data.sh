@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Synthetic training data for calica-s (see MODEL_CARD.md): several scenes,
+# seeds and camera rigs (KITTI pinhole f 721.5 xi 0 at 1242x375 and USM
+# lenses up to xi 1.0), written by `calica sim` into data-train/ (gitignored).
+# Usage: assets/models/make-train-data.sh CALICA_BINARY [FRAMES]
+set -euo pipefail
+calica=${1:?path to the calica binary}
+frames=${2:-40}
+root=$(cd "$(dirname "$0")/../.." && pwd)
+out=$root/data-train
+mkdir -p "$out/scenes"
+# rig name, f, xi (cx, cy stay at the scene's values; KITTI uses its own)
+rigs=("kitti 721.5377 0.0" "usm025 900.0 0.25" "usm048 1067.9 0.48" "usm075 1262.0 0.75" "usm100 1443.0 1.0")
+# scene, seed, rig index; validation groups are chosen by calica train (20 % of sequences)
+jobs=("city 11 0" "city 12 2" "city 13 4" "residential 21 0" "residential 22 1" "residential 23 3"
+      "highway 31 2" "highway 32 0" "city 14 3" "residential 24 4" "tunnel-wall 41 1" "highway 33 4")
+for job in "${jobs[@]}"; do
+  read -r scene seed ri <<<"$job"
+  read -r rig f xi <<<"${rigs[$ri]}"
+  name=${scene}-s${seed}-${rig}
+  [ -f "$out/$name/calibration_truth.csv" ] && continue
+  yaml=$out/scenes/$name.yaml
+  sed -e "/^  camera:/,/^  cam_from_lidar:/ s/^\(    f:\).*/\1 $f/" \
+      -e "/^  camera:/,/^  cam_from_lidar:/ s/^\(    xi:\).*/\1 $xi/" \
+      "$root/assets/scenes/$scene.yaml" > "$yaml"
+  if [ "$rig" = kitti ]; then
+    sed -i -e "/^  camera:/,/^  cam_from_lidar:/ s/^\(    cx:\).*/\1 609.5593/" \
+           -e "/^  camera:/,/^  cam_from_lidar:/ s/^\(    cy:\).*/\1 172.854/" "$yaml"
+  fi
+  "$calica" sim --scene "$yaml" --frames "$frames" --seed "$seed" --drift random-walk --out "$out/$name" --quiet
+done

@@ -1,0 +1,29 @@
+// `calica calibrate`: single-pass CaLiCaNet over the frames of a calica
+// sequence or KITTI folder; writes RESULT.json (DESIGN.md "RESULT.json of
+// calica calibrate") atomically.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace calica {
+
+struct CalibrateOptions {
+  std::string model_path;
+  std::string data_path;
+  std::string frames;         // "A:B" (half-open), empty = all
+  std::string believed_path;  // theta JSON; empty = the folder's nominal theta
+  std::string out_path;
+  std::string camera = "02";
+  // >= 0: the paper's KITTI protocol: per frame, inject a deviation drawn
+  // within the model's label ranges from (seed, frame) by the label
+  // generation (image re-distorted, cloud misaligned); truth = the deviated
+  // theta, believed = the frame's calibration. Ignores --believed.
+  int64_t inject_seed = -1;
+  int threads = 2;
+  std::string Check() const;
+};
+
+int RunCalibrate(const CalibrateOptions& options);
+
+}  // namespace calica

@@ -1,0 +1,91 @@
+// CaLiCaNet configuration (one YAML file: model, loss, labels, gates, training).
+//
+// Every field has a default; `Check()` returns the first problem naming the
+// option ("loss.lq: must be >= loss.lt ..."), and LoadNetConfig turns it into
+// a ConfigError naming the file. Units: pixels, radians inside, but the YAML
+// takes the label ranges in degrees (`labels.rot_deg`) as DESIGN.md asks of
+// user-facing numbers.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/calibration.h"
+
+namespace calica {
+
+struct NetModelConfig {
+  int resnet_depth = 18;        // 18, 34 or 50
+  double width = 0.25;          // channel multiplier of the ResNet (64,128,256,512 at 1.0)
+  int input_width = 320;        // network input size [px]; frames are scaled (square pixels)
+  int input_height = 96;
+  int trunk_stages = 3;         // ResNet stages used before the correlation (1..4)
+  int corr_max_disp = 3;        // correlation window: (2d+1)^2 displacements
+  int head_channels = 64;       // conv channels after the cost volume
+  int fc_width = 256;
+  int pool_h = 2, pool_w = 4;   // adaptive average pooling before the regressors
+  bool share_weights = true;    // Siamese trunk (paper); false = two trunks
+  bool freeze_rgb = false;      // ablation: RGB branch not trained
+  bool freeze_depth = false;    // ablation: depth branch not trained
+  std::string variant = "full"; // full | intrinsic | extrinsic (isolated networks)
+  bool predicts_intrinsics() const { return variant != "extrinsic"; }
+  bool predicts_extrinsics() const { return variant != "intrinsic"; }
+};
+
+struct NetLossConfig {
+  double lf = 1.0, lxi = 1.0, lq = 2.0, lt = 1.0;  // paper: lq >= lt
+  double nll = 0.1;         // weight of the Gaussian NLL (log-variance head)
+  double smooth_l1_beta = 0.1;  // in label-range units
+};
+
+struct NetLabelConfig {
+  DeviationRanges ranges;   // f_px, xi, rot_deg, trans_m
+  double max_depth_m = 80.0;  // depth channel = depth / max_depth_m (0 = no point)
+  int labels_per_frame = 8;   // labels drawn per base frame and epoch
+};
+
+struct NetGateConfig {
+  int sift_min_keypoints = 150;
+  double iou_min = 0.5;
+  bool enabled = true;
+};
+
+struct NetDataSource {
+  std::string path;          // a calica sequence, KITTI raw drive/day or KITTI object split folder
+  std::string frames;        // "A:B" (half-open) or empty = all
+};
+
+struct NetTrainConfig {
+  std::vector<NetDataSource> sources;
+  double val_fraction = 0.2;   // by sequence/drive, never by frame
+  int batch_size = 16;
+  int epochs = 10;
+  int max_steps = 0;           // > 0: stop after this many steps
+  double lr = 3e-3;            // Adam (paper)
+  double weight_decay = 0.0;
+  std::string schedule = "cosine";  // cosine | step | constant
+  int warmup_steps = 50;
+  int val_labels = 64;
+  int threads = 2;
+  int checkpoint_every = 200;  // steps
+  uint64_t seed = 1;
+};
+
+struct NetConfig {
+  std::string name = "calica";
+  NetModelConfig model;
+  NetLossConfig loss;
+  NetLabelConfig labels;
+  NetGateConfig gates;
+  NetTrainConfig train;
+  std::string yaml;  // the source text (stored in the weights' metadata)
+
+  std::string Check() const;  // empty when valid
+};
+
+// Parses YAML text; `where` names the source in errors. Throws ConfigError
+// (unknown key, wrong type, failed Check()).
+NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where);
+NetConfig LoadNetConfig(const std::string& path);
+
+}  // namespace calica

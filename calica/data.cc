@@ -1,0 +1,139 @@
+#include "calica/data.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <opencv2/imgproc.hpp>
+#include <set>
+
+#include "core/error.h"
+#include "core/image_io.h"
+#include "core/point_cloud_io.h"
+#include "core/random.h"
+
+namespace calica::net {
+namespace fs = std::filesystem;
+
+std::string DataReport::Brief() const {
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "%d frames listed; dropped: %d evaluation-only, %d without truth, %d by the SIFT gate, %d by the IoU gate; "
+                "train %d frames in %d groups, validation %d frames in %d groups",
+                listed, evaluation_only, no_truth, sift_dropped, iou_dropped, train_frames, train_groups, val_frames,
+                val_groups);
+  return buf;
+}
+
+bool IsKittiEvaluationOnly(const Dataset& dataset, const DatasetFrame& frame) {
+  const std::string root = fs::weakly_canonical(dataset.root).string();
+  auto ends_with = [](const std::string& s, const std::string& e) {
+    return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
+  };
+  if (dataset.kind == DatasetKind::kKittiObject) {
+    if (ends_with(root, "object/testing")) return true;
+    if (ends_with(root, "object/training")) return frame.id == "000000" || frame.id == "000006";
+    return false;
+  }
+  return frame.image_path.find("2011_09_26_drive_UNKNOWN_sync") != std::string::npos;
+}
+
+std::string FrameGroup(const Dataset& dataset, const DatasetFrame& frame) {
+  if (dataset.kind == DatasetKind::kKittiObject) return dataset.root + "#" + frame.id;
+  // DRIVE/image_0X/data/NAME.png -> DRIVE
+  return fs::path(frame.image_path).parent_path().parent_path().parent_path().string();
+}
+
+std::vector<DatasetFrame> SelectFrames(const std::vector<DatasetFrame>& frames, const std::string& range,
+                                       const std::string& where) {
+  if (range.empty()) return frames;
+  const size_t colon = range.find(':');
+  if (colon == std::string::npos) throw ConfigError(where + ": frames '" + range + "': expected A:B");
+  int a = 0, b = static_cast<int>(frames.size());
+  try {
+    if (colon > 0) a = std::stoi(range.substr(0, colon));
+    if (colon + 1 < range.size()) b = std::stoi(range.substr(colon + 1));
+  } catch (const std::exception&) {
+    throw ConfigError(where + ": frames '" + range + "': A and B must be integers");
+  }
+  if (a < 0 || b < a) throw ConfigError(where + ": frames '" + range + "': need 0 <= A <= B");
+  std::vector<DatasetFrame> out;
+  for (const auto& f : frames)
+    if (f.index >= a && f.index < b) out.push_back(f);
+  return out;
+}
+
+BaseFrame LoadBaseFrame(const DatasetFrame& frame, const Calibration& theta0, const NetConfig& config) {
+  cv::Mat image = ReadImage(frame.image_path, cv::Size(theta0.width, theta0.height));
+  if (image.depth() != CV_8U) throw InputError(frame.image_path, "", "expected an 8-bit image");
+  if (image.channels() == 1) cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
+  if (image.channels() == 4) cv::cvtColor(image, image, cv::COLOR_BGRA2BGR);
+  const LidarCloud cloud = ReadVelodyneBin(frame.cloud_path);
+  torch::Tensor pts = torch::empty({static_cast<int64_t>(cloud.size()), 3});
+  auto a = pts.accessor<float, 2>();
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    a[i][0] = cloud[i].x;
+    a[i][1] = cloud[i].y;
+    a[i][2] = cloud[i].z;
+  }
+  BaseFrame b = MakeBaseFrame(image, pts, theta0, config);
+  b.id = frame.id;
+  return b;
+}
+
+TrainData BuildTrainData(const NetConfig& config, const std::string& base_dir, bool verbose) {
+  TrainData data;
+  DataReport& r = data.report;
+  std::vector<BaseFrame> frames;
+  for (size_t si = 0; si < config.train.sources.size(); ++si) {
+    const NetDataSource& src = config.train.sources[si];
+    fs::path p(src.path);
+    if (p.is_relative()) p = fs::path(base_dir) / p;
+    const Dataset ds = OpenDataset(p.string());
+    const auto selected = SelectFrames(ds.frames, src.frames, "train.sources[" + std::to_string(si) + "].frames");
+    for (const DatasetFrame& f : selected) {
+      ++r.listed;
+      if (IsKittiEvaluationOnly(ds, f)) {
+        ++r.evaluation_only;
+        continue;
+      }
+      if (!f.truth) {
+        ++r.no_truth;
+        continue;
+      }
+      BaseFrame b = LoadBaseFrame(f, *f.truth, config);
+      b.group = FrameGroup(ds, f);
+      if (config.gates.enabled && b.sift_keypoints < config.gates.sift_min_keypoints) {
+        ++r.sift_dropped;
+        continue;
+      }
+      if (config.gates.enabled && b.iou < config.gates.iou_min) {
+        ++r.iou_dropped;
+        continue;
+      }
+      frames.push_back(std::move(b));
+      if (verbose && frames.size() % 50 == 0) std::fprintf(stderr, "calica train: %zu base frames loaded\n", frames.size());
+    }
+  }
+  // Split by group: order groups by a seeded hash, the first
+  // round(val_fraction * n) go to validation (at least one train group).
+  std::set<std::string> groups;
+  for (const auto& b : frames) groups.insert(b.group);
+  std::vector<std::pair<uint64_t, std::string>> order;
+  for (const auto& g : groups) order.emplace_back(HashKey(config.train.seed, 0, 0, HashPurpose(g)), g);
+  std::sort(order.begin(), order.end());
+  const int n = static_cast<int>(order.size());
+  int n_val = static_cast<int>(std::lround(config.train.val_fraction * n));
+  if (config.train.val_fraction > 0 && n >= 2) n_val = std::max(1, n_val);
+  n_val = std::min(n_val, std::max(0, n - 1));
+  std::set<std::string> val_groups;
+  for (int i = 0; i < n_val; ++i) val_groups.insert(order[i].second);
+  for (auto& b : frames) (val_groups.count(b.group) ? data.val : data.train).push_back(std::move(b));
+  r.train_frames = static_cast<int>(data.train.size());
+  r.val_frames = static_cast<int>(data.val.size());
+  r.val_groups = n_val;
+  r.train_groups = n - n_val;
+  return data;
+}
+
+}  // namespace calica::net

@@ -1,0 +1,220 @@
+// CaLiCaNet model and loss (see net.h).
+#include <cmath>
+
+#include "calica/net.h"
+#include "core/error.h"
+
+namespace calica::net {
+namespace nn = torch::nn;
+namespace {
+
+int Channels(double width, int base) { return std::max(8, static_cast<int>(std::lround(base * width))); }
+
+class ConvBnActImpl : public nn::Module {
+ public:
+  ConvBnActImpl(int in, int out, int k, int stride, bool act = true) {
+    conv_ = register_module("conv", nn::Conv2d(nn::Conv2dOptions(in, out, k).stride(stride).padding(k / 2).bias(false)));
+    bn_ = register_module("bn", nn::BatchNorm2d(out));
+    if (act) act_ = register_module("act", nn::PReLU(nn::PReLUOptions().num_parameters(out)));
+  }
+  torch::Tensor forward(const torch::Tensor& x) {
+    torch::Tensor y = bn_->forward(conv_->forward(x));
+    return act_ ? act_->forward(y) : y;
+  }
+
+ private:
+  nn::Conv2d conv_{nullptr};
+  nn::BatchNorm2d bn_{nullptr};
+  nn::PReLU act_{nullptr};
+};
+TORCH_MODULE(ConvBnAct);
+
+// ResNet basic (18/34) or bottleneck (50) block with PReLU activations.
+class BlockImpl : public nn::Module {
+ public:
+  BlockImpl(int in, int mid, int stride, bool bottleneck) {
+    const int out = bottleneck ? mid * 4 : mid;
+    if (bottleneck) {
+      body_ = nn::Sequential(ConvBnAct(in, mid, 1, 1), ConvBnAct(mid, mid, 3, stride), ConvBnAct(mid, out, 1, 1, false));
+    } else {
+      body_ = nn::Sequential(ConvBnAct(in, mid, 3, stride), ConvBnAct(mid, out, 3, 1, false));
+    }
+    register_module("body", body_);
+    if (stride != 1 || in != out) {
+      down_ = ConvBnAct(in, out, 1, stride, false);
+      register_module("down", down_);
+    }
+    act_ = register_module("act", nn::PReLU(nn::PReLUOptions().num_parameters(out)));
+  }
+  torch::Tensor forward(const torch::Tensor& x) {
+    torch::Tensor skip = down_ ? down_->forward(x) : x;
+    return act_->forward(body_->forward(x) + skip);
+  }
+
+ private:
+  nn::Sequential body_{nullptr};
+  ConvBnAct down_{nullptr};
+  nn::PReLU act_{nullptr};
+};
+TORCH_MODULE(Block);
+
+nn::Sequential Stem(int in, int c0) {
+  nn::Sequential s(ConvBnAct(in, c0, 7, 2));
+  s->push_back(nn::MaxPool2d(nn::MaxPool2dOptions(3).stride(2).padding(1)));
+  return s;
+}
+
+// Returns the trunk and its output channels.
+std::pair<nn::Sequential, int> Trunk(const NetModelConfig& m) {
+  const bool bottleneck = m.resnet_depth == 50;
+  const std::vector<int> blocks = m.resnet_depth == 18 ? std::vector<int>{2, 2, 2, 2} : std::vector<int>{3, 4, 6, 3};
+  nn::Sequential trunk;
+  int in = Channels(m.width, 64);
+  for (int stage = 0; stage < m.trunk_stages; ++stage) {
+    const int mid = Channels(m.width, 64 << stage);
+    for (int b = 0; b < blocks[stage]; ++b) {
+      trunk->push_back(Block(in, mid, (b == 0 && stage > 0) ? 2 : 1, bottleneck));
+      in = bottleneck ? mid * 4 : mid;
+    }
+  }
+  return {trunk, in};
+}
+
+}  // namespace
+
+torch::Tensor Correlation(const torch::Tensor& a, const torch::Tensor& b, int max_disp) {
+  const int64_t h = a.size(2), w = a.size(3);
+  const torch::Tensor bp = torch::constant_pad_nd(b, {max_disp, max_disp, max_disp, max_disp}, 0.0);
+  std::vector<torch::Tensor> out;
+  out.reserve((2 * max_disp + 1) * (2 * max_disp + 1));
+  for (int dy = -max_disp; dy <= max_disp; ++dy)
+    for (int dx = -max_disp; dx <= max_disp; ++dx)
+      out.push_back((a * bp.narrow(2, max_disp + dy, h).narrow(3, max_disp + dx, w)).mean(1));
+  return torch::stack(out, 1);
+}
+
+CalicaNetImpl::CalicaNetImpl(const NetConfig& config) : config_(config) {
+  const auto& m = config.model;
+  const int c0 = Channels(m.width, 64);
+  rgb_stem_ = register_module("rgb_stem", Stem(3, c0));
+  depth_stem_ = register_module("depth_stem", Stem(1, c0));
+  auto [trunk, c] = Trunk(m);
+  trunk_ = register_module("trunk", trunk);
+  if (!m.share_weights) depth_trunk_ = register_module("depth_trunk", Trunk(m).first);
+  const int hc = m.head_channels;
+  const int red = std::max(8, hc / 2);
+  rgb_reduce_ = register_module("rgb_reduce", nn::Sequential(ConvBnAct(c, red, 1, 1)));
+  depth_reduce_ = register_module("depth_reduce", nn::Sequential(ConvBnAct(c, red, 1, 1)));
+  const int nd = (2 * m.corr_max_disp + 1) * (2 * m.corr_max_disp + 1);
+  corr_act_ = register_module("corr_act", nn::PReLU(nn::PReLUOptions().num_parameters(nd)));
+  head_ = nn::Sequential(ConvBnAct(nd + 2 * red, hc, 3, 1), ConvBnAct(hc, hc, 3, 2),
+                         nn::AdaptiveAvgPool2d(nn::AdaptiveAvgPool2dOptions({m.pool_h, m.pool_w})), nn::Flatten(),
+                         nn::Linear(hc * m.pool_h * m.pool_w, m.fc_width), nn::PReLU());
+  register_module("head", head_);
+  out_intr_ = register_module("out_intr", nn::Linear(m.fc_width, 2));
+  out_rot_ = register_module("out_rot", nn::Linear(m.fc_width, 4));
+  out_trans_ = register_module("out_trans", nn::Linear(m.fc_width, 3));
+  out_logvar_ = register_module("out_logvar", nn::Linear(m.fc_width, 4));
+  // Start at "no correction" with unit variance: zero the output layers.
+  torch::NoGradGuard ng;
+  for (auto* l : {&out_intr_, &out_rot_, &out_trans_, &out_logvar_}) {
+    (*l)->weight.mul_(0.1);
+    (*l)->bias.zero_();
+  }
+  ApplyFreezing();
+}
+
+void CalicaNetImpl::ApplyFreezing() {
+  const auto& m = config_.model;
+  auto freeze = [](nn::Module& mod) {
+    for (auto& p : mod.parameters()) p.set_requires_grad(false);
+  };
+  if (m.freeze_rgb) {
+    freeze(*rgb_stem_);
+    if (m.share_weights) {
+      // The shared trunk is still trained through the depth branch.
+    } else {
+      freeze(*trunk_);
+    }
+  }
+  if (m.freeze_depth) {
+    freeze(*depth_stem_);
+    if (!m.share_weights) freeze(*depth_trunk_);
+  }
+}
+
+Outputs CalicaNetImpl::forward(const torch::Tensor& rgb, const torch::Tensor& depth) {
+  const auto& m = config_.model;
+  torch::Tensor fr = trunk_->forward(rgb_stem_->forward(rgb));
+  torch::Tensor fd = (m.share_weights ? trunk_ : depth_trunk_)->forward(depth_stem_->forward(depth));
+  torch::Tensor corr = corr_act_->forward(Correlation(fr, fd, m.corr_max_disp));
+  torch::Tensor x = head_->forward(torch::cat({corr, rgb_reduce_->forward(fr), depth_reduce_->forward(fd)}, 1));
+  Outputs o;
+  const int64_t batch = rgb.size(0);
+  torch::Tensor intr = out_intr_->forward(x);
+  o.f_n = intr.select(1, 0);
+  o.xi_n = intr.select(1, 1);
+  // Quaternion about the identity; one unit of the vector part is one label
+  // range per axis (sin of half the range).
+  const double s = std::sin(0.5 * config_.labels.ranges.rot_deg * M_PI / 180.0);
+  torch::Tensor raw = out_rot_->forward(x) * s;
+  torch::Tensor one = torch::zeros({batch, 4}, raw.options());
+  one.select(1, 0).fill_(1.0);
+  o.q = torch::nn::functional::normalize(one + raw, torch::nn::functional::NormalizeFuncOptions().dim(1));
+  o.t_n = out_trans_->forward(x);
+  o.log_var = out_logvar_->forward(x).clamp(-12.0, 6.0);
+  if (!m.predicts_intrinsics()) {
+    o.f_n = torch::zeros_like(o.f_n);
+    o.xi_n = torch::zeros_like(o.xi_n);
+  }
+  if (!m.predicts_extrinsics()) {
+    o.q = one;
+    o.t_n = torch::zeros_like(o.t_n);
+  }
+  return o;
+}
+
+// ---------------------------------------------------------------------------
+
+torch::Tensor QuaternionDistance(const torch::Tensor& a, const torch::Tensor& b) {
+  // a * conj(b): w = a.b (dot), v = wb*va - wa*vb - va x vb.
+  const torch::Tensor wa = a.select(1, 0).unsqueeze(1), wb = b.select(1, 0).unsqueeze(1);
+  const torch::Tensor va = a.narrow(1, 1, 3), vb = b.narrow(1, 1, 3);
+  const torch::Tensor w = (a * b).sum(1);
+  const torch::Tensor v = wb * va - wa * vb - torch::cross(va, vb, 1);
+  const torch::Tensor vn = torch::sqrt((v * v).sum(1) + 1e-12);
+  return 2.0 * torch::atan2(vn, w.abs());
+}
+
+torch::Tensor GaussianNll(const torch::Tensor& e2, const torch::Tensor& log_var) {
+  return 0.5 * (torch::exp(-log_var) * e2 + log_var);
+}
+
+LossTerms ComputeLoss(const Outputs& out, const Targets& target, const NetConfig& config) {
+  namespace F = torch::nn::functional;
+  const auto opt = F::SmoothL1LossFuncOptions().beta(config.loss.smooth_l1_beta);
+  const auto& m = config.model;
+  const double rot_rad = config.labels.ranges.rot_deg * M_PI / 180.0;
+  LossTerms l;
+  l.lf = F::smooth_l1_loss(out.f_n, target.f_n, opt);
+  l.lxi = F::smooth_l1_loss(out.xi_n, target.xi_n, opt);
+  const torch::Tensor angle_n = QuaternionDistance(out.q, target.q) / rot_rad;
+  l.lq = angle_n.mean();
+  l.lt = F::smooth_l1_loss(out.t_n, target.t_n, opt);
+  // Squared errors per parameter group, detached: the NLL trains the
+  // log-variance head only, the regressors follow the paper's loss.
+  const torch::Tensor e2 = torch::stack({(out.f_n - target.f_n).square(), (out.xi_n - target.xi_n).square(),
+                                         angle_n.square(), (out.t_n - target.t_n).square().mean(1)},
+                                        1)
+                               .detach();
+  const torch::Tensor active = torch::tensor({m.predicts_intrinsics() ? 1.0f : 0.0f, m.predicts_intrinsics() ? 1.0f : 0.0f,
+                                              m.predicts_extrinsics() ? 1.0f : 0.0f, m.predicts_extrinsics() ? 1.0f : 0.0f},
+                                             out.log_var.options());
+  l.nll = (GaussianNll(e2, out.log_var) * active).sum(1).mean();
+  const double wi = m.predicts_intrinsics() ? 1.0 : 0.0, we = m.predicts_extrinsics() ? 1.0 : 0.0;
+  l.total = wi * (config.loss.lf * l.lf + config.loss.lxi * l.lxi) + we * (config.loss.lq * l.lq + config.loss.lt * l.lt) +
+            config.loss.nll * l.nll;
+  return l;
+}
+
+}  // namespace calica::net

@@ -1,0 +1,156 @@
+// CaLiCaNet in libtorch: the model, the loss and the label generation.
+// Internal header of calica_net (includes torch); the public, torch-free
+// entry points are train.h, calibrate.h and bench.h.
+//
+// Tensors: images [B, 3, H, W] float (normalised, see kRgbMean/kRgbStd),
+// depth [B, 1, H, W] = range / max_depth_m in [0, 1], 0 where no point.
+// Labels (the correction of DESIGN.md, believed -> true):
+//   df [px], dxi, q = delta's rotation (w, x, y, z), t = delta's translation [m].
+// The network works in "label-range units": df / f_px, dxi / xi, t / trans_m,
+// rotation angle / rot_rad; the heads output those and Prediction scales back.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+#include "calica/config.h"
+#include "core/calibration.h"
+
+namespace calica::net {
+
+inline constexpr float kRgbMean = 0.45f;
+inline constexpr float kRgbStd = 0.25f;
+
+// ---------------------------------------------------------------------------
+// Model.
+
+struct Outputs {
+  torch::Tensor f_n, xi_n;   // [B] in label-range units
+  torch::Tensor q;           // [B, 4] unit quaternion (w, x, y, z)
+  torch::Tensor t_n;         // [B, 3] in label-range units
+  torch::Tensor log_var;     // [B, 4]: f, xi, rotation, translation (range units)
+};
+
+class CalicaNetImpl : public torch::nn::Module {
+ public:
+  explicit CalicaNetImpl(const NetConfig& config);
+  Outputs forward(const torch::Tensor& rgb, const torch::Tensor& depth);
+  const NetConfig& config() const { return config_; }
+  // Applies the freeze_* switches (requires_grad = false on that branch).
+  void ApplyFreezing();
+
+ private:
+  NetConfig config_;
+  torch::nn::Sequential rgb_stem_{nullptr}, depth_stem_{nullptr};
+  torch::nn::Sequential trunk_{nullptr}, depth_trunk_{nullptr};  // depth_trunk_ only without sharing
+  torch::nn::Sequential rgb_reduce_{nullptr}, depth_reduce_{nullptr};
+  torch::nn::PReLU corr_act_{nullptr};
+  torch::nn::Sequential head_{nullptr};
+  torch::nn::Linear out_intr_{nullptr}, out_rot_{nullptr}, out_trans_{nullptr}, out_logvar_{nullptr};
+};
+TORCH_MODULE(CalicaNet);
+
+// LCCNet-style correlation: for each displacement (dy, dx) in [-d, d]^2 the
+// channel mean of a(y, x) * b(y + dy, x + dx) (zero outside): [B, (2d+1)^2, H, W].
+torch::Tensor Correlation(const torch::Tensor& a, const torch::Tensor& b, int max_disp);
+
+// ---------------------------------------------------------------------------
+// Loss.
+
+struct Targets {
+  torch::Tensor f_n, xi_n;  // [B]
+  torch::Tensor q;          // [B, 4]
+  torch::Tensor t_n;        // [B, 3]
+};
+
+struct LossTerms {
+  torch::Tensor total, lf, lxi, lq, lt, nll;  // scalars
+};
+
+// Geodesic angle [rad] of a * b^-1 for unit quaternions [B, 4] (sign-invariant,
+// smooth at 0 through a 1e-12 floor inside the norm).
+torch::Tensor QuaternionDistance(const torch::Tensor& a, const torch::Tensor& b);
+// Gaussian NLL of a squared error e2 with predicted log-variance s:
+// 0.5 * (exp(-s) * e2 + s), elementwise.
+torch::Tensor GaussianNll(const torch::Tensor& e2, const torch::Tensor& log_var);
+LossTerms ComputeLoss(const Outputs& out, const Targets& target, const NetConfig& config);
+
+// ---------------------------------------------------------------------------
+// Geometry in torch (float32, any device). `theta` must have the resolution of
+// the tensors (see ScaleCalibration).
+
+// theta of a camera scaled to width x height (square pixels kept: scale
+// width / theta.width, vertical centring crop/pad for the aspect difference).
+Calibration ScaleCalibration(const Calibration& theta, int width, int height);
+
+// USM projection of points [N, 3] (camera frame): uv [N, 2] and valid [N] (bool).
+std::pair<torch::Tensor, torch::Tensor> ProjectUsm(const torch::Tensor& points_in_cam, const Calibration& theta);
+// Unit rays [H, W, 3] of every pixel of theta's image and validity [H, W].
+std::pair<torch::Tensor, torch::Tensor> PixelRays(const Calibration& theta, torch::Device device = torch::kCPU);
+
+// Re-samples `image` [C, Hs, Ws] taken with `source` so that it looks taken
+// with `target` (same pose): for every target pixel, unproject with target,
+// project with source, bilinear sample. Returns the image [C, H, W] and the
+// valid mask [1, H, W] (1 where the source pixel existed).
+std::pair<torch::Tensor, torch::Tensor> ResampleImage(const torch::Tensor& image, const Calibration& source,
+                                                      const Calibration& target);
+
+// b_from_a applied to points [N, 3].
+torch::Tensor TransformPoints(const torch::Tensor& points, const Rigid3d& b_from_a);
+
+// Depth image [1, H, W] of camera-frame points projected with theta: the
+// nearest point per pixel (scatter "amin" over the range |X|); value = range
+// (or camera z if z_depth) in metres, 0 where no point.
+torch::Tensor RenderDepth(const torch::Tensor& points_in_cam, const Calibration& theta, bool z_depth = false);
+
+// ---------------------------------------------------------------------------
+// Label generation.
+
+// A base frame, prepared once at data-set build time.
+struct BaseFrame {
+  std::string group;           // sequence / drive (split unit)
+  std::string id;              // frame id
+  Calibration theta0;          // true theta of the frame at full resolution
+  torch::Tensor image;         // [3, Hs, Ws] float [0, 1], band-limited for the net resolution
+  Calibration image_theta;     // theta0 scaled to the stored image
+  torch::Tensor points_in_cam; // [N, 3]: theta0.cam_from_lidar * cloud (points that can reach the image)
+  int sift_keypoints = 0;
+  double iou = 0;
+};
+
+// image: 8-bit BGR (OpenCV) at theta0's resolution; cloud: [N, 3] Lidar frame.
+BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_lidar, const Calibration& theta0,
+                        const NetConfig& config);
+
+struct Sample {
+  torch::Tensor rgb;    // [3, H, W] normalised
+  torch::Tensor depth;  // [1, H, W] range / max_depth_m
+  torch::Tensor valid;  // [1, H, W] image valid area
+  Correction label;     // believed (theta0) -> true (deviated)
+  Calibration believed, truth;  // full resolution
+};
+
+// The deviation of label `key`: SampleDeviation within the ranges, with dxi
+// reflected (dxi -> -dxi) where theta0.xi + dxi would be negative, so the
+// true xi stays >= 0 (KITTI: xi0 = 0) and |dxi| stays within the range.
+Correction DrawDeviation(const NetConfig& config, const Calibration& theta0, uint64_t key);
+// The network input for `believed` of a frame whose true theta is theta0 + c:
+// the image re-sampled to the true intrinsics, the cloud misaligned by the
+// true extrinsics and projected with the believed theta0.
+Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& config);
+// Inference: build the BaseFrame with theta0 = the believed theta and call
+// MakeSample with a zero correction (the image is then only scaled).
+
+Targets TargetsFromLabels(const std::vector<Correction>& labels, const NetConfig& config);
+// Physical correction of batch element i.
+Correction CorrectionFromOutputs(const Outputs& out, int64_t i, const NetConfig& config);
+
+// Depth-gate helpers. IoU between the valid mask [1,H,W] and the Lidar
+// coverage (per column, the rows between the first and last point).
+double CoverageIou(const torch::Tensor& depth, const torch::Tensor& valid);
+int CountSiftKeypoints(const cv::Mat& image_bgr);
+
+}  // namespace calica::net

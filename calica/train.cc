@@ -1,0 +1,293 @@
+#include "calica/train.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <future>
+
+#include "calica/data.h"
+#include "calica/weights.h"
+#include "core/error.h"
+#include "core/random.h"
+
+namespace calica {
+namespace fs = std::filesystem;
+using namespace calica::net;
+
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+void OnSigint(int) { g_interrupted = true; }
+
+struct Batch {
+  torch::Tensor rgb, depth;
+  std::vector<Correction> labels;
+  std::vector<Calibration> believed, truth;
+};
+
+Batch MakeBatch(const std::vector<BaseFrame>& frames, const std::vector<std::pair<int, uint64_t>>& items,
+                const NetConfig& config) {
+  Batch b;
+  std::vector<torch::Tensor> rgb, depth;
+  for (const auto& [fi, key] : items) {
+    const BaseFrame& base = frames[fi];
+    Sample s = MakeSample(base, DrawDeviation(config, base.theta0, key), config);
+    rgb.push_back(s.rgb);
+    depth.push_back(s.depth);
+    b.labels.push_back(s.label);
+    b.believed.push_back(s.believed);
+    b.truth.push_back(s.truth);
+  }
+  b.rgb = torch::stack(rgb);
+  b.depth = torch::stack(depth);
+  return b;
+}
+
+// The items of step `step`: a seeded permutation of the epoch's
+// (frame, label) pairs, so every pair is seen once per epoch.
+class Schedule {
+ public:
+  Schedule(const NetConfig& c, int n_frames) : c_(c), n_frames_(n_frames) {
+    per_epoch_ = static_cast<int64_t>(n_frames) * c.labels.labels_per_frame;
+    steps_per_epoch_ = (per_epoch_ + c.train.batch_size - 1) / c.train.batch_size;
+  }
+  int64_t steps_per_epoch() const { return steps_per_epoch_; }
+  std::vector<std::pair<int, uint64_t>> Items(int64_t step) {
+    const int64_t epoch = step / steps_per_epoch_;
+    if (epoch != perm_epoch_) {
+      perm_.resize(per_epoch_);
+      std::vector<std::pair<uint64_t, int64_t>> keyed(per_epoch_);
+      for (int64_t i = 0; i < per_epoch_; ++i) keyed[i] = {HashKey(c_.train.seed, epoch, i, HashPurpose("order")), i};
+      std::sort(keyed.begin(), keyed.end());
+      for (int64_t i = 0; i < per_epoch_; ++i) perm_[i] = keyed[i].second;
+      perm_epoch_ = epoch;
+    }
+    std::vector<std::pair<int, uint64_t>> items;
+    const int64_t begin = (step % steps_per_epoch_) * c_.train.batch_size;
+    for (int64_t j = begin; j < std::min(per_epoch_, begin + c_.train.batch_size); ++j) {
+      const int64_t pair = perm_[j];
+      const int frame = static_cast<int>(pair % n_frames_);
+      const int64_t label = epoch * c_.labels.labels_per_frame + pair / n_frames_;
+      items.emplace_back(frame, HashKey(c_.train.seed, frame, label, HashPurpose("label")));
+    }
+    return items;
+  }
+
+ private:
+  const NetConfig& c_;
+  int n_frames_;
+  int64_t per_epoch_, steps_per_epoch_, perm_epoch_ = -1;
+  std::vector<int64_t> perm_;
+};
+
+double LearningRate(const NetTrainConfig& t, int64_t step, int64_t total) {
+  if (step < t.warmup_steps) return t.lr * (step + 1) / static_cast<double>(t.warmup_steps + 1);
+  const double p = total > t.warmup_steps ? static_cast<double>(step - t.warmup_steps) / (total - t.warmup_steps) : 1.0;
+  if (t.schedule == "cosine") return t.lr * (0.05 + 0.95 * 0.5 * (1.0 + std::cos(M_PI * std::min(1.0, p))));
+  if (t.schedule == "step") return t.lr * (p < 0.5 ? 1.0 : p < 0.75 ? 0.3 : 0.1);
+  return t.lr;
+}
+
+struct ValMetrics {
+  double loss = 0, rot_deg = 0, trans_m = 0, f_px = 0, xi = 0;
+  int n = 0;
+};
+
+ValMetrics Validate(CalicaNet& model, const std::vector<BaseFrame>& val, const NetConfig& c) {
+  ValMetrics m;
+  if (val.empty() || c.train.val_labels == 0) return m;
+  torch::NoGradGuard ng;
+  model->eval();
+  for (int begin = 0; begin < c.train.val_labels; begin += c.train.batch_size) {
+    std::vector<std::pair<int, uint64_t>> items;
+    for (int i = begin; i < std::min(c.train.val_labels, begin + c.train.batch_size); ++i)
+      items.emplace_back(i % static_cast<int>(val.size()), HashKey(c.train.seed, i, 0, HashPurpose("val")));
+    Batch b = MakeBatch(val, items, c);
+    Outputs o = model->forward(b.rgb, b.depth);
+    m.loss += ComputeLoss(o, TargetsFromLabels(b.labels, c), c).total.item<double>() * items.size();
+    for (size_t i = 0; i < items.size(); ++i) {
+      const CalibrationErrors e =
+          ComputeErrors(ApplyCorrection(b.believed[i], CorrectionFromOutputs(o, static_cast<int64_t>(i), c)), b.truth[i]);
+      m.rot_deg += e.rot_axis_mean_deg;
+      m.trans_m += e.trans_axis_mean_m;
+      m.f_px += e.f_err_px;
+      m.xi += e.xi_err;
+    }
+    m.n += static_cast<int>(items.size());
+  }
+  model->train();
+  for (double* v : {&m.loss, &m.rot_deg, &m.trans_m, &m.f_px, &m.xi}) *v /= m.n;
+  return m;
+}
+
+void SaveCheckpoint(const std::string& path, CalicaNet& model, torch::optim::Adam& opt, int64_t step,
+                    const std::string& yaml) {
+  torch::serialize::OutputArchive a;
+  torch::serialize::OutputArchive ma, oa;
+  model->save(ma);
+  opt.save(oa);
+  a.write("model", ma);
+  a.write("optimizer", oa);
+  a.write("step", torch::tensor(step, torch::kLong));
+  a.write("config_yaml", c10::IValue(yaml));
+  const std::string tmp = path + ".tmp";
+  a.save_to(tmp);
+  fs::rename(tmp, path);
+}
+
+int64_t LoadCheckpoint(const std::string& path, CalicaNet& model, torch::optim::Adam& opt, const std::string& yaml) {
+  torch::serialize::InputArchive a;
+  try {
+    a.load_from(path);
+  } catch (const c10::Error& e) {
+    throw InputError(path, "", "not a readable checkpoint");
+  }
+  c10::IValue stored;
+  a.read("config_yaml", stored);
+  if (!stored.isString() || stored.toStringRef() != yaml)
+    throw ConfigError(path + ": the checkpoint was written with a different config; resume with the same file");
+  torch::serialize::InputArchive ma, oa;
+  a.read("model", ma);
+  a.read("optimizer", oa);
+  model->load(ma);
+  opt.load(oa);
+  torch::Tensor step;
+  a.read("step", step);
+  return step.item<int64_t>();
+}
+
+std::string Clock(double s) {
+  char buf[32];
+  const int t = static_cast<int>(std::max(0.0, s));
+  std::snprintf(buf, sizeof buf, "%d:%02d:%02d", t / 3600, t / 60 % 60, t % 60);
+  return buf;
+}
+
+}  // namespace
+
+std::string TrainOptions::Check() const {
+  if (config_path.empty()) return "--config: required";
+  if (out_path.empty()) return "--out: required";
+  if (max_steps < 0) return "--max-steps: must be >= 0";
+  return "";
+}
+
+int RunTrain(const TrainOptions& options) {
+  if (std::string e = options.Check(); !e.empty()) throw ConfigError(e);
+  NetConfig config = LoadNetConfig(options.config_path);
+  if (options.max_steps > 0) config.train.max_steps = options.max_steps;
+  if (config.train.sources.empty()) throw ConfigError(options.config_path + ": train.sources: no data sources");
+  const std::string run_dir = options.run_dir.empty() ? options.out_path + ".run" : options.run_dir;
+  fs::create_directories(run_dir);
+  const std::string ckpt = (fs::path(run_dir) / "checkpoint.pt").string();
+  const std::string csv = (fs::path(run_dir) / "metrics.csv").string();
+  torch::set_num_threads(config.train.threads);
+  torch::manual_seed(config.train.seed);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  const std::string base_dir = fs::absolute(options.config_path).parent_path().string();
+  TrainData data = BuildTrainData(config, base_dir, true);
+  std::fprintf(stderr, "calica train: %s (%.1f s)\n", data.report.Brief().c_str(), elapsed());
+  if (data.train.empty()) throw InputError(options.config_path, "train.sources", "no training frames left after the gates");
+
+  CalicaNet model(config);
+  std::vector<torch::Tensor> params;
+  for (auto& p : model->parameters())
+    if (p.requires_grad()) params.push_back(p);
+  torch::optim::Adam opt(params, torch::optim::AdamOptions(config.train.lr).weight_decay(config.train.weight_decay));
+  Schedule schedule(config, static_cast<int>(data.train.size()));
+  int64_t total = schedule.steps_per_epoch() * config.train.epochs;
+  if (config.train.max_steps > 0) total = std::min<int64_t>(total, config.train.max_steps);
+  int64_t step = 0;
+  if (options.resume && fs::exists(ckpt)) {
+    step = LoadCheckpoint(ckpt, model, opt, config.yaml);
+    std::fprintf(stderr, "calica train: resumed from %s at step %lld\n", ckpt.c_str(), static_cast<long long>(step));
+  } else {
+    std::ofstream(csv) << "epoch,step,lr,train_loss,train_lf,train_lxi,train_lq,train_lt,train_nll,val_loss,"
+                          "val_rot_axis_mean_deg,val_trans_axis_mean_m,val_f_err_px,val_xi_err,elapsed_s,samples_per_s\n";
+  }
+  model->train();
+  std::signal(SIGINT, OnSigint);
+  const bool tty = isatty(fileno(stderr));
+  std::future<Batch> next = std::async(std::launch::async, [&, s = step] { return MakeBatch(data.train, schedule.Items(s), config); });
+  double sum[6] = {0, 0, 0, 0, 0, 0};
+  int64_t n_epoch_steps = 0, samples = 0;
+  const double t_start = elapsed();
+  double last_line = 0;
+  const int64_t start_step = step;
+  int code = 0;
+  while (step < total) {
+    Batch b = next.get();
+    const int64_t this_step = step;
+    if (step + 1 < total)
+      next = std::async(std::launch::async, [&, s = step + 1] { return MakeBatch(data.train, schedule.Items(s), config); });
+    const double lr = LearningRate(config.train, this_step, total);
+    for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+    Outputs o = model->forward(b.rgb, b.depth);
+    LossTerms l = ComputeLoss(o, TargetsFromLabels(b.labels, config), config);
+    opt.zero_grad();
+    l.total.backward();
+    opt.step();
+    const double lt = l.total.item<double>();
+    if (!std::isfinite(lt)) throw ConfigError(options.config_path + ": training diverged (loss is not finite) at step " + std::to_string(step) + "; lower train.lr");
+    const double vals[6] = {lt, l.lf.item<double>(), l.lxi.item<double>(), l.lq.item<double>(), l.lt.item<double>(), l.nll.item<double>()};
+    for (int i = 0; i < 6; ++i) sum[i] += vals[i];
+    ++n_epoch_steps;
+    samples += static_cast<int64_t>(b.labels.size());
+    ++step;
+    const double now = elapsed();
+    const double rate = samples / std::max(1e-9, now - t_start);
+    const double eta = (total - step) * (now - t_start) / std::max<int64_t>(1, step - start_step);
+    const int64_t epoch = this_step / schedule.steps_per_epoch();
+    if (tty || now - last_line > 30 || step == total) {
+      std::fprintf(stderr, "%s[epoch %lld] step %lld/%lld loss %.4f lr %.2e %.1f samples/s ETA %s%s",
+                   tty ? "\r" : "", static_cast<long long>(epoch + 1), static_cast<long long>(step),
+                   static_cast<long long>(total), sum[0] / n_epoch_steps, lr, rate, Clock(eta).c_str(), tty ? "   " : "\n");
+      last_line = now;
+    }
+    const bool epoch_end = step % schedule.steps_per_epoch() == 0 || step == total;
+    if (epoch_end) {
+      const ValMetrics v = Validate(model, data.val, config);
+      std::ofstream out(csv, std::ios::app);
+      out << epoch + 1 << ',' << step << ',' << lr;
+      for (double s : sum) out << ',' << s / n_epoch_steps;
+      out << ',' << v.loss << ',' << v.rot_deg << ',' << v.trans_m << ',' << v.f_px << ',' << v.xi << ',' << now << ','
+          << rate << '\n';
+      if (tty) std::fprintf(stderr, "\n");
+      std::fprintf(stderr, "calica train: epoch %lld loss %.4f val_loss %.4f val rot %.3f deg trans %.4f m f %.2f px xi %.4f\n",
+                   static_cast<long long>(epoch + 1), sum[0] / n_epoch_steps, v.loss, v.rot_deg, v.trans_m, v.f_px, v.xi);
+      std::fill(sum, sum + 6, 0.0);
+      n_epoch_steps = 0;
+    }
+    if (epoch_end || step % config.train.checkpoint_every == 0 || g_interrupted) {
+      SaveCheckpoint(ckpt, model, opt, step, config.yaml);
+      model->eval();
+      SaveModel(options.out_path, model);
+      model->train();
+    }
+    if (g_interrupted) {
+      std::fprintf(stderr, "\ncalica train: interrupted at step %lld; checkpoint %s, model %s (continue with --resume)\n",
+                   static_cast<long long>(step), ckpt.c_str(), options.out_path.c_str());
+      code = 130;
+      break;
+    }
+  }
+  if (next.valid()) next.wait();
+  std::signal(SIGINT, SIG_DFL);
+  if (code == 0) {
+    model->eval();
+    SaveModel(options.out_path, model);
+    std::fprintf(stderr, "calica train: done, %lld steps, %.0f s, model %s\n", static_cast<long long>(step), elapsed(),
+                 options.out_path.c_str());
+  }
+  return code;
+}
+
+}  // namespace calica

@@ -1,0 +1,28 @@
+// `calica train`: trains CaLiCaNet from a YAML config (calica/config.h).
+//
+// Run folder (default MODEL + ".run"): checkpoint.pt (model, Adam state,
+// step; written every train.checkpoint_every steps, at each epoch end and on
+// SIGINT), metrics.csv (one row per epoch), train.log lines. --resume
+// continues from checkpoint.pt at the same step with the same data order:
+// label k of step s depends only on (seed, s, k), so a resumed run sees the
+// batches the uninterrupted run would have seen.
+#pragma once
+
+#include <string>
+
+namespace calica {
+
+struct TrainOptions {
+  std::string config_path;
+  std::string out_path;   // MODEL.safetensors (written atomically at each epoch end and at the end)
+  std::string run_dir;    // empty: out_path + ".run"
+  bool resume = false;
+  int max_steps = 0;      // > 0 overrides train.max_steps
+  std::string Check() const;
+};
+
+// Returns the exit code: 0 done, 130 interrupted (checkpoint and model
+// written). Throws ConfigError / InputError for bad configs and data.
+int RunTrain(const TrainOptions& options);
+
+}  // namespace calica

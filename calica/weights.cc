@@ -1,0 +1,100 @@
+#include "calica/weights.h"
+
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "core/error.h"
+#include "core/version.h"
+
+namespace calica::net {
+namespace {
+
+std::string DtypeName(torch::ScalarType t) {
+  switch (t) {
+    case torch::kFloat: return "F32";
+    case torch::kDouble: return "F64";
+    case torch::kLong: return "I64";
+    case torch::kInt: return "I32";
+    case torch::kByte: return "U8";
+    default: return "";
+  }
+}
+
+std::map<std::string, torch::Tensor> NamedState(CalicaNet& model) {
+  std::map<std::string, torch::Tensor> out;
+  for (const auto& p : model->named_parameters(true)) out[p.key()] = p.value();
+  for (const auto& b : model->named_buffers(true)) out[b.key()] = b.value();
+  return out;
+}
+
+}  // namespace
+
+SafeTensorsFile ModelToSafeTensors(CalicaNet& model) {
+  static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "safetensors payloads are little-endian");
+  SafeTensorsFile file;
+  for (const auto& [name, t] : NamedState(model)) {
+    const torch::Tensor c = t.detach().to(torch::kCPU).contiguous();
+    SafeTensor st;
+    st.dtype = DtypeName(c.scalar_type());
+    CALICA_CHECK(!st.dtype.empty());
+    st.shape = c.sizes().vec();
+    st.bytes.assign(static_cast<const char*>(c.data_ptr()), c.numel() * c.element_size());
+    file.tensors.emplace(name, std::move(st));
+  }
+  const NetConfig& cfg = model->config();
+  file.metadata["format"] = kWeightsFormat;
+  file.metadata["calica_version"] = kCalicaVersion;
+  file.metadata["config_yaml"] = cfg.yaml;
+  file.metadata["normalisation"] = nlohmann::json{{"rgb_mean", kRgbMean},
+                                                  {"rgb_std", kRgbStd},
+                                                  {"depth", "range / max_depth_m, 0 = no point"},
+                                                  {"max_depth_m", cfg.labels.max_depth_m},
+                                                  {"input_width", cfg.model.input_width},
+                                                  {"input_height", cfg.model.input_height}}
+                                       .dump();
+  return file;
+}
+
+void SaveModel(const std::string& path, CalicaNet& model) { WriteSafeTensors(path, ModelToSafeTensors(model)); }
+
+void LoadTensorsInto(CalicaNet& model, const SafeTensorsFile& file, const std::string& path) {
+  std::map<std::string, torch::Tensor> state = NamedState(model);
+  for (const auto& kv : file.tensors)
+    if (!state.count(kv.first)) throw InputError(path, "tensor " + kv.first, "not a tensor of this model (mismatched architecture)");
+  torch::NoGradGuard ng;
+  for (auto& [name, t] : state) {
+    const auto it = file.tensors.find(name);
+    if (it == file.tensors.end()) throw InputError(path, "tensor " + name, "missing from the file");
+    const SafeTensor& st = it->second;
+    if (st.dtype != DtypeName(t.scalar_type()))
+      throw InputError(path, "tensor " + name, "dtype " + st.dtype + ", the model needs " + DtypeName(t.scalar_type()));
+    if (st.shape != t.sizes().vec()) throw InputError(path, "tensor " + name, "shape does not match the model");
+    torch::Tensor src = torch::empty(t.sizes(), t.options().device(torch::kCPU));
+    std::memcpy(src.data_ptr(), st.bytes.data(), st.bytes.size());
+    if (t.is_floating_point() && !torch::isfinite(src).all().item<bool>())
+      throw InputError(path, "tensor " + name, "contains NaN or Inf");
+    t.copy_(src);
+  }
+}
+
+CalicaNet LoadModel(const std::string& path) {
+  const SafeTensorsFile file = ReadSafeTensors(path);
+  const auto fmt = file.metadata.find("format");
+  if (fmt == file.metadata.end() || fmt->second != kWeightsFormat)
+    throw InputError(path, "__metadata__.format", std::string("not a calica model (expected ") + kWeightsFormat + ")");
+  const auto yaml = file.metadata.find("config_yaml");
+  if (yaml == file.metadata.end()) throw InputError(path, "__metadata__.config_yaml", "missing");
+  NetConfig config;
+  try {
+    config = ParseNetConfig(yaml->second, path + ":__metadata__.config_yaml");
+  } catch (const ConfigError& e) {
+    throw InputError(path, "__metadata__.config_yaml", e.what());
+  }
+  CalicaNet model(config);
+  LoadTensorsInto(model, file, path);
+  model->eval();
+  return model;
+}
+
+}  // namespace calica::net

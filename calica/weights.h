@@ -1,0 +1,27 @@
+// CaLiCaNet weights as safetensors (internal; includes torch).
+// Names are the module paths of named_parameters() and named_buffers()
+// ("trunk.0.body.0.conv.weight", "...bn.running_mean"); float tensors F32,
+// the BatchNorm step counters I64. __metadata__ keys:
+//   format = "calica-net/1", calica_version, config_yaml (the full config),
+//   normalisation = {"rgb_mean", "rgb_std", "depth": "range / max_depth_m", "max_depth_m"}.
+#pragma once
+
+#include <string>
+
+#include "calica/net.h"
+#include "calica/safetensors.h"
+
+namespace calica::net {
+
+inline constexpr const char* kWeightsFormat = "calica-net/1";
+
+SafeTensorsFile ModelToSafeTensors(CalicaNet& model);
+void SaveModel(const std::string& path, CalicaNet& model);  // atomic
+// Builds the model from the file's config and loads every tensor. Throws
+// InputError naming the file for a corrupt file, a missing/extra/mis-shaped/
+// mis-typed tensor or a bad embedded config.
+CalicaNet LoadModel(const std::string& path);
+// Loads `file` into an existing model with the same checks.
+void LoadTensorsInto(CalicaNet& model, const SafeTensorsFile& file, const std::string& path);
+
+}  // namespace calica::net

@@ -1,0 +1,255 @@
+// Label generation (calica/net.h): torch geometry against core's camera
+// models, the deviation/inverse round trip on images and depth, the gates
+// and the split on real KITTI frames, and (when a calica sequence is given)
+// the depth image against the frame's ground-truth EXR depth.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <opencv2/imgproc.hpp>
+
+#include "calica/data.h"
+#include "calica/net.h"
+#include "core/image_io.h"
+#include "core/point_cloud_io.h"
+#include "core/random.h"
+
+namespace calica::net {
+namespace {
+namespace fs = std::filesystem;
+
+Calibration Camera(int w, int h, double f, double xi, std::array<double, 4> k = {0, 0, 0, 0}) {
+  Calibration t;
+  t.width = w;
+  t.height = h;
+  t.f = f;
+  t.xi = xi;
+  t.cx = 0.5 * (w - 1) + 3.3;
+  t.cy = 0.5 * (h - 1) - 2.1;
+  t.k = k;
+  return t;
+}
+
+torch::Tensor RandomPoints(int n, uint64_t seed) {
+  RandomStream rs(seed, 0, 0, "test_points");
+  torch::Tensor p = torch::empty({n, 3});
+  auto a = p.accessor<float, 2>();
+  for (int i = 0; i < n; ++i) {
+    a[i][0] = static_cast<float>(rs.Uniform(-20, 20));
+    a[i][1] = static_cast<float>(rs.Uniform(-5, 5));
+    a[i][2] = static_cast<float>(rs.Uniform(-3, 60));
+  }
+  return p;
+}
+
+// torch ProjectUsm must agree with core's UsmModel (the reference, itself
+// tested against cv::omnidir). float32 pixels up to ~2000 px: 1e-3 px is
+// ~10 ulp of the coordinate, far below any label effect (labels move pixels
+// by tens of px).
+TEST(LabelGeometry, ProjectUsmMatchesCore) {
+  const torch::Tensor p = RandomPoints(4000, 1);
+  for (double xi : {0.0, 0.48, 0.95, 1.3}) {
+    for (auto k : {std::array<double, 4>{0, 0, 0, 0}, std::array<double, 4>{-0.05, 0.01, 1e-3, -5e-4}}) {
+      const Calibration t = Camera(1242, 375, 721.5, xi, k);
+      auto [uv, valid] = ProjectUsm(p, t);
+      const auto params = t.UsmParams();
+      int checked = 0;
+      for (int i = 0; i < p.size(0); ++i) {
+        const Eigen::Vector3d x(p[i][0].item<float>(), p[i][1].item<float>(), p[i][2].item<float>());
+        const auto ref = ImgFromCam(CameraModelId::kUsm, params.data(), x);
+        ASSERT_EQ(ref.has_value(), valid[i].item<bool>()) << "xi " << xi << " point " << x.transpose();
+        if (!ref || std::abs(ref->x()) > 1e4 || std::abs(ref->y()) > 1e4) continue;
+        EXPECT_NEAR(uv[i][0].item<float>(), ref->x(), 1e-3 + 1e-6 * std::abs(ref->x()));
+        EXPECT_NEAR(uv[i][1].item<float>(), ref->y(), 1e-3 + 1e-6 * std::abs(ref->y()));
+        ++checked;
+      }
+      EXPECT_GT(checked, 1000);
+    }
+  }
+}
+
+// PixelRays must be core's CamFromImg (unit rays); 2e-6 is float32 round-off.
+TEST(LabelGeometry, PixelRaysMatchCore) {
+  for (double xi : {0.0, 0.48, 1.0}) {
+    const Calibration t = Camera(160, 48, 100.0, xi, {-0.03, 0.005, 0, 0});
+    auto [rays, valid] = PixelRays(t);
+    const auto params = t.UsmParams();
+    for (int v = 0; v < t.height; v += 5)
+      for (int u = 0; u < t.width; u += 7) {
+        const auto ref = CamFromImg(CameraModelId::kUsm, params.data(), Eigen::Vector2d(u, v));
+        ASSERT_TRUE(ref.has_value());
+        ASSERT_TRUE(valid[v][u].item<bool>());
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(rays[v][u][c].item<float>(), (*ref)[c], 2e-6);
+      }
+  }
+}
+
+// Deviation then inverse on the image: re-sample to the deviated intrinsics
+// and back. A smooth test image I = 128 + 100 sin(u/15) cos(v/11) has
+// |I_uu| + |I_vv| <= 100 (1/225 + 1/121) = 1.27 grey levels / px^2, so one
+// bilinear re-sampling errs by at most h^2/8 * 1.27 = 0.16 (h = 1 px), and
+// by ~2.3x that where the deviated lens compresses the image (xi 0.48 at the
+// border: local scale <= 1.5); two re-samplings: <= ~0.6. Tolerance 1.0 grey
+// level (of 255) maximum in the valid region, 0.2 mean.
+TEST(LabelRoundTrip, ImageReturnsToOriginal) {
+  const Calibration base = Camera(640, 193, 372.0, 0.0);
+  torch::Tensor img = torch::empty({1, base.height, base.width});
+  auto a = img.accessor<float, 3>();
+  for (int v = 0; v < base.height; ++v)
+    for (int u = 0; u < base.width; ++u) a[0][v][u] = 128.0f + 100.0f * std::sin(u / 15.0f) * std::cos(v / 11.0f);
+  NetConfig config;
+  for (uint64_t key = 0; key < 6; ++key) {
+    Correction c = DrawDeviation(config, base, key);
+    Calibration dev = base;
+    dev.f = base.f + c.df * (372.0 / 721.5);
+    dev.xi = base.xi + c.dxi;
+    auto [fwd, valid1] = ResampleImage(img, base, dev);
+    auto [back, valid2] = ResampleImage(fwd, dev, base);
+    // Valid: the back-sample lands where all 4 neighbours of the forward image were valid.
+    const torch::Tensor neigh = ResampleImage(valid1, dev, base).first;
+    const torch::Tensor region = (valid2 > 0.5) & (neigh > 0.9999);
+    const int64_t n = region.sum().item<int64_t>();
+    ASSERT_GT(n, base.width * base.height / 4) << "key " << key;
+    const torch::Tensor err = (back - img).abs().masked_select(region);
+    EXPECT_LE(err.max().item<float>(), 1.0f) << "df " << c.df << " dxi " << c.dxi;
+    EXPECT_LE(err.mean().item<float>(), 0.2f);
+  }
+}
+
+// Deviation then inverse on the cloud: moving by delta^-1 then delta gives the
+// same depth image. Points within 60 m in float32: two rigid transforms err by
+// <~ 60 m * 4 ulp = 3e-5 m; 2e-4 m is the bound. A point within 1e-5 px of a
+// pixel border may round to the neighbour: at most 0.5 % of the occupied
+// pixels may differ in occupancy.
+TEST(LabelRoundTrip, DepthReturnsToOriginal) {
+  const torch::Tensor p = RandomPoints(50000, 2);
+  const Calibration theta = Camera(320, 96, 186.0, 0.3);
+  const torch::Tensor d0 = RenderDepth(p, theta);
+  NetConfig config;
+  for (uint64_t key = 0; key < 4; ++key) {
+    const Correction c = DrawDeviation(config, theta, key);
+    const torch::Tensor moved = TransformPoints(p, c.delta.Inverse());
+    const torch::Tensor d_dev = RenderDepth(moved, theta);
+    EXPECT_GT((d_dev != d0).sum().item<int64_t>(), 100) << "the deviation must change the depth image";
+    const torch::Tensor d1 = RenderDepth(TransformPoints(moved, c.delta), theta);
+    const torch::Tensor both = (d0 > 0) & (d1 > 0);
+    const int64_t occupied = (d0 > 0).sum().item<int64_t>();
+    ASSERT_GT(occupied, 5000);
+    EXPECT_LE(((d0 > 0) != (d1 > 0)).sum().item<int64_t>(), occupied / 200);
+    EXPECT_LE((d1 - d0).abs().masked_select(both).max().item<float>(), 2e-4f);
+  }
+}
+
+// The label convention (DESIGN.md): the depth image of a sample is the cloud
+// moved by delta^-1 projected with the believed theta0. Equivalently the
+// deviated Lidar cloud p' = c0^-1 delta^-1 c0 p projected with the TRUE theta
+// (core, double) lands where the original point does under theta0.
+TEST(LabelConvention, DeviatedCloudAlignsUnderTruth) {
+  Calibration theta0 = Camera(1242, 375, 721.5, 0.0);
+  Eigen::Matrix3d r;
+  r << 0, -1, 0, 0, 0, -1, 1, 0, 0;
+  theta0.cam_from_lidar = Rigid3d(Eigen::Quaterniond(r), Eigen::Vector3d(0.06, -0.08, -0.27));
+  NetConfig config;
+  RandomStream rs(3, 0, 0, "pts");
+  for (uint64_t key = 0; key < 5; ++key) {
+    const Correction c = DrawDeviation(config, theta0, key);
+    Calibration truth = ApplyCorrection(theta0, c);
+    truth.f = theta0.f;  // compare extrinsics only (the image carries the intrinsics)
+    truth.xi = theta0.xi;
+    const Rigid3d lidar_dev_from_lidar = theta0.cam_from_lidar.Inverse() * c.delta.Inverse() * theta0.cam_from_lidar;
+    for (int i = 0; i < 200; ++i) {
+      const Eigen::Vector3d p(rs.Uniform(5, 50), rs.Uniform(-10, 10), rs.Uniform(-2, 2));
+      const auto a = theta0.ProjectLidarPoint(p);
+      const auto b = truth.ProjectLidarPoint(lidar_dev_from_lidar * p);
+      ASSERT_EQ(a.has_value(), b.has_value());
+      if (a) {
+        EXPECT_LT((*a - *b).norm(), 1e-6);
+      }
+    }
+  }
+}
+
+TEST(LabelGeneration, DeviationKeepsXiValidAndWithinRanges) {
+  NetConfig config;
+  const Calibration kitti = Camera(1242, 375, 721.5, 0.0);
+  for (uint64_t key = 0; key < 500; ++key) {
+    const Correction c = DrawDeviation(config, kitti, key);
+    EXPECT_GE(c.dxi, 0.0);
+    EXPECT_LE(c.dxi, config.labels.ranges.xi);
+    EXPECT_LE(std::abs(c.df), config.labels.ranges.f_px);
+  }
+}
+
+std::string KittiObjectTraining() { return std::string(CALICA_KITTI_ROOT) + "/object/training"; }
+
+TEST(LabelData, KittiGatesAndSplit) {
+  if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
+  NetConfig config;
+  config.train.sources = {{KittiObjectTraining(), ""}};
+  config.train.val_fraction = 0.2;
+  const TrainData data = BuildTrainData(config, ".", false);
+  const DataReport& r = data.report;
+  std::printf("%s\n", r.Brief().c_str());
+  EXPECT_EQ(r.listed, 13);
+  EXPECT_EQ(r.evaluation_only, 2);  // 000000 and 000006 (SPLITS.md)
+  EXPECT_EQ(r.train_frames + r.val_frames + r.sift_dropped + r.iou_dropped, 11);
+  EXPECT_GE(r.val_frames, 1);
+  for (const auto& b : data.train) {
+    EXPECT_NE(b.id, "000000");
+    EXPECT_NE(b.id, "000006");
+    EXPECT_GE(b.sift_keypoints, config.gates.sift_min_keypoints);
+    EXPECT_GE(b.iou, 0.5);
+    for (const auto& v : data.val) EXPECT_NE(b.group, v.group);
+  }
+  // One sample: shapes, value ranges, and that the depth channel has points.
+  ASSERT_FALSE(data.train.empty());
+  const Sample s = MakeSample(data.train[0], DrawDeviation(config, data.train[0].theta0, 1), config);
+  EXPECT_EQ(s.rgb.sizes(), (std::vector<int64_t>{3, 96, 320}));
+  EXPECT_EQ(s.depth.sizes(), (std::vector<int64_t>{1, 96, 320}));
+  EXPECT_GT((s.depth > 0).sum().item<int64_t>(), 2000);
+  EXPECT_LE(s.depth.max().item<float>(), 1.0f);
+  EXPECT_TRUE(torch::isfinite(s.rgb).all().item<bool>());
+}
+
+// Synthetic frame: the depth image built with the TRUE theta must match the
+// frame's ground-truth EXR z-depth at the projected points. Needs a calica
+// sequence (CALICA_TEST_SEQUENCE=path); skipped otherwise.
+TEST(LabelData, SyntheticDepthMatchesExr) {
+  const char* seq = std::getenv("CALICA_TEST_SEQUENCE");
+  if (!seq) GTEST_SKIP() << "set CALICA_TEST_SEQUENCE to a `calica sim` sequence to run this test";
+  const Dataset ds = OpenDataset(seq);
+  ASSERT_FALSE(ds.frames.empty());
+  const DatasetFrame& f = ds.frames[0];
+  ASSERT_TRUE(f.truth.has_value());
+  const Calibration& t = *f.truth;
+  const LidarCloud cloud = ReadVelodyneBin(f.cloud_path);
+  torch::Tensor p = torch::empty({static_cast<int64_t>(cloud.size()), 3});
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    p[i][0] = cloud[i].x;
+    p[i][1] = cloud[i].y;
+    p[i][2] = cloud[i].z;
+  }
+  const torch::Tensor depth = RenderDepth(TransformPoints(p, t.cam_from_lidar), t, /*z_depth=*/true)[0];
+  const std::string exr = (fs::path(f.image_path).parent_path().parent_path().parent_path() / "depth_02" / "data" /
+                           (f.id + ".exr")).string();
+  const ExrImage e = ReadExr(exr, {"Z"});
+  const cv::Mat& z = e.Channel("Z", exr);
+  std::vector<double> rel;
+  for (int v = 0; v < t.height; ++v)
+    for (int u = 0; u < t.width; ++u) {
+      const float d = depth[v][u].item<float>();
+      const float g = z.at<float>(v, u);
+      if (d > 0 && g > 0 && std::isfinite(g)) rel.push_back(std::abs(d - g) / g);
+    }
+  ASSERT_GT(rel.size(), 1000u);
+  std::sort(rel.begin(), rel.end());
+  // A Lidar return and the pixel-centre ray differ by up to half a pixel:
+  // on surfaces that is < 1 % in depth, at silhouettes it can be anything,
+  // so bound the median and the 80th percentile.
+  EXPECT_LT(rel[rel.size() / 2], 0.01);
+  EXPECT_LT(rel[rel.size() * 8 / 10], 0.05);
+}
+
+}  // namespace
+}  // namespace calica::net

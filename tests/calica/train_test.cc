@@ -1,0 +1,127 @@
+// Training: a small model overfits 32 KITTI samples; the paper config runs
+// one step; --resume continues a run exactly.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "calica/data.h"
+#include "calica/train.h"
+#include "calica/weights.h"
+#include "core/random.h"
+
+namespace calica::net {
+namespace {
+namespace fs = std::filesystem;
+
+std::string KittiObjectTraining() { return std::string(CALICA_KITTI_ROOT) + "/object/training"; }
+
+// 32 labels from the 11 KITTI training frames of SPLITS.md (the
+// evaluation-only frames are excluded by BuildTrainData). The loss must fall
+// 10x within 150 full-batch Adam steps (measured: 20 steps, 2.37 -> 0.22; the
+// bound leaves room for other seeds and thread counts, not for a broken
+// gradient path, which stays near the initial loss).
+TEST(Train, SmallModelOverfits32Samples) {
+  if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
+  torch::set_num_threads(2);
+  torch::manual_seed(3);
+  NetConfig config = ParseNetConfig(
+      "model: {width: 0.25, input_width: 160, input_height: 64}\n"
+      "loss: {nll: 0.0}\n",
+      "overfit");
+  config.train.sources = {{KittiObjectTraining(), ""}};
+  config.train.val_fraction = 0.0;
+  const TrainData data = BuildTrainData(config, ".", false);
+  ASSERT_GE(data.train.size(), 8u);
+  std::vector<torch::Tensor> rgb, depth;
+  std::vector<Correction> labels;
+  for (int i = 0; i < 32; ++i) {
+    const BaseFrame& b = data.train[i % data.train.size()];
+    const Sample s = MakeSample(b, DrawDeviation(config, b.theta0, HashKey(1, i, 0, 0)), config);
+    rgb.push_back(s.rgb);
+    depth.push_back(s.depth);
+    labels.push_back(s.label);
+  }
+  const torch::Tensor x = torch::stack(rgb), d = torch::stack(depth);
+  const Targets t = TargetsFromLabels(labels, config);
+  CalicaNet model(config);
+  model->train();
+  torch::optim::Adam opt(model->parameters(), torch::optim::AdamOptions(1e-3));
+  double first = 0, last = 0;
+  int steps = 0;
+  for (; steps < 150; ++steps) {
+    LossTerms l = ComputeLoss(model->forward(x, d), t, config);
+    last = l.total.item<double>();
+    if (steps == 0) first = last;
+    if (last <= first / 10) break;
+    opt.zero_grad();
+    l.total.backward();
+    opt.step();
+  }
+  std::printf("overfit: loss %.4f -> %.4f (ratio %.1f) after %d steps\n", first, last, first / last, steps);
+  EXPECT_LE(last, first / 10) << "after " << steps << " steps";
+}
+
+TEST(Train, PaperConfigRunsOneStep) {
+  NetConfig config = LoadNetConfig(std::string(CALICA_ASSETS_DIR) + "/models/calica-paper.yaml");
+  EXPECT_EQ(config.model.resnet_depth, 50);
+  EXPECT_EQ(config.train.batch_size, 60);
+  EXPECT_DOUBLE_EQ(config.train.lr, 3e-3);
+  // Tiny input and batch: the architecture is the paper's, the cost is not.
+  config.model.input_width = 128;
+  config.model.input_height = 64;
+  torch::manual_seed(2);
+  CalicaNet model(config);
+  model->train();
+  const torch::Tensor x = torch::randn({2, 3, 64, 128}), d = torch::rand({2, 1, 64, 128});
+  std::vector<Correction> labels(2);
+  labels[0].df = 30;
+  labels[1].delta = Rigid3d(QuaternionFromEulerXYZ(Eigen::Vector3d(0.01, 0, 0)), Eigen::Vector3d(0.1, 0, 0));
+  torch::optim::Adam opt(model->parameters(), torch::optim::AdamOptions(config.train.lr));
+  const torch::Tensor before = model->parameters()[0].detach().clone();
+  LossTerms l = ComputeLoss(model->forward(x, d), TargetsFromLabels(labels, config), config);
+  ASSERT_TRUE(std::isfinite(l.total.item<double>()));
+  opt.zero_grad();
+  l.total.backward();
+  opt.step();
+  EXPECT_FALSE(torch::equal(before, model->parameters()[0]));
+}
+
+// Resume: 4 steps straight vs 2 steps + --resume to 4 give identical weights
+// (data order and labels depend only on (seed, step); Adam state and
+// BatchNorm statistics are in the checkpoint).
+TEST(Train, ResumeContinuesExactly) {
+  if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
+  const fs::path dir = fs::temp_directory_path() / "calica_resume_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "model: {width: 0.25, input_width: 96, input_height: 48}\n"
+                        "labels: {labels_per_frame: 2}\n"
+                        "train: {sources: ['" << KittiObjectTraining() << "'], val_fraction: 0.2, val_labels: 4, batch_size: 4,"
+                        " epochs: 1, schedule: constant, warmup_steps: 0, checkpoint_every: 1000}\n";
+  TrainOptions a;
+  a.config_path = cfg;
+  a.out_path = (dir / "a.safetensors").string();
+  a.max_steps = 4;
+  ASSERT_EQ(RunTrain(a), 0);
+  TrainOptions b = a;
+  b.out_path = (dir / "b.safetensors").string();
+  b.max_steps = 2;
+  ASSERT_EQ(RunTrain(b), 0);
+  b.max_steps = 4;
+  b.resume = true;
+  ASSERT_EQ(RunTrain(b), 0);
+  const SafeTensorsFile fa = ReadSafeTensors(a.out_path), fb = ReadSafeTensors(b.out_path);
+  ASSERT_EQ(fa.tensors.size(), fb.tensors.size());
+  for (const auto& [name, t] : fa.tensors) EXPECT_EQ(t.bytes, fb.tensors.at(name).bytes) << name;
+  std::ifstream csv(dir / "b.safetensors.run" / "metrics.csv");
+  std::string line;
+  int rows = 0;
+  while (std::getline(csv, line)) ++rows;
+  EXPECT_GE(rows, 2);  // header + at least one epoch row
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace calica::net

@@ -1,0 +1,119 @@
+// Weights in safetensors (calica/weights.h, calica/safetensors.h).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "calica/weights.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace calica::net {
+namespace {
+namespace fs = std::filesystem;
+
+NetConfig SmallConfig(double width = 0.25) {
+  NetConfig c = ParseNetConfig("model: {width: " + std::to_string(width) + ", input_width: 128, input_height: 64}\n", "test");
+  return c;
+}
+
+std::string TempPath(const std::string& name) { return (fs::temp_directory_path() / ("calica_weights_" + name)).string(); }
+
+std::pair<torch::Tensor, torch::Tensor> Inputs() {
+  torch::manual_seed(5);
+  return {torch::randn({2, 3, 64, 128}), torch::rand({2, 1, 64, 128})};
+}
+
+TEST(Weights, SaveLoadGivesBitIdenticalPredictions) {
+  torch::manual_seed(1);
+  CalicaNet model(SmallConfig());
+  auto [rgb, depth] = Inputs();
+  {
+    // Give the BatchNorm running statistics non-default values.
+    torch::NoGradGuard ng;
+    model->train();
+    model->forward(rgb, depth);
+  }
+  model->eval();
+  const std::string path = TempPath("roundtrip.safetensors");
+  SaveModel(path, model);
+  CalicaNet loaded = LoadModel(path);
+  torch::NoGradGuard ng;
+  const Outputs a = model->forward(rgb, depth), b = loaded->forward(rgb, depth);
+  EXPECT_TRUE(torch::equal(a.f_n, b.f_n));
+  EXPECT_TRUE(torch::equal(a.xi_n, b.xi_n));
+  EXPECT_TRUE(torch::equal(a.q, b.q));
+  EXPECT_TRUE(torch::equal(a.t_n, b.t_n));
+  EXPECT_TRUE(torch::equal(a.log_var, b.log_var));
+  // The metadata carries the config, normalisation and version.
+  const SafeTensorsFile f = ReadSafeTensors(path);
+  EXPECT_EQ(f.metadata.at("format"), kWeightsFormat);
+  EXPECT_NE(f.metadata.at("config_yaml").find("input_width: 128"), std::string::npos);
+  EXPECT_NE(f.metadata.at("normalisation").find("rgb_mean"), std::string::npos);
+  EXPECT_TRUE(f.metadata.count("calica_version"));
+  fs::remove(path);
+}
+
+TEST(Weights, RefusesMismatchedArchitecture) {
+  CalicaNet small(SmallConfig(0.25)), wide(SmallConfig(0.5));
+  const SafeTensorsFile f = ModelToSafeTensors(wide);
+  EXPECT_THROW(LoadTensorsInto(small, f, "wide.safetensors"), InputError);
+  SafeTensorsFile missing = ModelToSafeTensors(small);
+  missing.tensors.erase(missing.tensors.begin());
+  EXPECT_THROW(LoadTensorsInto(small, missing, "missing.safetensors"), InputError);
+  SafeTensorsFile wrong_dtype = ModelToSafeTensors(small);
+  for (auto& [name, t] : wrong_dtype.tensors)
+    if (t.dtype == "F32") {
+      t.dtype = "I32";  // same size, wrong type
+      break;
+    }
+  EXPECT_THROW(LoadTensorsInto(small, wrong_dtype, "dtype.safetensors"), InputError);
+  SafeTensorsFile nan = ModelToSafeTensors(small);
+  for (auto& [name, t] : nan.tensors)
+    if (t.dtype == "F32") {
+      const float v = std::numeric_limits<float>::quiet_NaN();
+      std::memcpy(t.bytes.data(), &v, 4);
+      break;
+    }
+  EXPECT_THROW(LoadTensorsInto(small, nan, "nan.safetensors"), InputError);
+}
+
+TEST(Weights, RefusesCorruptFiles) {
+  CalicaNet model(SmallConfig());
+  const std::string bytes = EncodeSafeTensors(ModelToSafeTensors(model));
+  // Truncated anywhere: header length, header, data.
+  for (size_t n : {size_t(0), size_t(5), size_t(40), bytes.size() / 2, bytes.size() - 1})
+    EXPECT_THROW(DecodeSafeTensors(bytes.substr(0, n), "t.safetensors"), InputError) << "truncated to " << n;
+  // Garbage header length and non-JSON header.
+  std::string bad = bytes;
+  bad[7] = '\x7f';
+  EXPECT_THROW(DecodeSafeTensors(bad, "t.safetensors"), InputError);
+  bad = bytes;
+  bad[8] = '#';
+  EXPECT_THROW(DecodeSafeTensors(bad, "t.safetensors"), InputError);
+  EXPECT_THROW(DecodeSafeTensors(bytes + "x", "t.safetensors"), InputError);  // trailing bytes
+  EXPECT_NO_THROW(DecodeSafeTensors(bytes, "t.safetensors"));
+}
+
+// The format is the reference one: a file written by Python's safetensors
+// (header below, produced by safetensors.torch.save_file({"a": torch.ones(2)})
+// with metadata {"k": "v"}; layout per the format spec) decodes.
+TEST(Weights, ReadsReferenceLayout) {
+  const std::string json = R"({"__metadata__":{"k":"v"},"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})";
+  std::string file(8, '\0');
+  file[0] = static_cast<char>(json.size());
+  file += json;
+  const float ones[2] = {1.0f, 1.0f};
+  file.append(reinterpret_cast<const char*>(ones), 8);
+  const SafeTensorsFile f = DecodeSafeTensors(file, "ref.safetensors");
+  EXPECT_EQ(f.metadata.at("k"), "v");
+  ASSERT_EQ(f.tensors.count("a"), 1u);
+  EXPECT_EQ(f.tensors.at("a").shape, std::vector<int64_t>{2});
+  // Our encoder pads the header to 8 bytes as the reference does.
+  const std::string ours = EncodeSafeTensors(f);
+  EXPECT_EQ((ours.size() - 8) % 8, 0u);
+  EXPECT_EQ(DecodeSafeTensors(ours, "ours").tensors.at("a").bytes, f.tensors.at("a").bytes);
+}
+
+}  // namespace
+}  // namespace calica::net
