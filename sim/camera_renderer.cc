@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "core/error.h"
 #include "core/random.h"
@@ -47,9 +48,10 @@ struct PacketResult {
   Eigen::Vector3f radiance[kLanes];
 };
 
-// Traces a packet of primary rays (world directions; `active` lanes only),
-// decodes the hits, casts the sun's shadow rays and shades.
-void TraceAndShade(const FrameContext& ctx, const Eigen::Vector3d* dir_in_world, const bool* active,
+// Traces a packet of primary rays (world directions; `active` lanes only)
+// and decodes the hits; with `shade`, also casts the sun's shadow rays and
+// shades (else `radiance` is left unset).
+void TraceAndShade(const FrameContext& ctx, const Eigen::Vector3d* dir_in_world, const bool* active, bool shade,
                    PacketResult* out) {
   const Scene& scene = ctx.scene->scene();
   RTCScene rtc = internal::ToRtc(ctx.scene->rtc_scene());
@@ -82,7 +84,8 @@ void TraceAndShade(const FrameContext& ctx, const Eigen::Vector3d* dir_in_world,
     if (out->hit[i]) {
       const float ng[3] = {rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]};
       out->surface[i] = ctx.scene->DecodeHit(ctx.origin_in_world, dir_in_world[i], rh.hit.geomID[i], rh.hit.primID[i],
-                                             rh.hit.u[i], rh.hit.v[i], ng, rh.ray.tfar[i], true);
+                                             rh.hit.u[i], rh.hit.v[i], ng, rh.ray.tfar[i], shade);
+      if (!shade) continue;
       const SurfaceHit& s = out->surface[i];
       albedo[i] = scene.materials[s.material].Albedo(s.uv);
       n_dot_sun[i] = s.normal_in_world.dot(ctx.to_sun);
@@ -100,6 +103,7 @@ void TraceAndShade(const FrameContext& ctx, const Eigen::Vector3d* dir_in_world,
     }
     internal::SetInactive16(shadow, i);
   }
+  if (!shade) return;
   if (any_shadow) rtcOccluded16(shadow_valid, rtc, &context, &shadow);
   for (int i = 0; i < kLanes; ++i) {
     if (out->hit[i]) {
@@ -120,6 +124,27 @@ struct CameraRenderer::RayTable {
   std::array<double, UsmModel::kNumParams> params{};
   std::vector<float> dir;      // 3 per pixel, unit, camera frame
   std::vector<uint8_t> valid;  // 1 per pixel
+  // Rays through the pixel corners (x - 0.5, y - 0.5), (width + 1) x (height + 1),
+  // for supersampling (empty unless spp > 1 was asked for).
+  std::vector<double> corner_dir;
+  std::vector<uint8_t> corner_valid;
+
+  // The ray through (x + ox, y + oy), ox, oy in [-0.5, 0.5): bilinear in the
+  // four corner rays, renormalised. The unprojection is smooth on the scale
+  // of a pixel, so this differs from CamFromImg by ~|d^2 ray / du^2| / 8
+  // ~ 1 / (8 f^2) rad (< 1e-3 px); near the valid rim (a corner without a
+  // ray) the exact CamFromImg is used.
+  std::optional<Eigen::Vector3d> Sample(int x, int y, double ox, double oy) const {
+    const size_t stride = static_cast<size_t>(width) + 1;
+    const size_t c00 = static_cast<size_t>(y) * stride + x, c10 = c00 + 1, c01 = c00 + stride, c11 = c01 + 1;
+    if (!(corner_valid[c00] && corner_valid[c10] && corner_valid[c01] && corner_valid[c11]))
+      return CamFromImg(CameraModelId::kUsm, params.data(), Eigen::Vector2d(x + ox, y + oy));
+    const double ax = ox + 0.5, ay = oy + 0.5;
+    auto corner = [&](size_t c) { return Eigen::Map<const Eigen::Vector3d>(&corner_dir[3 * c]); };
+    const Eigen::Vector3d d =
+        (1 - ay) * ((1 - ax) * corner(c00) + ax * corner(c10)) + ay * ((1 - ax) * corner(c01) + ax * corner(c11));
+    return d.normalized();
+  }
 };
 
 std::string CameraRenderOptions::Check() const {
@@ -132,11 +157,12 @@ std::string CameraRenderOptions::Check() const {
 
 CameraRenderer::CameraRenderer(const EmbreeScene& scene) : scene_(&scene) {}
 
-std::shared_ptr<const CameraRenderer::RayTable> CameraRenderer::Rays(const Calibration& theta) const {
+std::shared_ptr<const CameraRenderer::RayTable> CameraRenderer::Rays(const Calibration& theta, bool corners) const {
   const auto params = theta.UsmParams();
   {
     std::lock_guard<std::mutex> lock(cache_mutex_);
-    if (cache_ && cache_->width == theta.width && cache_->height == theta.height && cache_->params == params)
+    if (cache_ && cache_->width == theta.width && cache_->height == theta.height && cache_->params == params &&
+        (!corners || !cache_->corner_dir.empty()))
       return cache_;
   }
   auto table = std::make_shared<RayTable>();
@@ -154,6 +180,20 @@ std::shared_ptr<const CameraRenderer::RayTable> CameraRenderer::Rays(const Calib
       table->valid[p] = 1;
     }
   });
+  if (corners) {
+    const size_t stride = static_cast<size_t>(theta.width) + 1;
+    table->corner_dir.assign(3 * stride * (theta.height + 1), 0.0);
+    table->corner_valid.assign(stride * (theta.height + 1), 0);
+    tbb::parallel_for(0, theta.height + 1, [&](int y) {
+      for (int x = 0; x <= theta.width; ++x) {
+        const auto ray = CamFromImg(CameraModelId::kUsm, params.data(), Eigen::Vector2d(x - 0.5, y - 0.5));
+        if (!ray) continue;
+        const size_t c = static_cast<size_t>(y) * stride + x;
+        for (int k = 0; k < 3; ++k) table->corner_dir[3 * c + k] = (*ray)[k];
+        table->corner_valid[c] = 1;
+      }
+    });
+  }
   std::lock_guard<std::mutex> lock(cache_mutex_);
   cache_ = table;
   return table;
@@ -195,7 +235,7 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
   CALICA_CHECK(!options.normals || (out->normal.rows == theta.height && out->normal.type() == CV_32FC3));
   CALICA_CHECK(!options.object_ids || (out->object_id.rows == theta.height && out->object_id.type() == CV_32SC1));
   const Scene& scene = scene_->scene();
-  const std::shared_ptr<const RayTable> rays = Rays(theta);
+  const std::shared_ptr<const RayTable> rays = Rays(theta, options.samples_per_pixel > 1);
 
   FrameContext ctx;
   ctx.scene = scene_;
@@ -234,7 +274,7 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
                               Eigen::Map<const Eigen::Vector3f>(&rays->dir[3 * pixel[i]]).cast<double>();
         }
         // 1) Pixel-centre rays: geometry buffers (and the colour when spp = 1).
-        TraceAndShade(ctx, dir_in_world, active, &result);
+        TraceAndShade(ctx, dir_in_world, active, /*shade=*/spp == 1, &result);
         Eigen::Vector3f sum[kLanes];
         for (int i = 0; i < kLanes; ++i) {
           sum[i] = spp == 1 ? result.radiance[i] : Eigen::Vector3f::Zero();
@@ -264,13 +304,12 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
                                       static_cast<uint64_t>(pixel[i]) * 1024 + s, kAaPurpose));
               const double jx = aa.Uniform(), jy = aa.Uniform();
               const double ox = ((s % strata_x) + jx) / strata_x - 0.5, oy = ((s / strata_x) + jy) / strata_y - 0.5;
-              const Eigen::Vector2d uv(bx + i % kBlock + ox, by + i / kBlock + oy);
-              const auto ray = CamFromImg(CameraModelId::kUsm, ctx.params.data(), uv);
+              const auto ray = rays->Sample(bx + i % kBlock, by + i / kBlock, ox, oy);
               if (!ray) continue;  // a sample beyond the valid rim counts as black
               dir_in_world[i] = ctx.world_from_cam_rot * (*ray);
               sample_active[i] = true;
             }
-            TraceAndShade(ctx, dir_in_world, sample_active, &result);
+            TraceAndShade(ctx, dir_in_world, sample_active, /*shade=*/true, &result);
             for (int i = 0; i < kLanes; ++i) sum[i] += result.radiance[i];
           }
         }
@@ -303,7 +342,7 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
 }
 
 RayPackets CameraRenderer::CentrePackets(double time_s, const Calibration& theta) const {
-  const std::shared_ptr<const RayTable> rays = Rays(theta);
+  const std::shared_ptr<const RayTable> rays = Rays(theta, false);
   const Rigid3d world_from_cam = PoseAt(scene_->scene(), time_s) * theta.cam_from_lidar.Inverse();
   const Eigen::Matrix3d rot = world_from_cam.rotation.toRotationMatrix();
   const Eigen::Vector3f origin = world_from_cam.translation.cast<float>();

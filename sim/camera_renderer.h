@@ -13,7 +13,9 @@
 // Sampling: samples_per_pixel = 1 shoots the pixel centre. n > 1 shoots n
 // stratified samples on an nx x ny grid (nx = ceil(sqrt(n)), ny = ceil(n / nx),
 // sample s in cell (s mod nx, s div nx)), jittered inside the cell from
-// RandomStream(seed, frame, pixel, "camera_aa"); colour is their mean. The
+// RandomStream(seed, frame, pixel * 1024 + s, "camera_aa"); colour is their
+// mean. Sample rays are interpolated from the rays through the pixel corners
+// (< 1e-3 px from the exact unprojection; exact near the valid rim). The
 // depth / normal / object-id buffers always come from the pixel-centre ray.
 //
 // Shading and sensor model: shading.h. Every pixel's value depends only on
@@ -81,9 +83,9 @@ class CameraRenderer {
 
  private:
   struct RayTable;
-  // Unit camera-frame directions of the pixel centres for theta's
-  // intrinsics; cached, since drift rarely changes them between frames.
-  std::shared_ptr<const RayTable> Rays(const Calibration& theta) const;
+  // Unit camera-frame directions of the pixel centres (and, with `corners`,
+  // of the pixel corners) for theta's intrinsics; the last table is cached.
+  std::shared_ptr<const RayTable> Rays(const Calibration& theta, bool corners) const;
 
   const EmbreeScene* scene_;
   mutable std::mutex cache_mutex_;

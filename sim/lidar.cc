@@ -16,15 +16,21 @@ namespace {
 
 enum class RayStatus : uint8_t { kPoint, kNoHit, kSelfHit, kTooClose, kLowEnergy, kDropout };
 
-struct RayResult {
-  std::array<float, 4> xyzr;
-  RayStatus status;
-};
 
 constexpr uint64_t kNoisePurpose = HashPurpose("lidar_noise");
 
 Rigid3d PoseAt(const Scene& scene, double t) {
   return scene.trajectory.times_s.empty() ? Rigid3d() : scene.trajectory.At(t);
+}
+
+// N(0, 1) by Marsaglia's polar method: one log and one sqrt, no trig, from
+// the counter-based stream (the number of draws depends only on the stream).
+double PolarNormal(RandomStream& rng) {
+  for (;;) {
+    const double u = rng.Uniform(-1.0, 1.0), v = rng.Uniform(-1.0, 1.0);
+    const double q = u * u + v * v;
+    if (q < 1.0 && q > 0.0) return u * std::sqrt(-2.0 * std::log(q) / q);
+  }
 }
 
 bool InBox(const Eigen::Vector3d& p, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
@@ -91,7 +97,10 @@ LidarSweep LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptio
   const double sigma = options.range_noise_sigma_m.value_or(m.range_noise_sigma_m);
   const Rigid3d lidar_ref_from_world = PoseAt(scene, time_s).Inverse();
   const long num_rays = column_first_ray_.back();
-  std::vector<RayResult> results(num_rays);
+  // Dense per-ray outputs, compacted after tracing (no per-point allocation).
+  LidarSweep sweep;
+  sweep.points.resize(num_rays);
+  std::vector<RayStatus> status(num_rays);
   RTCScene rtc = internal::ToRtc(scene_->rtc_scene());
 
   auto trace_columns = [&](const tbb::blocked_range<int>& range) {
@@ -124,10 +133,9 @@ LidarSweep LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptio
         rtcIntersect16(valid, rtc, &context, &packet);
         for (int i = 0; i < lanes; ++i) {
           const long r = p0 + i;
-          RayResult& out = results[r];
-          out.xyzr = {0, 0, 0, 0};
+          RayStatus& out = status[r];
           if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
-            out.status = RayStatus::kNoHit;
+            out = RayStatus::kNoHit;
             continue;
           }
           const float ng[3] = {packet.hit.Ng_x[i], packet.hit.Ng_y[i], packet.hit.Ng_z[i]};
@@ -136,15 +144,15 @@ LidarSweep LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptio
           const double range = hit.distance_m;
           const Eigen::Vector3d dir_lidar = Eigen::Map<const Eigen::Vector3f>(&dir_in_lidar_[3 * r]).cast<double>();
           if (range > m.max_range_m) {
-            out.status = RayStatus::kNoHit;
+            out = RayStatus::kNoHit;
             continue;
           }
           if (InBox(range * dir_lidar, scene.ego_box_min, scene.ego_box_max)) {
-            out.status = RayStatus::kSelfHit;
+            out = RayStatus::kSelfHit;
             continue;
           }
           if (range < m.min_range_m) {
-            out.status = RayStatus::kTooClose;
+            out = RayStatus::kTooClose;
             continue;
           }
           const Material& mat = scene.materials[hit.material];
@@ -153,7 +161,7 @@ LidarSweep LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptio
           const double rho_eff = mat.retroreflective ? std::min(1.0, m.retro_gain * rho) : rho;
           const double cos_term = mat.retroreflective ? std::pow(cos_inc, 0.2) : cos_inc;
           if (rho_eff * cos_term < m.min_energy * range * range) {
-            out.status = RayStatus::kLowEnergy;
+            out = RayStatus::kLowEnergy;
             continue;
           }
           double measured = range;
@@ -161,43 +169,43 @@ LidarSweep LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptio
             RandomStream rng(HashKey(options.seed, static_cast<uint64_t>(frame),
                                      (static_cast<uint64_t>(ray_laser_[r]) << 32) | static_cast<uint64_t>(c),
                                      kNoisePurpose));
-            measured = std::max(0.0, range + sigma * rng.Normal());
+            measured = std::max(0.0, range + sigma * PolarNormal(rng));
             if (m.random_dropout > 0.0 && rng.Uniform() < m.random_dropout) {
-              out.status = RayStatus::kDropout;
+              out = RayStatus::kDropout;
               continue;
             }
           }
           const Eigen::Vector3d p_lidar = measured * dir_lidar;
           const Eigen::Vector3d p = options.motion_compensation ? lidar_ref_from_lidar * p_lidar : p_lidar;
           const double reflectance = std::clamp(rho_eff * cos_term * std::exp(-m.attenuation_per_m * range), 0.0, 1.0);
-          out.xyzr = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()),
+          sweep.points[r] = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()),
                       static_cast<float>(reflectance)};
-          out.status = RayStatus::kPoint;
+          out = RayStatus::kPoint;
         }
       }
     }
   };
-  // Each column writes only its own slots of `results`: the output does not
+  // Each column writes only its own ray slots: the output does not
   // depend on how TBB splits the range.
   tbb::parallel_for(tbb::blocked_range<int>(0, m.columns_per_revolution, 32), trace_columns);
 
-  LidarSweep sweep;
   sweep.frame = frame;
   sweep.time_s = time_s;
   sweep.motion_compensated = options.motion_compensation;
   sweep.num_rays = num_rays;
-  sweep.points.reserve(num_rays);
-  sweep.laser.reserve(num_rays);
-  sweep.column.reserve(num_rays);
-  sweep.time_offset_s.reserve(num_rays);
+  sweep.laser.resize(num_rays);
+  sweep.column.resize(num_rays);
+  sweep.time_offset_s.resize(num_rays);
+  long w = 0;  // write index: compaction in place, in ray order
   for (int c = 0; c < m.columns_per_revolution; ++c) {
     for (long r = column_first_ray_[c]; r < column_first_ray_[c + 1]; ++r) {
-      switch (results[r].status) {
+      switch (status[r]) {
         case RayStatus::kPoint:
-          sweep.points.push_back(results[r].xyzr);
-          sweep.laser.push_back(static_cast<uint16_t>(ray_laser_[r]));
-          sweep.column.push_back(static_cast<uint32_t>(c));
-          sweep.time_offset_s.push_back(static_cast<float>(column_time_offset_s_[c]));
+          sweep.points[w] = sweep.points[r];
+          sweep.laser[w] = static_cast<uint16_t>(ray_laser_[r]);
+          sweep.column[w] = static_cast<uint32_t>(c);
+          sweep.time_offset_s[w] = static_cast<float>(column_time_offset_s_[c]);
+          ++w;
           break;
         case RayStatus::kNoHit: ++sweep.num_no_hit; break;
         case RayStatus::kSelfHit: ++sweep.num_self_hits; break;
@@ -207,6 +215,10 @@ LidarSweep LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptio
       }
     }
   }
+  sweep.points.resize(w);
+  sweep.laser.resize(w);
+  sweep.column.resize(w);
+  sweep.time_offset_s.resize(w);
   return sweep;
 }
 

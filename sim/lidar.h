@@ -11,7 +11,7 @@
 //     retro-reflective (lane paint): rho_eff = min(1, retro_gain * rho),
 //     cos_term = cos(incidence)^0.2 (light returns towards the source at any angle);
 //     E < min_energy -> no return (drop-out by range / low energy);
-//   - with noise: range += N(0, sigma) and a detectable return is lost with
+//   - with noise: range += N(0, sigma) (Marsaglia polar method) and a detectable return is lost with
 //     probability random_dropout, both from RandomStream(seed, frame,
 //     laser << 32 | column, purpose) (core/random.h), so the result is
 //     independent of thread count and evaluation order;

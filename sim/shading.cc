@@ -23,16 +23,14 @@ struct SrgbTable {
     }
   }
 };
-const SrgbTable& Table() {
-  static const SrgbTable table;
-  return table;
-}
+// Built at load time (before main): no initialisation guard on the hot path.
+const SrgbTable kTable;
 }  // namespace
 
 uint8_t LinearToSrgb8(float linear) {
   // NaN compares false and lands on 0: no NaN reaches an image.
   const float v = linear > 0.0f ? (linear < 1.0f ? linear : 1.0f) : 0.0f;
-  return Table().code[static_cast<int>(v * (kLutSize - 1) + 0.5f)];
+  return kTable.code[static_cast<int>(v * (kLutSize - 1) + 0.5f)];
 }
 
 }  // namespace calica
