@@ -93,9 +93,11 @@ SimBenchResult RunSimBench(const Scene& scene, const Calibration& theta, const S
   r.lidar_ceiling = {"embree ceiling, lidar rays", MedianMs(options.warmup, options.repetitions, [&] {
                        embree.IntersectOnly(sweep_rays);
                      }), static_cast<double>(r.lidar_rays), 0.0, ""};
+  LidarSweep sweep;  // reused across runs, as a sequence writer would
   r.lidar = {"lidar sweep (" + options.lidar + ")", MedianMs(options.warmup, options.repetitions, [&] {
-               r.lidar_points = static_cast<long>(lidar.SimulateAt(time_s, options.frame, lidar_options).points.size());
+               lidar.SimulateAt(time_s, options.frame, lidar_options, &sweep);
              }), static_cast<double>(r.lidar_rays), r.lidar_ceiling.median_ms, ""};
+  r.lidar_points = static_cast<long>(sweep.points.size());
 
   // Camera: the ray table is built once per intrinsics; time it apart.
   start = Clock::now();

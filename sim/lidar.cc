@@ -23,15 +23,21 @@ Rigid3d PoseAt(const Scene& scene, double t) {
   return scene.trajectory.times_s.empty() ? Rigid3d() : scene.trajectory.At(t);
 }
 
-// N(0, 1) by Marsaglia's polar method: one log and one sqrt, no trig, from
-// the counter-based stream (the number of draws depends only on the stream).
-double PolarNormal(RandomStream& rng) {
-  for (;;) {
-    const double u = rng.Uniform(-1.0, 1.0), v = rng.Uniform(-1.0, 1.0);
-    const double q = u * u + v * v;
-    if (q < 1.0 && q > 0.0) return u * std::sqrt(-2.0 * std::log(q) / q);
+// The per-ray noise stream: draw k is SplitMix64(key + k) with key =
+// HashKey(seed, frame, laser << 32 | column, "lidar_noise") (one hash per draw).
+struct RayNoise {
+  uint64_t key;
+  uint64_t counter = 0;
+  double Uniform() { return static_cast<double>(SplitMix64(key + counter++) >> 11) * 0x1.0p-53; }
+  // N(0, 1) by Marsaglia's polar method: one log and one sqrt, no trig.
+  double Normal() {
+    for (;;) {
+      const double u = 2.0 * Uniform() - 1.0, v = 2.0 * Uniform() - 1.0;
+      const double q = u * u + v * v;
+      if (q < 1.0 && q > 0.0) return u * std::sqrt(-2.0 * std::log(q) / q);
+    }
   }
-}
+};
 
 bool InBox(const Eigen::Vector3d& p, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
   return p.x() >= lo.x() && p.y() >= lo.y() && p.z() >= lo.z() && p.x() <= hi.x() && p.y() <= hi.y() &&
@@ -90,6 +96,12 @@ RayPackets LidarSimulator::SweepPackets(double time_s) const {
 }
 
 LidarSweep LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& options) const {
+  LidarSweep sweep;
+  SimulateAt(time_s, frame, options, &sweep);
+  return sweep;
+}
+
+void LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& options, LidarSweep* out) const {
   const std::string problem = options.Check();
   if (!problem.empty()) throw ConfigError(problem);
   const Scene& scene = scene_->scene();
@@ -97,8 +109,9 @@ LidarSweep LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptio
   const double sigma = options.range_noise_sigma_m.value_or(m.range_noise_sigma_m);
   const Rigid3d lidar_ref_from_world = PoseAt(scene, time_s).Inverse();
   const long num_rays = column_first_ray_.back();
-  // Dense per-ray outputs, compacted after tracing (no per-point allocation).
-  LidarSweep sweep;
+  // Dense per-ray outputs, compacted after tracing; `out`'s buffers are reused.
+  LidarSweep& sweep = *out;
+  sweep.num_no_hit = sweep.num_self_hits = sweep.num_too_close = sweep.num_low_energy = sweep.num_random_dropouts = 0;
   sweep.points.resize(num_rays);
   std::vector<RayStatus> status(num_rays);
   RTCScene rtc = internal::ToRtc(scene_->rtc_scene());
@@ -166,10 +179,9 @@ LidarSweep LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptio
           }
           double measured = range;
           if (options.noise) {
-            RandomStream rng(HashKey(options.seed, static_cast<uint64_t>(frame),
-                                     (static_cast<uint64_t>(ray_laser_[r]) << 32) | static_cast<uint64_t>(c),
-                                     kNoisePurpose));
-            measured = std::max(0.0, range + sigma * PolarNormal(rng));
+            RayNoise rng{HashKey(options.seed, static_cast<uint64_t>(frame),
+                                 (static_cast<uint64_t>(ray_laser_[r]) << 32) | static_cast<uint64_t>(c), kNoisePurpose)};
+            measured = std::max(0.0, range + sigma * rng.Normal());
             if (m.random_dropout > 0.0 && rng.Uniform() < m.random_dropout) {
               out = RayStatus::kDropout;
               continue;
@@ -219,7 +231,6 @@ LidarSweep LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptio
   sweep.laser.resize(w);
   sweep.column.resize(w);
   sweep.time_offset_s.resize(w);
-  return sweep;
 }
 
 }  // namespace calica

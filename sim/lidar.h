@@ -78,6 +78,8 @@ class LidarSimulator {
   LidarSweep Simulate(int frame, const LidarOptions& options) const;
   // The same with an explicit reference time; `frame` only keys the noise.
   LidarSweep SimulateAt(double time_s, int frame, const LidarOptions& options) const;
+  // The same into `sweep`, reusing its buffers (no allocation in steady state).
+  void SimulateAt(double time_s, int frame, const LidarOptions& options, LidarSweep* sweep) const;
 
   // The world-frame rays of a sweep exactly as Simulate casts them (same
   // poses, directions, t_far and 16-lane packets per column), for the Embree
