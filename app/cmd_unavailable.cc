@@ -17,15 +17,6 @@ void RegisterUnavailable(CLI::App& app, Runner& runner, const std::string& name,
   });
 }
 
-void RegisterTrain(CLI::App& app, Runner& runner) {
-  RegisterUnavailable(app, runner, "train", "Train CaLiCaNet", "calica train --config FILE.yaml --out MODEL.safetensors",
-                      "issue 5");
-}
-void RegisterCalibrate(CLI::App& app, Runner& runner) {
-  RegisterUnavailable(app, runner, "calibrate", "Single-pass calibration of a sequence or KITTI folder",
-                      "calica calibrate --model MODEL --data SEQ_OR_KITTI [--frames A:B] [--believed FILE] --out RESULT.json",
-                      "issue 5");
-}
 void RegisterValidate(CLI::App& app, Runner& runner) {
   RegisterUnavailable(app, runner, "validate", "Run a validation suite and the release gate",
                       "calica validate [--suite FILE.yaml] [--model MODEL] [--baseline REPORT.json] [--out DIR]", "issue 6");

@@ -30,3 +30,7 @@ target_link_libraries(calica_net
 target_compile_definitions(calica_net PUBLIC CALICA_HAVE_NET=1)
 # libtorch's headers are noisy under -Wall -Wextra.
 target_compile_options(calica_net PRIVATE -Wno-unused-parameter)
+
+add_executable(calica-net-bench bench_main.cc)
+target_link_libraries(calica-net-bench PRIVATE calica_net)
+target_compile_definitions(calica-net-bench PRIVATE CALICA_DEFAULT_NET_CONFIG="${CALICA_ASSETS_DIR}/models/calica-s.yaml")

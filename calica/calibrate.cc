@@ -89,6 +89,7 @@ int RunCalibrate(const CalibrateOptions& o) {
       base = LoadBaseFrame(f, believed, config);
       s = MakeSample(base, Correction{}, config);
     }
+    if (out_frames.empty()) model->forward(s.rgb.unsqueeze(0), s.depth.unsqueeze(0));  // warm-up (kernel selection), untimed
     const auto t1 = std::chrono::steady_clock::now();
     Outputs out = model->forward(s.rgb.unsqueeze(0), s.depth.unsqueeze(0));
     const Correction c = CorrectionFromOutputs(out, 0, config);

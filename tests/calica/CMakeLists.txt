@@ -11,3 +11,4 @@ calica_add_test(calica train train_test.cc LIBS ${NET_TEST_LIBS})
 # Runs the calica binary on a truncated weight file (exit code 2).
 calica_add_test(calica weights_badinput weights_badinput_test.cc LIBS ${NET_TEST_LIBS} LABELS badinput)
 add_dependencies(test_calica_weights_badinput calica)
+add_dependencies(test_calica_labels calica)  # SyntheticDepthMatchesExr renders a frame with `calica sim`

@@ -213,11 +213,22 @@ TEST(LabelData, KittiGatesAndSplit) {
 }
 
 // Synthetic frame: the depth image built with the TRUE theta must match the
-// frame's ground-truth EXR z-depth at the projected points. Needs a calica
-// sequence (CALICA_TEST_SEQUENCE=path); skipped otherwise.
+// frame's ground-truth EXR z-depth at the projected points. Uses
+// CALICA_TEST_SEQUENCE if set, else renders one city frame with the calica
+// binary (skipped when this build has no `calica sim`).
 TEST(LabelData, SyntheticDepthMatchesExr) {
-  const char* seq = std::getenv("CALICA_TEST_SEQUENCE");
-  if (!seq) GTEST_SKIP() << "set CALICA_TEST_SEQUENCE to a `calica sim` sequence to run this test";
+  std::string seq_path;
+  if (const char* env = std::getenv("CALICA_TEST_SEQUENCE")) {
+    seq_path = env;
+  } else {
+    const std::string calica = std::string(CALICA_BINARY_DIR) + "/app/calica";
+    seq_path = (fs::temp_directory_path() / "calica_labels_exr_seq").string();
+    fs::remove_all(seq_path);
+    const std::string cmd = calica + " sim --scene city --frames 1 --seed 5 --quiet --out " + seq_path + " > /dev/null 2>&1";
+    if (!fs::exists(calica) || std::system(cmd.c_str()) != 0)
+      GTEST_SKIP() << "no `calica sim` in this build (and CALICA_TEST_SEQUENCE unset)";
+  }
+  const char* seq = seq_path.c_str();
   const Dataset ds = OpenDataset(seq);
   ASSERT_FALSE(ds.frames.empty());
   const DatasetFrame& f = ds.frames[0];

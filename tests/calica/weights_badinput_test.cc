@@ -13,7 +13,7 @@ namespace calica::net {
 namespace {
 namespace fs = std::filesystem;
 
-std::pair<int, std::string> Run(const std::string& cmd) {
+std::pair<int, std::string> RunCommand(const std::string& cmd) {
   std::string out;
   FILE* p = popen((cmd + " 2>&1").c_str(), "r");
   char buf[512];
@@ -33,7 +33,7 @@ TEST(WeightsBadInput, TruncatedModelExits2) {
   WriteFileAtomically(good, bytes);
   for (size_t n : {size_t(3), bytes.size() / 3, bytes.size() - 7}) {
     WriteFileAtomically(bad, bytes.substr(0, n));
-    const auto [code, out] = Run(calica + " calibrate --model " + bad + " --data " + dir.string() + " --out " +
+    const auto [code, out] = RunCommand(calica + " calibrate --model " + bad + " --data " + dir.string() + " --out " +
                                  (dir / "r.json").string());
     EXPECT_EQ(code, 2) << out;
     EXPECT_NE(out.find("truncated.safetensors"), std::string::npos) << out;
@@ -42,7 +42,7 @@ TEST(WeightsBadInput, TruncatedModelExits2) {
   }
   // Control: the intact file gets past the model check (and fails on the
   // data folder instead, which is not a dataset).
-  const auto [code, out] = Run(calica + " calibrate --model " + good + " --data " + dir.string() + " --out " +
+  const auto [code, out] = RunCommand(calica + " calibrate --model " + good + " --data " + dir.string() + " --out " +
                                (dir / "r.json").string());
   EXPECT_EQ(code, 2);
   EXPECT_EQ(out.find("good.safetensors"), std::string::npos) << out;

@@ -1,0 +1,33 @@
+// calica calibrate --model M --data SEQ|KITTI [--frames A:B] [--believed FILE] --out RESULT.json
+#include "app/command.h"
+
+#ifdef CALICA_HAVE_NET
+#include "calica/calibrate.h"
+#endif
+
+namespace calica::app {
+
+#ifdef CALICA_HAVE_NET
+void RegisterCalibrate(CLI::App& app, Runner& runner) {
+  auto opts = std::make_shared<CalibrateOptions>();
+  CLI::App* sub = app.add_subcommand("calibrate", "Single-pass calibration of a sequence or KITTI folder");
+  sub->add_option("--model", opts->model_path, "CaLiCaNet weights (.safetensors)")->required();
+  sub->add_option("--data", opts->data_path, "calica sequence, KITTI raw drive/day or KITTI object folder")->required();
+  sub->add_option("--frames", opts->frames, "Frame range A:B (half-open, frame list positions)");
+  sub->add_option("--believed", opts->believed_path, "Believed theta (JSON); default: the folder's nominal theta");
+  sub->add_option("--out", opts->out_path, "RESULT.json (written atomically)")->required();
+  sub->add_option("--camera", opts->camera, "KITTI camera 02 or 03");
+  sub->add_option("--inject-seed", opts->inject_seed,
+                  "Inject a deviation within the label ranges per frame (paper's KITTI protocol); ignores --believed");
+  sub->add_option("--threads", opts->threads, "Inference threads (default 2)");
+  sub->callback([&runner, opts] { runner = [opts] { return RunCalibrate(*opts); }; });
+}
+#else
+void RegisterCalibrate(CLI::App& app, Runner& runner) {
+  RegisterUnavailable(app, runner, "calibrate", "Single-pass calibration of a sequence or KITTI folder",
+                      "calica calibrate --model MODEL --data SEQ_OR_KITTI [--frames A:B] [--believed FILE] --out RESULT.json",
+                      "built with CALICA_BUILD_NET=OFF");
+}
+#endif
+
+}  // namespace calica::app

@@ -1,0 +1,28 @@
+// calica train --config FILE.yaml --out MODEL.safetensors [--resume] [--run-dir DIR] [--max-steps N]
+#include "app/command.h"
+
+#ifdef CALICA_HAVE_NET
+#include "calica/train.h"
+#endif
+
+namespace calica::app {
+
+#ifdef CALICA_HAVE_NET
+void RegisterTrain(CLI::App& app, Runner& runner) {
+  auto opts = std::make_shared<TrainOptions>();
+  CLI::App* sub = app.add_subcommand("train", "Train CaLiCaNet (data sources in the config)");
+  sub->add_option("--config", opts->config_path, "Model/training config (YAML), e.g. assets/models/calica-s.yaml")->required();
+  sub->add_option("--out", opts->out_path, "Output weights (.safetensors), rewritten at each epoch end")->required();
+  sub->add_option("--run-dir", opts->run_dir, "Checkpoints and metrics.csv (default: OUT.run)");
+  sub->add_flag("--resume", opts->resume, "Continue from RUN_DIR/checkpoint.pt");
+  sub->add_option("--max-steps", opts->max_steps, "Stop after this many steps (overrides train.max_steps)");
+  sub->callback([&runner, opts] { runner = [opts] { return RunTrain(*opts); }; });
+}
+#else
+void RegisterTrain(CLI::App& app, Runner& runner) {
+  RegisterUnavailable(app, runner, "train", "Train CaLiCaNet", "calica train --config FILE.yaml --out MODEL.safetensors",
+                      "built with CALICA_BUILD_NET=OFF");
+}
+#endif
+
+}  // namespace calica::app
