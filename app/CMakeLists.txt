@@ -6,7 +6,9 @@ add_executable(calica
   cmd_info.cc
   cmd_train.cc
   cmd_calibrate.cc
+  cmd_checkerboard.cc
 )
 target_link_libraries(calica PRIVATE calica_core CLI11::CLI11)
 target_link_libraries(calica PRIVATE calica_sim)  # sim (sequence writer)
 target_link_libraries(calica PRIVATE calica_net)  # train, calibrate (CALICA_HAVE_NET when built)
+target_link_libraries(calica PRIVATE calica_validation)  # checkerboard

@@ -21,9 +21,5 @@ void RegisterValidate(CLI::App& app, Runner& runner) {
   RegisterUnavailable(app, runner, "validate", "Run a validation suite and the release gate",
                       "calica validate [--suite FILE.yaml] [--model MODEL] [--baseline REPORT.json] [--out DIR]", "issue 6");
 }
-void RegisterCheckerboard(CLI::App& app, Runner& runner) {
-  RegisterUnavailable(app, runner, "checkerboard", "Target-based baseline calibration",
-                      "calica checkerboard --data SEQ --out CALIB.json", "issue 6");
-}
 
 }  // namespace calica::app

@@ -6,9 +6,9 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh build
 ctest --test-dir build --output-on-failure -j"$(nproc)"
 
-# Sanitizer tree: only what the bad-input tests need (no sim/ = no Embree).
+# Sanitizer tree: everything but the network (libtorch is not built with ASan).
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCALICA_SANITIZE=ON \
-  -DCALICA_BUILD_SIM=OFF -DCALICA_BUILD_NET=OFF -DCALICA_BUILD_BENCH=OFF >/dev/null
+  -DCALICA_BUILD_NET=OFF -DCALICA_BUILD_BENCH=OFF >/dev/null
 cmake --build build-asan -j"$(nproc)"
 # Leak checking off: PCL/VTK and OpenCV keep process-lifetime singletons that
 # LeakSanitizer reports; we check for crashes and UB, not those.

@@ -5,4 +5,4 @@ add_library(calica_validation
 )
 target_link_libraries(calica_validation
   PUBLIC calica_core
-  PRIVATE Ceres::ceres ${OpenCV_LIBS})
+  PRIVATE calica_scenes Ceres::ceres ${OpenCV_LIBS} nlohmann_json::nlohmann_json)

@@ -4,13 +4,19 @@
 #include <ceres/rotation.h>
 
 #include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "core/camera_models.h"
+#include "core/atomic_file.h"
+#include "core/calib_json.h"
+#include "core/dataset.h"
 #include "core/error.h"
+#include "scenes/description.h"
 
 namespace calica {
 
@@ -34,18 +40,33 @@ std::string CheckerboardOptions::Check() const {
   return "";
 }
 
-std::optional<std::vector<Eigen::Vector2d>> DetectCheckerboard(const std::string& image_path, const BoardGeometry& board) {
-  const cv::Mat image = cv::imread(image_path, cv::IMREAD_GRAYSCALE);
+std::vector<std::vector<Eigen::Vector2d>> DetectCheckerboards(const std::string& image_path, const BoardGeometry& board,
+                                                              int max_boards) {
+  cv::Mat image = cv::imread(image_path, cv::IMREAD_GRAYSCALE);
   if (image.empty()) throw InputError(image_path, "", "not a readable image");
-  std::vector<cv::Point2f> corners;
+  const cv::Mat original = image.clone();  // sub-pixel refinement on unmasked pixels
   const cv::Size pattern(board.cols, board.rows);
-  if (!cv::findChessboardCorners(image, pattern, corners, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE))
-    return std::nullopt;
-  cv::cornerSubPix(image, corners, cv::Size(5, 5), cv::Size(-1, -1),
-                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100, 1e-4));
-  std::vector<Eigen::Vector2d> out;
-  out.reserve(corners.size());
-  for (const auto& c : corners) out.emplace_back(c.x, c.y);
+  std::vector<std::vector<Eigen::Vector2d>> out;
+  for (int b = 0; b < max_boards; ++b) {
+    std::vector<cv::Point2f> corners;
+    if (!cv::findChessboardCorners(image, pattern, corners, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE))
+      break;
+    cv::cornerSubPix(original, corners, cv::Size(5, 5), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100, 1e-4));
+    std::vector<Eigen::Vector2d> det;
+    std::vector<cv::Point> hull_input;
+    for (const auto& c : corners) {
+      det.emplace_back(c.x, c.y);
+      hull_input.emplace_back(cvRound(c.x), cvRound(c.y));
+    }
+    out.push_back(std::move(det));
+    // Paint the board (its corner hull grown by half a hull size: the outer
+    // squares and the margin) so the next search finds another one.
+    cv::Rect r = cv::boundingRect(hull_input);
+    r = cv::Rect(r.x - r.width / 4, r.y - r.height / 4, r.width * 3 / 2, r.height * 3 / 2) &
+        cv::Rect(0, 0, image.cols, image.rows);
+    image(r).setTo(128);
+  }
   return out;
 }
 
@@ -211,6 +232,57 @@ std::string CheckerboardResult::BriefReport() const {
      << " xi=" << intrinsics.xi << " cx=" << intrinsics.cx << " cy=" << intrinsics.cy << " eps0=" << rmse_px << " px"
      << (converged ? "" : " (NOT converged)");
   return os.str();
+}
+
+}  // namespace calica
+
+namespace calica {
+
+CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& options) {
+  if (const std::string e = options.calibration.Check(); !e.empty()) throw ConfigError("checkerboard: " + e);
+  const Dataset dataset = OpenDataset(options.data);
+  if (dataset.kind != DatasetKind::kCalicaSequence)
+    throw InputError(options.data, "", "not a calica sequence (calica checkerboard needs scene.yaml and calib_usm.json)");
+  const std::string scene_yaml = (std::filesystem::path(options.data) / "scene.yaml").string();
+  const SceneDescription scene = LoadSceneDescription(scene_yaml);
+  if (scene.kind != SceneKind::kCheckerboard)
+    throw InputError(scene_yaml, "", "scene is not a checkerboard scene");
+  BoardGeometry board;
+  board.rows = scene.checkerboard.squares_y - 1;
+  board.cols = scene.checkerboard.squares_x - 1;
+  board.square_m = scene.checkerboard.square_m;
+  if (const std::string e = board.Check(); !e.empty()) throw InputError(scene_yaml, "", e);
+
+  std::vector<std::vector<Eigen::Vector2d>> detections;
+  int frames = 0;
+  for (const DatasetFrame& frame : dataset.frames) {
+    if (options.max_frames > 0 && frames >= options.max_frames) break;
+    ++frames;
+    for (auto& d : DetectCheckerboards(frame.image_path, board)) detections.push_back(std::move(d));
+  }
+  if (detections.empty()) throw InputError(options.data, "", "no checkerboard found in " + std::to_string(frames) + " frames");
+  const Calibration& nominal = dataset.frames.front().nominal;
+  Calibration start = nominal;  // size and principal point; f, xi are searched
+  CheckerboardResult result = CalibrateCheckerboard(board, detections, start, options.calibration);
+  result.intrinsics.cam_from_lidar = nominal.cam_from_lidar;
+
+  nlohmann::ordered_json j;
+  j["theta"] = CalibrationToJson(result.intrinsics);
+  j["eps0_px"] = result.rmse_px;
+  j["views"] = result.num_views;
+  j["corners"] = result.num_corners;
+  j["frames"] = frames;
+  j["converged"] = result.converged;
+  j["board"] = {{"rows", board.rows}, {"cols", board.cols}, {"square_m", board.square_m}};
+  nlohmann::ordered_json poses = nlohmann::ordered_json::array();
+  for (const Rigid3d& p : result.cam_from_board)
+    poses.push_back({{"q", {p.rotation.w(), p.rotation.x(), p.rotation.y(), p.rotation.z()}},
+                     {"t", {p.translation.x(), p.translation.y(), p.translation.z()}}});
+  j["cam_from_board"] = poses;
+  j["solver"] = result.solver_report;
+  if (!std::isfinite(result.rmse_px)) throw InputError(options.data, "", "checkerboard calibration failed: " + result.BriefReport());
+  WriteFileAtomically(options.out, j.dump(2) + "\n");
+  return result;
 }
 
 }  // namespace calica

@@ -25,9 +25,14 @@ struct BoardGeometry {
   std::string Check() const;
 };
 
-// Inner corners of one image, row-major (rows * cols), or nullopt when the
-// board was not found. cv::findChessboardCorners + cv::cornerSubPix.
-std::optional<std::vector<Eigen::Vector2d>> DetectCheckerboard(const std::string& image_path, const BoardGeometry& board);
+// Every board of `board`'s pattern in one image: cv::findChessboardCorners
+// on the whole image, cv::cornerSubPix, then the found board is painted over
+// (grey) and the search repeats, up to `max_boards`. Each detection is
+// rows * cols corners, row-major. Throws InputError for an unreadable image.
+// Corner order may come out rotated by 180 deg for symmetric patterns; every
+// detection gets its own pose in the calibration, so that is harmless.
+std::vector<std::vector<Eigen::Vector2d>> DetectCheckerboards(const std::string& image_path, const BoardGeometry& board,
+                                                              int max_boards = 8);
 
 struct CheckerboardOptions {
   bool estimate_distortion = false;  // also k1 k2 p1 p2
@@ -57,5 +62,17 @@ CheckerboardResult CalibrateCheckerboard(const BoardGeometry& board,
 // the baseline's poses).
 double ReprojectionRmse(const BoardGeometry& board, const std::vector<std::vector<Eigen::Vector2d>>& detections,
                         const std::vector<Rigid3d>& cam_from_board, const Calibration& intrinsics);
+
+// `calica checkerboard --data SEQ --out CALIB.json`: detect the boards of
+// the sequence's scene.yaml in every frame, calibrate, and write the
+// intrinsics as a theta JSON (cam_from_lidar: the folder's nominal) plus
+// eps0, view/corner counts and per-view poses. Atomic write.
+struct SequenceCheckerboardOptions {
+  std::string data;  // sequence folder with scene.yaml (checkerboard scene)
+  std::string out;   // CALIB.json
+  int max_frames = 0;  // 0 = all frames
+  CheckerboardOptions calibration;
+};
+CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& options);
 
 }  // namespace calica
