@@ -15,6 +15,9 @@
 #include "scenes/generate.h"
 #include "sim/bench.h"
 #include "sim/sequence_writer.h"
+#ifdef CALICA_HAVE_NET
+#include "calica/bench.h"
+#endif
 
 namespace calica::app {
 namespace {
@@ -71,8 +74,14 @@ void RegisterBench(CLI::App& app, Runner& runner) {
       int rc = 0;
       if (args->what == "sim" || args->what == "all") rc = RunBenchSim(*args);
       if (args->what == "net" || args->what == "all") {
-        std::printf("calica bench net: not available (issue 5)\n");
+#ifdef CALICA_HAVE_NET
+        NetBenchOptions net;  // the shipped calica-s config, batch 1 inference on 2 threads unless --threads
+        net.threads = args->threads > 0 ? args->threads : 2;
+        std::printf("%s", RunNetBench(net).Report().c_str());
+#else
+        std::printf("calica bench net: not in this build (CALICA_BUILD_NET=OFF)\n");
         if (args->what == "net") rc = 2;
+#endif
       }
       return rc;
     };

@@ -27,7 +27,8 @@ target_link_libraries(calica_net
   PUBLIC calica_core yaml-cpp nlohmann_json::nlohmann_json
   PRIVATE ${TORCH_LIBRARIES} opencv_core opencv_imgproc opencv_features2d opencv_imgcodecs OpenSSL::Crypto
 )
-target_compile_definitions(calica_net PUBLIC CALICA_HAVE_NET=1)
+target_compile_definitions(calica_net PUBLIC CALICA_HAVE_NET=1
+  PRIVATE CALICA_NET_DEFAULT_CONFIG="${CALICA_ASSETS_DIR}/models/calica-s.yaml")
 # libtorch's headers are noisy under -Wall -Wextra.
 target_compile_options(calica_net PRIVATE -Wno-unused-parameter)
 

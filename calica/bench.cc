@@ -55,7 +55,7 @@ std::string NetBenchResult::Report() const {
 }
 
 NetBenchResult RunNetBench(const NetBenchOptions& o) {
-  NetConfig config = LoadNetConfig(o.config_path);
+  NetConfig config = LoadNetConfig(o.config_path.empty() ? std::string(CALICA_NET_DEFAULT_CONFIG) : o.config_path);
   torch::set_num_threads(o.threads);
   torch::manual_seed(1);
   CalicaNet model = o.model_path.empty() ? CalicaNet(config) : LoadModel(o.model_path);

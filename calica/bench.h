@@ -6,7 +6,7 @@
 namespace calica {
 
 struct NetBenchOptions {
-  std::string config_path;  // model config (default: the shipped calica-s.yaml)
+  std::string config_path;  // model config; empty: the shipped assets/models/calica-s.yaml
   std::string model_path;   // optional weights (else random init; timing is the same)
   int threads = 2;
   int infer_iterations = 30;

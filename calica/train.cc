@@ -9,7 +9,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <future>
 
 #include "calica/data.h"
 #include "calica/weights.h"
@@ -216,7 +215,6 @@ int RunTrain(const TrainOptions& options) {
   model->train();
   std::signal(SIGINT, OnSigint);
   const bool tty = isatty(fileno(stderr));
-  std::future<Batch> next = std::async(std::launch::async, [&, s = step] { return MakeBatch(data.train, schedule.Items(s), config); });
   double sum[6] = {0, 0, 0, 0, 0, 0};
   int64_t n_epoch_steps = 0, samples = 0;
   const double t_start = elapsed();
@@ -224,10 +222,11 @@ int RunTrain(const TrainOptions& options) {
   const int64_t start_step = step;
   int code = 0;
   while (step < total) {
-    Batch b = next.get();
+    // Labels are generated in this thread: a second thread running torch ops
+    // doubles the OpenMP teams, which on a loaded 2-core machine cost more
+    // (measured 3.0 vs 7.2 samples/s) than the ~25 % that overlap would win.
+    Batch b = MakeBatch(data.train, schedule.Items(step), config);
     const int64_t this_step = step;
-    if (step + 1 < total)
-      next = std::async(std::launch::async, [&, s = step + 1] { return MakeBatch(data.train, schedule.Items(s), config); });
     const double lr = LearningRate(config.train, this_step, total);
     for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
     Outputs o = model->forward(b.rgb, b.depth);
@@ -279,7 +278,6 @@ int RunTrain(const TrainOptions& options) {
       break;
     }
   }
-  if (next.valid()) next.wait();
   std::signal(SIGINT, SIG_DFL);
   if (code == 0) {
     model->eval();
