@@ -99,10 +99,15 @@ SimBenchResult RunSimBench(const Scene& scene, const Calibration& theta, const S
              }), static_cast<double>(r.lidar_rays), r.lidar_ceiling.median_ms, ""};
   r.lidar_points = static_cast<long>(sweep.points.size());
 
-  // Camera: the ray table is built once per intrinsics; time it apart.
-  start = Clock::now();
+  // Camera: the ray table is built once per intrinsics (every frame under a
+  // drifting f / xi); time a rebuild apart, alternating f so the cache misses.
+  Calibration drifted = theta;
+  int flip = 0;
+  r.ray_table_ms = MedianMs(options.warmup, options.repetitions, [&] {
+    drifted.f = theta.f + ((flip++ & 1) ? 0.5 : -0.5);
+    camera.PrepareRays(drifted, false);
+  });
   const RayPackets pixel_rays = camera.CentrePackets(time_s, theta);
-  r.ray_table_ms = MsSince(start);
   r.camera_primary_rays = pixel_rays.NumRays();
   r.camera_ceiling = {"embree ceiling, camera rays", MedianMs(options.warmup, options.repetitions, [&] {
                         embree.IntersectOnly(pixel_rays);
@@ -140,7 +145,7 @@ std::string SimBenchResult::Report() const {
             height, camera_4spp.median_ms / camera_ceiling.median_ms);
   s += Line("  %-30s %8.2f ms  %ld primary rays, %.1f Mrays/s", camera_ceiling.name.c_str(), camera_ceiling.median_ms,
             camera_primary_rays, camera_primary_rays / camera_ceiling.median_ms / 1e3);
-  s += Line("  camera ray table (USM unproject) %6.2f ms (once per intrinsics, cached across frames)", ray_table_ms);
+  s += Line("  camera ray table (USM unproject) %6.2f ms (rebuilt when f / xi change, cached otherwise)", ray_table_ms);
   for (const BenchLine& e : extra)
     s += Line("  %-30s %8.2f ms  %.2f %s", e.name.c_str(), e.median_ms, 1000.0 / e.median_ms, e.rate_unit.c_str());
   return s;

@@ -54,7 +54,7 @@ struct SimBenchResult {
   int repetitions = 0;
   int width = 0, height = 0;
   long lidar_rays = 0, lidar_points = 0, camera_primary_rays = 0;
-  double ray_table_ms = 0.0;  // one-off per intrinsics (cached across frames)
+  double ray_table_ms = 0.0;  // median rebuild for new intrinsics (cached while they stay)
   double scene_build_ms = 0.0;
   BenchLine lidar, camera_1spp, camera_4spp, lidar_ceiling, camera_ceiling;
   std::vector<BenchLine> extra;

@@ -165,7 +165,16 @@ std::shared_ptr<const CameraRenderer::RayTable> CameraRenderer::Rays(const Calib
         (!corners || !cache_->corner_dir.empty()))
       return cache_;
   }
-  auto table = std::make_shared<RayTable>();
+  // Intrinsics changed (drift changes f and xi every frame in `calica sim`):
+  // rebuild the cached table in place when no render still holds it. Fresh
+  // pages cost ~35 us each to fault in on the 2-core VM (a new 6 MB table
+  // per frame was ~50 ms of page faults); reused storage costs nothing.
+  std::shared_ptr<RayTable> table;
+  {
+    std::lock_guard<std::mutex> lock(cache_mutex_);
+    if (cache_ && cache_.use_count() == 1) table = std::move(cache_);
+  }
+  if (!table) table = std::make_shared<RayTable>();
   table->width = theta.width;
   table->height = theta.height;
   table->params = params;
@@ -180,7 +189,10 @@ std::shared_ptr<const CameraRenderer::RayTable> CameraRenderer::Rays(const Calib
       table->valid[p] = 1;
     }
   });
-  if (corners) {
+  if (!corners) {
+    table->corner_dir.clear();  // keeps the capacity; empty = "no corner rays"
+    table->corner_valid.clear();
+  } else {
     const size_t stride = static_cast<size_t>(theta.width) + 1;
     table->corner_dir.assign(3 * stride * (theta.height + 1), 0.0);
     table->corner_valid.assign(stride * (theta.height + 1), 0);

@@ -77,6 +77,11 @@ class CameraRenderer {
   void RenderTiles(double time_s, int frame, const Calibration& theta, const CameraRenderOptions& options,
                    const std::vector<int>& tiles, CameraFrame* out) const;
 
+  // Builds (or finds cached) the primary-ray table for theta's intrinsics;
+  // rendering does this itself, so this only moves the cost (and lets the
+  // bench time it apart from a frame).
+  void PrepareRays(const Calibration& theta, bool corners) const { Rays(theta, corners); }
+
   // The pixel-centre primary rays in world coordinates, in the renderer's
   // packet order (for the Embree reference ceiling of bench.h).
   RayPackets CentrePackets(double time_s, const Calibration& theta) const;
@@ -89,7 +94,7 @@ class CameraRenderer {
 
   const EmbreeScene* scene_;
   mutable std::mutex cache_mutex_;
-  mutable std::shared_ptr<const RayTable> cache_;
+  mutable std::shared_ptr<RayTable> cache_;  // rebuilt in place when unshared
 };
 
 }  // namespace calica

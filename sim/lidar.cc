@@ -113,7 +113,13 @@ void LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& op
   LidarSweep& sweep = *out;
   sweep.num_no_hit = sweep.num_self_hits = sweep.num_too_close = sweep.num_low_energy = sweep.num_random_dropouts = 0;
   sweep.points.resize(num_rays);
-  std::vector<RayStatus> status(num_rays);
+  // Per-thread scratch, kept across sweeps: a fresh 130 kB buffer is an mmap
+  // whose pages fault in at ~35 us each on the 2-core VM (~1 ms a sweep).
+  // (A thread_local is not captured by the lambda below: workers reach it
+  // through this pointer.)
+  thread_local std::vector<RayStatus> status_scratch;
+  status_scratch.resize(num_rays);
+  RayStatus* const status = status_scratch.data();
   RTCScene rtc = internal::ToRtc(scene_->rtc_scene());
 
   auto trace_columns = [&](const tbb::blocked_range<int>& range) {
