@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <optional>
 #include <sstream>
+#include <utility>
 
 #include "core/error.h"
 #include "sim/camera_renderer.h"
@@ -43,6 +44,28 @@ double MedianMs(int warmup, int repetitions, F&& work) {
     median = 0.5 * (median + lower);
   }
   return median;
+}
+
+// Medians of two workloads timed in alternation (a, b, a, b, ...): on a
+// shared, loaded machine both see the same load, so their ratio (what the
+// targets are stated in) is stable even when the absolute times are not.
+template <typename A, typename B>
+std::pair<double, double> PairedMedianMs(int warmup, int repetitions, A&& a, B&& b) {
+  for (int i = 0; i < warmup; ++i) {
+    a();
+    b();
+  }
+  std::vector<double> ms_a(repetitions), ms_b(repetitions);
+  for (int i = 0; i < repetitions; ++i) {
+    ms_a[i] = MedianMs(0, 1, a);
+    ms_b[i] = MedianMs(0, 1, b);
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    const size_t n = v.size();
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  };
+  return {median(ms_a), median(ms_b)};
 }
 
 std::string Line(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -90,13 +113,12 @@ SimBenchResult RunSimBench(const Scene& scene, const Calibration& theta, const S
   lidar_options.seed = options.seed;
   const RayPackets sweep_rays = lidar.SweepPackets(time_s);
   r.lidar_rays = sweep_rays.NumRays();
-  r.lidar_ceiling = {"embree ceiling, lidar rays", MedianMs(options.warmup, options.repetitions, [&] {
-                       embree.IntersectOnly(sweep_rays);
-                     }), static_cast<double>(r.lidar_rays), 0.0, ""};
   LidarSweep sweep;  // reused across runs, as a sequence writer would
-  r.lidar = {"lidar sweep (" + options.lidar + ")", MedianMs(options.warmup, options.repetitions, [&] {
-               lidar.SimulateAt(time_s, options.frame, lidar_options, &sweep);
-             }), static_cast<double>(r.lidar_rays), r.lidar_ceiling.median_ms, ""};
+  const auto [lidar_ceiling_ms, lidar_ms] = PairedMedianMs(
+      options.warmup, options.repetitions, [&] { embree.IntersectOnly(sweep_rays); },
+      [&] { lidar.SimulateAt(time_s, options.frame, lidar_options, &sweep); });
+  r.lidar_ceiling = {"embree ceiling, lidar rays", lidar_ceiling_ms, static_cast<double>(r.lidar_rays), 0.0, ""};
+  r.lidar = {"lidar sweep (" + options.lidar + ")", lidar_ms, static_cast<double>(r.lidar_rays), lidar_ceiling_ms, ""};
   r.lidar_points = static_cast<long>(sweep.points.size());
 
   // Camera: the ray table is built once per intrinsics (every frame under a
@@ -109,15 +131,14 @@ SimBenchResult RunSimBench(const Scene& scene, const Calibration& theta, const S
   });
   const RayPackets pixel_rays = camera.CentrePackets(time_s, theta);
   r.camera_primary_rays = pixel_rays.NumRays();
-  r.camera_ceiling = {"embree ceiling, camera rays", MedianMs(options.warmup, options.repetitions, [&] {
-                        embree.IntersectOnly(pixel_rays);
-                      }), static_cast<double>(r.camera_primary_rays), 0.0, ""};
   CameraRenderOptions cam_options;
   cam_options.seed = options.seed;
   cam_options.samples_per_pixel = 1;
-  r.camera_1spp = {"camera frame 1 spp", MedianMs(options.warmup, options.repetitions, [&] {
-                     camera.RenderAt(time_s, options.frame, theta, cam_options);
-                   }), 0.0, r.camera_ceiling.median_ms, ""};
+  const auto [camera_ceiling_ms, camera_ms] = PairedMedianMs(
+      options.warmup, options.repetitions, [&] { embree.IntersectOnly(pixel_rays); },
+      [&] { camera.RenderAt(time_s, options.frame, theta, cam_options); });
+  r.camera_ceiling = {"embree ceiling, camera rays", camera_ceiling_ms, static_cast<double>(r.camera_primary_rays), 0.0, ""};
+  r.camera_1spp = {"camera frame 1 spp", camera_ms, 0.0, camera_ceiling_ms, ""};
   cam_options.samples_per_pixel = 4;
   r.camera_4spp = {"camera frame 4 spp", MedianMs(options.warmup, options.repetitions, [&] {
                      camera.RenderAt(time_s, options.frame, theta, cam_options);

@@ -6,7 +6,9 @@
 //   - camera frame at 1 and 4 spp (full shading, shadow rays, noise, sRGB)
 //     vs. the pixel-centre primary rays (16 = 4 x 4 pixel packets) intersected only.
 // Every number is the median over `repetitions` timed runs after `warmup`
-// untimed ones; the ratio is median(model) / median(ceiling).
+// untimed ones; the ratio is median(model) / median(ceiling). A model and
+// its ceiling are timed in alternation (ceiling, model, ceiling, ...) so that
+// both see the same machine load.
 //
 // Extra lines (e.g. a full `calica sim` frame, written by the sequence
 // writer) are added as ExtraBenchCase: a name and a callable timed like the
