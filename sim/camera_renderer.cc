@@ -267,6 +267,11 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
   const float read_var = static_cast<float>(options.read_noise * options.read_noise);
   const float shot_var = static_cast<float>(options.shot_noise * options.shot_noise);
 
+  // HashKey(seed, frame, pixel, "camera_noise") with its (seed, frame) half
+  // hoisted out of the pixel loop: the same keys (same bytes), two of the
+  // seven hashes a pixel fewer.
+  const uint64_t noise_key_prefix = SplitMix64(SplitMix64(options.seed) ^ static_cast<uint64_t>(frame));
+
   auto render_tile = [&](int tile) {
     const int x0 = (tile % ctx.tiles_x) * kTileSize, y0 = (tile / ctx.tiles_x) * kTileSize;
     PacketResult result;
@@ -330,7 +335,7 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
           if (!active[i]) continue;
           const int x = bx + i % kBlock, y = by + i / kBlock;
           const Eigen::Vector3f signal = sum[i] * static_cast<float>(options.exposure / spp);
-          const uint64_t key = HashKey(options.seed, static_cast<uint64_t>(frame), pixel[i], kNoisePurpose);
+          const uint64_t key = SplitMix64(SplitMix64(noise_key_prefix ^ static_cast<uint64_t>(pixel[i])) ^ kNoisePurpose);
           uint8_t* rgb = out->rgb.ptr<uint8_t>(y) + 3 * x;
           for (int c = 0; c < 3; ++c) {
             float v = signal[c];

@@ -100,6 +100,9 @@ class EmbreeScene {
   // The committed scene handle, for the packet loops inside sim/ (see
   // embree_packet.h). Never null on a live (not moved-from) object.
   RTCSceneTy* rtc_scene() const { return rtc_scene_; }
+  // The Embree geometry ID of the spheres (~0u when the scene has none); the
+  // Lidar decodes triangle hits itself and hands only sphere hits to DecodeHit.
+  unsigned sphere_geom_id() const { return sphere_geom_id_; }
 
  private:
   void Release() noexcept;

@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/random.h"
 #include "sim/embree_packet.h"
+#include "sim/shading.h"  // ApproxNormalFromBits
 
 namespace calica {
 
@@ -23,20 +24,17 @@ Rigid3d PoseAt(const Scene& scene, double t) {
   return scene.trajectory.times_s.empty() ? Rigid3d() : scene.trajectory.At(t);
 }
 
-// The per-ray noise stream: draw k is SplitMix64(key + k) with key =
+// The per-ray noise: draw k is SplitMix64(key + k) with key =
 // HashKey(seed, frame, laser << 32 | column, "lidar_noise") (one hash per draw).
+// The range noise is the Irwin-Hall sum of four 16-bit uniforms of draw 0
+// (zero mean, unit variance, |x| <= 2 sqrt(3), as the camera's sensor noise):
+// one hash and no log / sqrt / division, where the polar method cost ~2.5
+// hashes, a log, a sqrt and a rejection branch per ray -- a large share of the
+// sweep beyond the Embree ceiling. The drop-out draw is draw 1.
 struct RayNoise {
   uint64_t key;
-  uint64_t counter = 0;
-  double Uniform() { return static_cast<double>(SplitMix64(key + counter++) >> 11) * 0x1.0p-53; }
-  // N(0, 1) by Marsaglia's polar method: one log and one sqrt, no trig.
-  double Normal() {
-    for (;;) {
-      const double u = 2.0 * Uniform() - 1.0, v = 2.0 * Uniform() - 1.0;
-      const double q = u * u + v * v;
-      if (q < 1.0 && q > 0.0) return u * std::sqrt(-2.0 * std::log(q) / q);
-    }
-  }
+  double Normal() const { return ApproxNormalFromBits(SplitMix64(key)); }
+  double Uniform() const { return static_cast<double>(SplitMix64(key + 1) >> 11) * 0x1.0p-53; }
 };
 
 bool InBox(const Eigen::Vector3d& p, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
@@ -56,6 +54,11 @@ LidarSimulator::LidarSimulator(const EmbreeScene& scene, LidarModel model) : sce
   const std::string problem = model_.Check();
   if (!problem.empty()) throw ConfigError("lidar model '" + model_.name + "': " + problem);
   block_lasers_ = model_.BlockLasers();
+  // Material per Embree geometry ID (= mesh index), so that the sweep's hit
+  // decode touches no Mesh (see SimulateAt).
+  const Scene& sc = scene.scene();
+  geom_material_.assign(sc.meshes.size(), 0);
+  for (size_t g = 0; g < sc.meshes.size(); ++g) geom_material_[g] = sc.meshes[g].material;
   const int n = model_.columns_per_revolution;
   column_first_ray_.assign(n + 1, 0);
   column_time_offset_s_.resize(n);
@@ -121,6 +124,11 @@ void LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& op
   status_scratch.resize(num_rays);
   RayStatus* const status = status_scratch.data();
   RTCScene rtc = internal::ToRtc(scene_->rtc_scene());
+  const unsigned sphere_geom = scene_->sphere_geom_id();
+  // HashKey(seed, frame, index, purpose) with its (seed, frame) half hoisted
+  // out of the ray loop: the same keys (same bytes out), two hashes a ray
+  // fewer.
+  const uint64_t key_prefix = SplitMix64(SplitMix64(options.seed) ^ static_cast<uint64_t>(frame));
 
   auto trace_columns = [&](const tbb::blocked_range<int>& range) {
     RTCIntersectContext context = internal::CoherentContext();
@@ -131,6 +139,7 @@ void LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& op
       const Rigid3d lidar_ref_from_lidar = lidar_ref_from_world * world_from_lidar;
       const Eigen::Matrix3d rot = world_from_lidar.rotation.toRotationMatrix();
       const Eigen::Vector3d& origin = world_from_lidar.translation;
+      const Eigen::Vector3d origin_error = origin.cast<float>().cast<double>() - origin;
       const long first = column_first_ray_[c], last = column_first_ray_[c + 1];
       for (long p0 = first; p0 < last; p0 += internal::kPacketSize) {
         const int lanes = static_cast<int>(std::min<long>(internal::kPacketSize, last - p0));
@@ -157,10 +166,39 @@ void LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& op
             out = RayStatus::kNoHit;
             continue;
           }
-          const float ng[3] = {packet.hit.Ng_x[i], packet.hit.Ng_y[i], packet.hit.Ng_z[i]};
-          const SurfaceHit hit = scene_->DecodeHit(origin, dir_in_world[i], packet.hit.geomID[i], packet.hit.primID[i],
-                                                   packet.hit.u[i], packet.hit.v[i], ng, packet.ray.tfar[i], false);
-          const double range = hit.distance_m;
+          // Light decode. Triangles (almost every return): the range is
+          // Embree's own float tfar, the incidence from its geometric normal
+          // Ng, the material from a per-geomID table -- no re-read of the
+          // mesh's triangle and vertices (in double), which under callgrind
+          // was the whole gap to the ceiling: the sweep was memory-bound on
+          // those cache misses, not on instructions. tfar is accurate to
+          // ~1e-7 relative (~1e-5 m at 120 m), inside the 1e-4 m no-noise
+          // tolerance; the one larger error, the float rounding of a large
+          // world origin, is removed below to first order from Ng. Spheres
+          // (rare) keep DecodeHit's exact double re-solve.
+          const unsigned geom = packet.hit.geomID[i];
+          double range;
+          float cos_inc;
+          int material;
+          if (geom == sphere_geom) {
+            const float ng[3] = {packet.hit.Ng_x[i], packet.hit.Ng_y[i], packet.hit.Ng_z[i]};
+            const SurfaceHit hit = scene_->DecodeHit(origin, dir_in_world[i], geom, packet.hit.primID[i],
+                                                     packet.hit.u[i], packet.hit.v[i], ng, packet.ray.tfar[i], false);
+            range = hit.distance_m;
+            cos_inc = hit.cos_incidence;
+            material = hit.material;
+          } else {
+            const double nx = packet.hit.Ng_x[i], ny = packet.hit.Ng_y[i], nz = packet.hit.Ng_z[i];
+            const double n_dot_d = nx * dir_in_world[i].x() + ny * dir_in_world[i].y() + nz * dir_in_world[i].z();
+            const double n_len = std::sqrt(nx * nx + ny * ny + nz * nz);
+            range = packet.ray.tfar[i];
+            // The ray started at the float origin; the plane n.x = c is at
+            // t = tfar + n.(o_float - o) / n.d from the exact origin.
+            if (std::abs(n_dot_d) > 1e-3 * n_len)
+              range += (nx * origin_error.x() + ny * origin_error.y() + nz * origin_error.z()) / n_dot_d;
+            cos_inc = n_len > 0.0 ? std::clamp(static_cast<float>(std::abs(n_dot_d) / n_len), 0.0f, 1.0f) : 1.0f;
+            material = geom_material_[geom];
+          }
           const Eigen::Vector3d dir_lidar = Eigen::Map<const Eigen::Vector3f>(&dir_in_lidar_[3 * r]).cast<double>();
           if (range > m.max_range_m) {
             out = RayStatus::kNoHit;
@@ -174,9 +212,8 @@ void LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& op
             out = RayStatus::kTooClose;
             continue;
           }
-          const Material& mat = scene.materials[hit.material];
+          const Material& mat = scene.materials[material];
           const double rho = std::clamp(static_cast<double>(mat.lidar_reflectivity), 0.0, 1.0);
-          const double cos_inc = hit.cos_incidence;
           const double rho_eff = mat.retroreflective ? std::min(1.0, m.retro_gain * rho) : rho;
           const double cos_term = mat.retroreflective ? std::pow(cos_inc, 0.2) : cos_inc;
           if (rho_eff * cos_term < m.min_energy * range * range) {
@@ -185,8 +222,9 @@ void LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& op
           }
           double measured = range;
           if (options.noise) {
-            RayNoise rng{HashKey(options.seed, static_cast<uint64_t>(frame),
-                                 (static_cast<uint64_t>(ray_laser_[r]) << 32) | static_cast<uint64_t>(c), kNoisePurpose)};
+            RayNoise rng{SplitMix64(
+                SplitMix64(key_prefix ^ ((static_cast<uint64_t>(ray_laser_[r]) << 32) | static_cast<uint64_t>(c))) ^
+                kNoisePurpose)};
             measured = std::max(0.0, range + sigma * rng.Normal());
             if (m.random_dropout > 0.0 && rng.Uniform() < m.random_dropout) {
               out = RayStatus::kDropout;

@@ -11,7 +11,8 @@
 //     retro-reflective (lane paint): rho_eff = min(1, retro_gain * rho),
 //     cos_term = cos(incidence)^0.2 (light returns towards the source at any angle);
 //     E < min_energy -> no return (drop-out by range / low energy);
-//   - with noise: range += N(0, sigma) (Marsaglia polar method) and a detectable return is lost with
+//   - with noise: range += sigma * n, n approximately N(0, 1) (Irwin-Hall sum of four
+//     uniforms: unit variance, truncated at 3.46 sigma) and a detectable return is lost with
 //     probability random_dropout, both from RandomStream(seed, frame,
 //     laser << 32 | column, purpose) (core/random.h), so the result is
 //     independent of thread count and evaluation order;
@@ -94,6 +95,7 @@ class LidarSimulator {
   std::vector<float> dir_in_lidar_;       // 3 per ray
   std::vector<int> ray_laser_;            // laser id per ray
   std::vector<double> column_time_offset_s_;
+  std::vector<int> geom_material_;        // Mesh::material per Embree geometry ID (mesh index)
 };
 
 }  // namespace calica
