@@ -9,7 +9,7 @@
 #include "core/error.h"
 #include "core/random.h"
 #include "sim/embree_packet.h"
-#include "sim/shading.h"  // ApproxNormalFromBits
+#include "sim/shading.h"
 
 namespace calica {
 
@@ -24,16 +24,51 @@ Rigid3d PoseAt(const Scene& scene, double t) {
   return scene.trajectory.times_s.empty() ? Rigid3d() : scene.trajectory.At(t);
 }
 
+// Standard normal quantile, Acklam's rational approximation (relative error
+// < 1.15e-9 over (0, 1)). Used instead of the polar / Box-Muller method
+// because it turns ONE 53-bit uniform into an (essentially exact) N(0, 1)
+// variate: the central region (p in [0.02425, 0.97575], ~95% of draws) is a
+// degree-5/5 rational in p - 0.5 (no log, sqrt or rejection), and only the
+// ~5% tail draws pay one log and one sqrt. The previous Irwin-Hall sum of
+// four uniforms was cheaper still but truncated at 3.46 sigma, which the
+// issue's "Gaussian range noise" does not allow.
+double InverseNormalCdf(uint64_t bits) {
+  static constexpr double a[6] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
+                                  1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
+  static constexpr double b[5] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
+                                  6.680131188771972e+01, -1.328068155288572e+01};
+  static constexpr double c[6] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
+                                  -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
+  static constexpr double d[4] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
+                                  3.754408661907416e+00};
+  constexpr double kLow = 0.02425;
+  // p = (k + 1/2) 2^-53 with k the top 53 bits: strictly inside (0, 1), and
+  // 1 - p = (2^53 - k - 1/2) 2^-53 is exact, so both tails are symmetric and
+  // never take log(0).
+  const uint64_t k = bits >> 11;
+  const double p = (static_cast<double>(k) + 0.5) * 0x1.0p-53;
+  const double q = p - 0.5;
+  if (std::abs(q) <= 0.5 - kLow) {
+    const double r = q * q;
+    return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
+           (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1.0);
+  }
+  const double tail = q < 0.0 ? p : (static_cast<double>((uint64_t{1} << 53) - k) - 0.5) * 0x1.0p-53;
+  const double t = std::sqrt(-2.0 * std::log(tail));
+  const double x = (((((c[0] * t + c[1]) * t + c[2]) * t + c[3]) * t + c[4]) * t + c[5]) /
+                   ((((d[0] * t + d[1]) * t + d[2]) * t + d[3]) * t + 1.0);
+  return q < 0.0 ? x : -x;
+}
+
 // The per-ray noise: draw k is SplitMix64(key + k) with key =
 // HashKey(seed, frame, laser << 32 | column, "lidar_noise") (one hash per draw).
-// The range noise is the Irwin-Hall sum of four 16-bit uniforms of draw 0
-// (zero mean, unit variance, |x| <= 2 sqrt(3), as the camera's sensor noise):
-// one hash and no log / sqrt / division, where the polar method cost ~2.5
-// hashes, a log, a sqrt and a rejection branch per ray -- a large share of the
-// sweep beyond the Embree ceiling. The drop-out draw is draw 1.
+// The range noise is InverseNormalCdf of the 53-bit uniform of draw 0: one
+// hash per ray (the polar method cost ~2.5 hashes, a log, a sqrt and a
+// rejection branch per ray -- a large share of the sweep beyond the Embree
+// ceiling). The drop-out draw is draw 1.
 struct RayNoise {
   uint64_t key;
-  double Normal() const { return ApproxNormalFromBits(SplitMix64(key)); }
+  double Normal() const { return InverseNormalCdf(SplitMix64(key)); }
   double Uniform() const { return static_cast<double>(SplitMix64(key + 1) >> 11) * 0x1.0p-53; }
 };
 

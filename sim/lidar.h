@@ -11,8 +11,9 @@
 //     retro-reflective (lane paint): rho_eff = min(1, retro_gain * rho),
 //     cos_term = cos(incidence)^0.2 (light returns towards the source at any angle);
 //     E < min_energy -> no return (drop-out by range / low energy);
-//   - with noise: range += sigma * n, n approximately N(0, 1) (Irwin-Hall sum of four
-//     uniforms: unit variance, truncated at 3.46 sigma) and a detectable return is lost with
+//   - with noise: range += sigma * n, n ~ N(0, 1) (inverse normal CDF, Acklam's
+//     approximation, relative error < 1.2e-9, of one 53-bit uniform; untruncated up to
+//     ~8.3 sigma, the 2^-54 resolution limit) and a detectable return is lost with
 //     probability random_dropout, both from RandomStream(seed, frame,
 //     laser << 32 | column, purpose) (core/random.h), so the result is
 //     independent of thread count and evaluation order;
