@@ -83,8 +83,41 @@ void TraceAndShade(const FrameContext& ctx, const Eigen::Vector3d* dir_in_world,
     n_dot_sun[i] = 0.0f;
     if (out->hit[i]) {
       const float ng[3] = {rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]};
-      out->surface[i] = ctx.scene->DecodeHit(ctx.origin_in_world, dir_in_world[i], rh.hit.geomID[i], rh.hit.primID[i],
-                                             rh.hit.u[i], rh.hit.v[i], ng, rh.ray.tfar[i], shade);
+      const unsigned geom = rh.hit.geomID[i];
+      const Mesh* mesh = geom == ctx.scene->sphere_geom_id() ? nullptr : &scene.meshes[geom];
+      const TextureKind tex = mesh ? scene.materials[mesh->material].texture : TextureKind::kFlat;
+      const float n_len2 = ng[0] * ng[0] + ng[1] * ng[1] + ng[2] * ng[2];
+      if (mesh && n_len2 > 0.0f && std::isfinite(n_len2) &&
+          (tex == TextureKind::kFlat || tex == TextureKind::kCarPaint || tex == TextureKind::kLanePaint)) {
+        // Light decode (as the Lidar's): untextured triangles need no uv, so
+        // the double re-read of the triangle's vertices in DecodeHit (cache
+        // misses: most of the primary-ray cost beyond the Embree ceiling) is
+        // skipped. Distance = Embree's float tfar (~1e-7 relative) plus the
+        // first-order correction for the float rounding of the origin, normal
+        // = normalised Ng facing the ray. The choice depends on the material
+        // only, never on `shade`, so that the geometry buffers of a
+        // supersampled frame equal those of its 1 spp pass bit for bit.
+        SurfaceHit& h = out->surface[i];
+        const Eigen::Vector3d& d = dir_in_world[i];
+        const double nx = ng[0], ny = ng[1], nz = ng[2];
+        const double n_dot_d = nx * d.x() + ny * d.y() + nz * d.z();
+        const double n_len = std::sqrt(nx * nx + ny * ny + nz * nz);
+        double t = rh.ray.tfar[i];
+        const Eigen::Vector3d origin_error = o.cast<double>() - ctx.origin_in_world;
+        if (std::abs(n_dot_d) > 1e-3 * n_len)
+          t += (nx * origin_error.x() + ny * origin_error.y() + nz * origin_error.z()) / n_dot_d;
+        h.distance_m = t;
+        h.point_in_world = ctx.origin_in_world + t * d;
+        Eigen::Vector3f n = Eigen::Vector3d(nx / n_len, ny / n_len, nz / n_len).cast<float>();
+        if (n_dot_d > 0.0) n = -n;
+        h.normal_in_world = n;
+        h.material = mesh->material;
+        h.object_id = mesh->object_id;
+        h.uv.setZero();
+      } else {
+        out->surface[i] = ctx.scene->DecodeHit(ctx.origin_in_world, dir_in_world[i], geom, rh.hit.primID[i],
+                                               rh.hit.u[i], rh.hit.v[i], ng, rh.ray.tfar[i], shade);
+      }
       if (!shade) continue;
       const SurfaceHit& s = out->surface[i];
       albedo[i] = scene.materials[s.material].Albedo(s.uv);
