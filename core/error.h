@@ -21,7 +21,11 @@ class InputError : public std::runtime_error {
   const std::string& location() const { return location_; }
 
  private:
-  static std::string Format(const std::string& path, const std::string& location, const std::string& reason) {
+  // The app promises one line per error; library messages (OpenEXR, PCL)
+  // may span several, so line breaks in the reason become spaces.
+  static std::string Format(const std::string& path, const std::string& location, std::string reason) {
+    for (char& c : reason)
+      if (c == '\n' || c == '\r') c = ' ';
     return path + (location.empty() ? "" : ":" + location) + ": " + reason;
   }
   std::string path_, location_;

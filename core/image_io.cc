@@ -24,13 +24,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// External library messages may span lines; the app promises one line.
-std::string OneLine(std::string s) {
-  for (char& c : s)
-    if (c == '\n' || c == '\r') c = ' ';
-  return s;
-}
-
 std::string SizeText(const cv::Size& s) { return std::to_string(s.width) + "x" + std::to_string(s.height); }
 
 Imath::M44d ToImath(const Rigid3d& a_from_b) {
@@ -97,7 +90,7 @@ void WritePng(const std::string& path, const cv::Mat& image) {
     try {
       ok = cv::imwrite(tmp, image);
     } catch (const cv::Exception& e) {
-      throw InputError(path, "", std::string("cannot write PNG: ") + OneLine(e.what()));
+      throw InputError(path, "", std::string("cannot write PNG: ") + e.what());
     }
     if (!ok) throw InputError(path, "", "cannot write PNG");
   });
@@ -135,7 +128,7 @@ void WriteExr(const std::string& path, const ExrImage& image) {
       file.setFrameBuffer(fb);
       file.writePixels(image.height);
     } catch (const std::exception& e) {
-      throw InputError(path, "", std::string("cannot write EXR: ") + OneLine(e.what()));
+      throw InputError(path, "", std::string("cannot write EXR: ") + e.what());
     }
   });
 }
@@ -179,7 +172,7 @@ ExrImage ReadExr(const std::string& path, const std::vector<std::string>& channe
   } catch (const InputError&) {
     throw;
   } catch (const std::exception& e) {
-    throw InputError(path, "", std::string("not a readable EXR file: ") + OneLine(e.what()));
+    throw InputError(path, "", std::string("not a readable EXR file: ") + e.what());
   }
   return out;
 }

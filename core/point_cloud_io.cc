@@ -20,13 +20,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// External library messages may span lines; the app promises one line.
-std::string OneLine(std::string s) {
-  for (char& c : s)
-    if (c == '\n' || c == '\r') c = ' ';
-  return s;
-}
-
 static_assert(sizeof(float) == 4, "KITTI .bin stores float32");
 constexpr size_t kBytesPerPoint = 16;
 
@@ -128,7 +121,7 @@ LidarCloud ReadPcd(const std::string& path) {
     try {
       rc = reader.readHeader(path, header, origin, orientation, version, data_type, data_offset);
     } catch (const std::exception& e) {
-      throw InputError(path, "", std::string("not a readable PCD file: ") + OneLine(e.what()));
+      throw InputError(path, "", std::string("not a readable PCD file: ") + e.what());
     }
     if (rc < 0) throw InputError(path, "", "not a readable PCD file (bad header)");
     bool has_x = false, has_y = false, has_z = false;
@@ -148,7 +141,7 @@ LidarCloud ReadPcd(const std::string& path) {
   try {
     rc = reader.read(path, cloud);
   } catch (const std::exception& e) {  // PCL throws pcl::IOException for some malformed headers
-    throw InputError(path, "", std::string("not a readable PCD file: ") + OneLine(e.what()));
+    throw InputError(path, "", std::string("not a readable PCD file: ") + e.what());
   }
   if (rc < 0) throw InputError(path, "", "not a readable PCD file with x y z intensity");
   return FromPcl(cloud, path);
@@ -173,7 +166,7 @@ LidarCloud ReadPly(const std::string& path) {
   try {
     rc = reader.read(path, cloud);
   } catch (const std::exception& e) {  // PCL throws pcl::IOException for some malformed headers
-    throw InputError(path, "", std::string("not a readable PLY file: ") + OneLine(e.what()));
+    throw InputError(path, "", std::string("not a readable PLY file: ") + e.what());
   }
   if (rc < 0) throw InputError(path, "", "not a readable PLY file with x y z intensity");
   return FromPcl(cloud, path);
