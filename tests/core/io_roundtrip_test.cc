@@ -15,6 +15,7 @@
 #include "core/atomic_file.h"
 #include "core/calib_json.h"
 #include "core/error.h"
+#include "tests/core/temp_dir.h"
 #include "core/image_io.h"
 #include "core/kitti_io.h"
 #include "core/point_cloud_io.h"
@@ -25,20 +26,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class TempDir {
- public:
-  TempDir() {
-    path_ = fs::temp_directory_path() / ("calica_io_" + std::to_string(::getpid()) + "_" +
-                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
+// Scratch folders named calica_io_<pid>_<test>.
+struct TempDir : testing_util::TempDir {
+  TempDir() : testing_util::TempDir("calica_io_") {}
 };
 
 void WriteText(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
