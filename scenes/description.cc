@@ -23,6 +23,7 @@ namespace calica {
 
 namespace {
 
+using scenes_internal::LoadYamlMap;
 using scenes_internal::Reader;
 using scenes_internal::Writer;
 
@@ -271,13 +272,7 @@ SceneDescription DefaultSceneDescription(SceneKind kind) {
 }
 
 SceneDescription ParseSceneDescription(const std::string& text, const std::string& source) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw InputError(source, e.mark.line >= 0 ? std::to_string(e.mark.line + 1) : "", "YAML syntax: " + e.msg);
-  }
-  if (!root.IsMap()) throw InputError(source, "", "expected a YAML map with a 'scene' key");
+  const YAML::Node root = LoadYamlMap(text, source, "a 'scene' key");
   Reader reader(root, source);
   const YAML::Node kind_node = root["scene"];
   reader.MarkSeen("scene");

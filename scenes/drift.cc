@@ -13,6 +13,7 @@ namespace calica {
 
 namespace {
 
+using scenes_internal::LoadYamlMap;
 using scenes_internal::Reader;
 using scenes_internal::Writer;
 
@@ -96,13 +97,7 @@ Correction DriftDeviation::ToCorrection() const {
 }
 
 DriftSpec ParseDriftSpec(const std::string& text, const std::string& source) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw InputError(source, e.mark.line >= 0 ? std::to_string(e.mark.line + 1) : "", "YAML syntax: " + e.msg);
-  }
-  if (!root.IsMap()) throw InputError(source, "", "expected a YAML map with 'components'");
+  const YAML::Node root = LoadYamlMap(text, source, "'components'");
   DriftSpec spec;
   spec.name = source;
   Reader reader(root, source);

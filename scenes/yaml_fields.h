@@ -42,6 +42,20 @@ inline std::string FormatDouble(double x) {
   return s;
 }
 
+// Parses YAML text that must be a map: a syntax error or another kind of
+// document is an InputError naming `source` (and the line, when known);
+// `expected` completes "expected a YAML map with ...".
+inline YAML::Node LoadYamlMap(const std::string& text, const std::string& source, const std::string& expected) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, e.mark.line >= 0 ? std::to_string(e.mark.line + 1) : "", "YAML syntax: " + e.msg);
+  }
+  if (!root.IsMap()) throw InputError(source, "", "expected a YAML map with " + expected);
+  return root;
+}
+
 // Applies a YAML map onto defaults, checking every key.
 
 class Reader {
