@@ -8,15 +8,9 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/safetensors.h"  // the dtype table of the format, shared with `calica info`
 
 namespace calica {
-
-int SafeTensorsDtypeSize(const std::string& dtype) {
-  static const std::map<std::string, int> kSizes = {{"F64", 8}, {"F32", 4}, {"F16", 2}, {"BF16", 2}, {"I64", 8},
-                                                     {"I32", 4}, {"I16", 2}, {"I8", 1},  {"U8", 1},   {"BOOL", 1}};
-  const auto it = kSizes.find(dtype);
-  return it == kSizes.end() ? 0 : it->second;
-}
 
 std::string EncodeSafeTensors(const SafeTensorsFile& file) {
   nlohmann::ordered_json header = nlohmann::ordered_json::object();
@@ -29,8 +23,8 @@ std::string EncodeSafeTensors(const SafeTensorsFile& file) {
   for (const auto& [name, t] : file.tensors) {
     int64_t n = 1;
     for (int64_t d : t.shape) n *= d;
-    CALICA_CHECK(SafeTensorsDtypeSize(t.dtype) > 0);
-    CALICA_CHECK(static_cast<uint64_t>(n) * SafeTensorsDtypeSize(t.dtype) == t.bytes.size());
+    CALICA_CHECK(SafetensorsDtypeSize(t.dtype) > 0);
+    CALICA_CHECK(static_cast<uint64_t>(n) * SafetensorsDtypeSize(t.dtype) == t.bytes.size());
     header[name] = {{"dtype", t.dtype}, {"shape", t.shape}, {"data_offsets", {offset, offset + t.bytes.size()}}};
     offset += t.bytes.size();
   }
@@ -76,7 +70,7 @@ SafeTensorsFile DecodeSafeTensors(const std::string& bytes, const std::string& p
     SafeTensor t;
     if (!v["dtype"].is_string()) throw InputError(path, where, "dtype is not a string");
     t.dtype = v["dtype"].get<std::string>();
-    const int elem = SafeTensorsDtypeSize(t.dtype);
+    const int elem = SafetensorsDtypeSize(t.dtype);
     if (elem == 0) throw InputError(path, where, "unknown dtype " + t.dtype);
     if (!v["shape"].is_array()) throw InputError(path, where, "shape is not a list");
     uint64_t count = 1;

@@ -26,8 +26,7 @@ struct SafeTensorsFile {
   std::map<std::string, SafeTensor> tensors;    // by name
 };
 
-// Bytes per element of a dtype name; 0 for an unknown one.
-int SafeTensorsDtypeSize(const std::string& dtype);
+// Bytes per element: core/safetensors.h SafetensorsDtypeSize.
 
 // Serialises (tensors in name order, 8-byte aligned header as the reference
 // implementation pads it with spaces). CHECKs that each payload size matches.
