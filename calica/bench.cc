@@ -79,11 +79,13 @@ NetBenchResult RunNetBench(const NetBenchOptions& o) {
   }
   std::vector<torch::Tensor> rgb, depth;
   std::vector<Correction> labels;
+  std::vector<Calibration> believed;
   for (int i = 0; i < config.train.batch_size; ++i) {
     Sample s = MakeSample(base, DrawDeviation(config, base.theta0, 100 + i), config);
     rgb.push_back(s.rgb);
     depth.push_back(s.depth);
     labels.push_back(s.label);
+    believed.push_back(s.believed);
   }
   const torch::Tensor brgb = torch::stack(rgb), bdepth = torch::stack(depth);
   {
@@ -101,7 +103,7 @@ NetBenchResult RunNetBench(const NetBenchOptions& o) {
     for (auto& p : model->parameters())
       if (p.requires_grad()) params.push_back(p);
     torch::optim::Adam opt(params, torch::optim::AdamOptions(config.train.lr));
-    const Targets tg = TargetsFromLabels(labels, config);
+    const Targets tg = TargetsFromLabels(labels, believed, config);
     auto step = [&] {
       LossTerms l = ComputeLoss(model->forward(brgb, bdepth), tg, config);
       opt.zero_grad();

@@ -92,7 +92,7 @@ int RunCalibrate(const CalibrateOptions& o) {
     if (out_frames.empty()) model->forward(s.rgb.unsqueeze(0), s.depth.unsqueeze(0));  // warm-up (kernel selection), untimed
     const auto t1 = std::chrono::steady_clock::now();
     Outputs out = model->forward(s.rgb.unsqueeze(0), s.depth.unsqueeze(0));
-    const Correction c = CorrectionFromOutputs(out, 0, config);
+    const Correction c = CorrectionFromOutputs(out, 0, s.believed, config);
     const auto t2 = std::chrono::steady_clock::now();
     prep_ms += std::chrono::duration<double, std::milli>(t1 - t0).count();
     net_ms += std::chrono::duration<double, std::milli>(t2 - t1).count();

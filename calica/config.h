@@ -42,6 +42,9 @@ struct NetLabelConfig {
   DeviationRanges ranges;   // f_px, xi, rot_deg, trans_m
   double max_depth_m = 80.0;  // depth channel = depth / max_depth_m (0 = no point)
   int labels_per_frame = 8;   // labels drawn per base frame and epoch
+  // Unit of the net's scale output: ln(g_true / g_believed), g = f / (1 + xi)
+  // the centre magnification (see net.h, "Intrinsics").
+  double scale_range = 0.25;
 };
 
 struct NetGateConfig {

@@ -1,11 +1,16 @@
 #include "calica/data.h"
 
 #include <algorithm>
+#include <atomic>
+#include <exception>
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <mutex>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <set>
+#include <thread>
 
 #include "core/error.h"
 #include "core/image_io.h"
@@ -84,12 +89,18 @@ BaseFrame LoadBaseFrame(const DatasetFrame& frame, const Calibration& theta0, co
 TrainData BuildTrainData(const NetConfig& config, const std::string& base_dir, bool verbose) {
   TrainData data;
   DataReport& r = data.report;
-  std::vector<BaseFrame> frames;
+  struct Job {
+    size_t dataset;
+    DatasetFrame frame;
+  };
+  std::vector<Dataset> datasets;
+  std::vector<Job> jobs;
   for (size_t si = 0; si < config.train.sources.size(); ++si) {
     const NetDataSource& src = config.train.sources[si];
     fs::path p(src.path);
     if (p.is_relative()) p = fs::path(base_dir) / p;
-    const Dataset ds = OpenDataset(p.string());
+    datasets.push_back(OpenDataset(p.string()));
+    const Dataset& ds = datasets.back();
     const auto selected = SelectFrames(ds.frames, src.frames, "train.sources[" + std::to_string(si) + "].frames");
     for (const DatasetFrame& f : selected) {
       ++r.listed;
@@ -101,19 +112,53 @@ TrainData BuildTrainData(const NetConfig& config, const std::string& base_dir, b
         ++r.no_truth;
         continue;
       }
-      BaseFrame b = LoadBaseFrame(f, *f.truth, config);
-      b.group = FrameGroup(ds, f);
-      if (config.gates.enabled && b.sift_keypoints < config.gates.sift_min_keypoints) {
-        ++r.sift_dropped;
-        continue;
-      }
-      if (config.gates.enabled && b.iou < config.gates.iou_min) {
-        ++r.iou_dropped;
-        continue;
-      }
-      frames.push_back(std::move(b));
-      if (verbose && frames.size() % 50 == 0) std::fprintf(stderr, "calica train: %zu base frames loaded\n", frames.size());
+      jobs.push_back({si, f});
     }
+  }
+  // Frames load on one worker per core (PNG decode, SIFT and the blur
+  // dominate; each worker runs its torch ops single-threaded). Results are
+  // gated in list order, so the outcome does not depend on the scheduling.
+  std::vector<std::optional<BaseFrame>> loaded(jobs.size());
+  std::atomic<size_t> next{0}, done{0};
+  std::mutex error_mutex;
+  std::exception_ptr error;
+  auto worker = [&] {
+    at::set_num_threads(1);
+    for (size_t i = next++; i < jobs.size(); i = next++) {
+      try {
+        const Job& j = jobs[i];
+        BaseFrame b = LoadBaseFrame(j.frame, *j.frame.truth, config);
+        b.group = FrameGroup(datasets[j.dataset], j.frame);
+        loaded[i] = std::move(b);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+        next = jobs.size();
+      }
+      const size_t n = ++done;
+      if (verbose && n % 100 == 0) std::fprintf(stderr, "calica train: %zu / %zu base frames loaded\n", n, jobs.size());
+    }
+  };
+  const int n_threads = std::max(1, std::min<int>(static_cast<int>(std::thread::hardware_concurrency()), static_cast<int>(jobs.size())));
+  const int torch_threads = at::get_num_threads();
+  std::vector<std::thread> pool;
+  for (int t = 1; t < n_threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  at::set_num_threads(torch_threads);
+  if (error) std::rethrow_exception(error);
+  std::vector<BaseFrame> frames;
+  for (auto& l : loaded) {
+    BaseFrame& b = *l;
+    if (config.gates.enabled && b.sift_keypoints < config.gates.sift_min_keypoints) {
+      ++r.sift_dropped;
+      continue;
+    }
+    if (config.gates.enabled && b.iou < config.gates.iou_min) {
+      ++r.iou_dropped;
+      continue;
+    }
+    frames.push_back(std::move(b));
   }
   // Split by group: order groups by a seeded hash, the first
   // round(val_fraction * n) go to validation (at least one train group).

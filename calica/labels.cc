@@ -229,15 +229,22 @@ Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& c
   return s;
 }
 
-Targets TargetsFromLabels(const std::vector<Correction>& labels, const NetConfig& config) {
+double ScaleTarget(const Correction& c, const Calibration& believed, const NetConfig& config) {
+  const double g_ratio = (believed.f + c.df) / believed.f * (1.0 + believed.xi) / (1.0 + believed.xi + c.dxi);
+  return std::log(g_ratio) / config.labels.scale_range;
+}
+
+Targets TargetsFromLabels(const std::vector<Correction>& labels, const std::vector<Calibration>& believed,
+                          const NetConfig& config) {
   const int64_t n = static_cast<int64_t>(labels.size());
+  CALICA_CHECK(believed.size() == labels.size());
   torch::Tensor f = torch::empty({n}), xi = torch::empty({n}), q = torch::empty({n, 4}), t = torch::empty({n, 3});
   const auto& r = config.labels.ranges;
   auto fa = f.accessor<float, 1>(), xa = xi.accessor<float, 1>();
   auto qa = q.accessor<float, 2>(), ta = t.accessor<float, 2>();
   for (int64_t i = 0; i < n; ++i) {
     const Correction& c = labels[i];
-    fa[i] = static_cast<float>(c.df / r.f_px);
+    fa[i] = static_cast<float>(ScaleTarget(c, believed[i], config));
     xa[i] = static_cast<float>(c.dxi / r.xi);
     Eigen::Quaterniond qq = c.delta.rotation;
     if (qq.w() < 0) qq.coeffs() *= -1.0;
@@ -250,11 +257,12 @@ Targets TargetsFromLabels(const std::vector<Correction>& labels, const NetConfig
   return {f, xi, q, t};
 }
 
-Correction CorrectionFromOutputs(const Outputs& out, int64_t i, const NetConfig& config) {
+Correction CorrectionFromOutputs(const Outputs& out, int64_t i, const Calibration& believed, const NetConfig& config) {
   const auto& r = config.labels.ranges;
   Correction c;
-  c.df = out.f_n[i].item<double>() * r.f_px;
   c.dxi = out.xi_n[i].item<double>() * r.xi;
+  const double g_ratio = std::exp(out.f_n[i].item<double>() * config.labels.scale_range);
+  c.df = believed.f * g_ratio * (1.0 + believed.xi + c.dxi) / (1.0 + believed.xi) - believed.f;
   const torch::Tensor q = out.q[i].to(torch::kDouble).cpu();
   const torch::Tensor t = out.t_n[i].to(torch::kDouble).cpu();
   c.delta = Rigid3d(Eigen::Quaterniond(q[0].item<double>(), q[1].item<double>(), q[2].item<double>(), q[3].item<double>()),

@@ -6,8 +6,16 @@
 // depth [B, 1, H, W] = range / max_depth_m in [0, 1], 0 where no point.
 // Labels (the correction of DESIGN.md, believed -> true):
 //   df [px], dxi, q = delta's rotation (w, x, y, z), t = delta's translation [m].
-// The network works in "label-range units": df / f_px, dxi / xi, t / trans_m,
-// rotation angle / rot_rad; the heads output those and Prediction scales back.
+// The network works in "label-range units": dxi / xi, t / trans_m, rotation
+// angle / rot_rad; the heads output those and CorrectionFromOutputs scales back.
+//
+// Intrinsics: f and xi are strongly coupled in the USM (near the centre the
+// image scale is g = f / (1 + xi)), and df in pixels means a different image
+// change for a 721 px and a 1443 px lens. The net therefore predicts the
+// change of the centre magnification relative to the believed lens,
+// s = ln(g_true / g_believed) / scale_range, and dxi; df follows from the
+// believed theta, which is always known (it built the depth image):
+//   f_true = f_b * exp(s * scale_range) * (1 + xi_b + dxi) / (1 + xi_b).
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -28,7 +36,7 @@ inline constexpr float kRgbStd = 0.25f;
 // Model.
 
 struct Outputs {
-  torch::Tensor f_n, xi_n;   // [B] in label-range units
+  torch::Tensor f_n, xi_n;   // [B]: scale s (see "Intrinsics" above) and dxi / xi range
   torch::Tensor q;           // [B, 4] unit quaternion (w, x, y, z)
   torch::Tensor t_n;         // [B, 3] in label-range units
   torch::Tensor log_var;     // [B, 4]: f, xi, rotation, translation (range units)
@@ -61,7 +69,7 @@ torch::Tensor Correlation(const torch::Tensor& a, const torch::Tensor& b, int ma
 // Loss.
 
 struct Targets {
-  torch::Tensor f_n, xi_n;  // [B]
+  torch::Tensor f_n, xi_n;  // [B]: scale s and dxi / xi range
   torch::Tensor q;          // [B, 4]
   torch::Tensor t_n;        // [B, 3]
 };
@@ -144,9 +152,13 @@ Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& c
 // Inference: build the BaseFrame with theta0 = the believed theta and call
 // MakeSample with a zero correction (the image is then only scaled).
 
-Targets TargetsFromLabels(const std::vector<Correction>& labels, const NetConfig& config);
-// Physical correction of batch element i.
-Correction CorrectionFromOutputs(const Outputs& out, int64_t i, const NetConfig& config);
+// believed[i] is the theta label i starts from (the scale target needs f, xi).
+Targets TargetsFromLabels(const std::vector<Correction>& labels, const std::vector<Calibration>& believed,
+                          const NetConfig& config);
+// Physical correction of batch element i, whose believed theta is `believed`.
+Correction CorrectionFromOutputs(const Outputs& out, int64_t i, const Calibration& believed, const NetConfig& config);
+// The scale target s of a correction c from `believed` (see "Intrinsics").
+double ScaleTarget(const Correction& c, const Calibration& believed, const NetConfig& config);
 
 // Depth-gate helpers. IoU between the valid mask [1,H,W] and the Lidar
 // coverage (per column, the rows between the first and last point).

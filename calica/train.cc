@@ -109,10 +109,10 @@ ValMetrics Validate(CalicaNet& model, const std::vector<BaseFrame>& val, const N
       items.emplace_back(i % static_cast<int>(val.size()), HashKey(c.train.seed, i, 0, HashPurpose("val")));
     Batch b = MakeBatch(val, items, c);
     Outputs o = model->forward(b.rgb, b.depth);
-    m.loss += ComputeLoss(o, TargetsFromLabels(b.labels, c), c).total.item<double>() * items.size();
+    m.loss += ComputeLoss(o, TargetsFromLabels(b.labels, b.believed, c), c).total.item<double>() * items.size();
     for (size_t i = 0; i < items.size(); ++i) {
       const CalibrationErrors e =
-          ComputeErrors(ApplyCorrection(b.believed[i], CorrectionFromOutputs(o, static_cast<int64_t>(i), c)), b.truth[i]);
+          ComputeErrors(ApplyCorrection(b.believed[i], CorrectionFromOutputs(o, static_cast<int64_t>(i), b.believed[i], c)), b.truth[i]);
       m.rot_deg += e.rot_axis_mean_deg;
       m.trans_m += e.trans_axis_mean_m;
       m.f_px += e.f_err_px;
@@ -230,7 +230,7 @@ int RunTrain(const TrainOptions& options) {
     const double lr = LearningRate(config.train, this_step, total);
     for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
     Outputs o = model->forward(b.rgb, b.depth);
-    LossTerms l = ComputeLoss(o, TargetsFromLabels(b.labels, config), config);
+    LossTerms l = ComputeLoss(o, TargetsFromLabels(b.labels, b.believed, config), config);
     opt.zero_grad();
     l.total.backward();
     opt.step();

@@ -13,7 +13,10 @@ mkdir -p "$out/scenes"
 rigs=("kitti 721.5377 0.0" "usm025 900.0 0.25" "usm048 1067.9 0.48" "usm075 1262.0 0.75" "usm100 1443.0 1.0")
 # scene, seed, rig index; validation groups are chosen by calica train (20 % of sequences)
 jobs=("city 11 0" "city 12 2" "city 13 4" "residential 21 0" "residential 22 1" "residential 23 3"
-      "highway 31 2" "highway 32 0" "city 14 3" "residential 24 4" "tunnel-wall 41 1" "highway 33 4")
+      "highway 31 2" "highway 32 0" "city 14 3" "residential 24 4" "tunnel-wall 41 1" "highway 33 4"
+      "city 15 0" "city 16 1" "city 17 2" "city 18 0" "city 19 3" "city 20 1"
+      "residential 25 0" "residential 26 2" "residential 27 0" "residential 28 1" "residential 29 2" "residential 30 3"
+      "highway 34 0" "highway 35 1" "tunnel-wall 42 0" "tunnel-wall 43 2")
 for job in "${jobs[@]}"; do
   read -r scene seed ri <<<"$job"
   read -r rig f xi <<<"${rigs[$ri]}"

@@ -181,6 +181,30 @@ TEST(LabelGeneration, DeviationKeepsXiValidAndWithinRanges) {
   }
 }
 
+// The intrinsics targets (scale s, dxi) and CorrectionFromOutputs are exact
+// inverses: net outputs equal to the targets give back the label's df and
+// dxi (to float rounding of the [B] tensors: 1e-4 px on f ~ 1e3 px).
+TEST(LabelTargets, ScaleTargetRoundTrips) {
+  NetConfig config;
+  for (const Calibration& b : {Camera(1242, 375, 721.5, 0.0), Camera(1242, 375, 1443.0, 1.0)}) {
+    std::vector<Correction> labels;
+    for (uint64_t key = 0; key < 50; ++key) labels.push_back(DrawDeviation(config, b, key));
+    const Targets t = TargetsFromLabels(labels, std::vector<Calibration>(labels.size(), b), config);
+    Outputs o;
+    o.f_n = t.f_n;
+    o.xi_n = t.xi_n;
+    o.q = t.q;
+    o.t_n = t.t_n;
+    for (size_t i = 0; i < labels.size(); ++i) {
+      const Correction c = CorrectionFromOutputs(o, static_cast<int64_t>(i), b, config);
+      EXPECT_NEAR(c.df, labels[i].df, 2e-3) << i;
+      EXPECT_NEAR(c.dxi, labels[i].dxi, 1e-6) << i;
+      // The scale stays within a few units for the label ranges.
+      EXPECT_LE(std::abs(t.f_n[static_cast<int64_t>(i)].item<double>()), 2.5);
+    }
+  }
+}
+
 std::string KittiObjectTraining() { return std::string(CALICA_KITTI_ROOT) + "/object/training"; }
 
 TEST(LabelData, KittiGatesAndSplit) {

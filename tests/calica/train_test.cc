@@ -16,6 +16,17 @@ namespace fs = std::filesystem;
 
 std::string KittiObjectTraining() { return std::string(CALICA_KITTI_ROOT) + "/object/training"; }
 
+// A KITTI-like pinhole believed theta (the scale target needs f and xi).
+Calibration KittiLikeTheta() {
+  Calibration t;
+  t.width = 1242;
+  t.height = 375;
+  t.f = 721.5377;
+  t.cx = 609.5593;
+  t.cy = 172.854;
+  return t;
+}
+
 // 32 labels from the 11 KITTI training frames of SPLITS.md (the
 // evaluation-only frames are excluded by BuildTrainData). The loss must fall
 // 10x within 150 full-batch Adam steps (measured: 20 steps, 2.37 -> 0.22; the
@@ -35,15 +46,17 @@ TEST(Train, SmallModelOverfits32Samples) {
   ASSERT_GE(data.train.size(), 8u);
   std::vector<torch::Tensor> rgb, depth;
   std::vector<Correction> labels;
+  std::vector<Calibration> believed;
   for (int i = 0; i < 32; ++i) {
     const BaseFrame& b = data.train[i % data.train.size()];
     const Sample s = MakeSample(b, DrawDeviation(config, b.theta0, HashKey(1, i, 0, 0)), config);
     rgb.push_back(s.rgb);
     depth.push_back(s.depth);
     labels.push_back(s.label);
+    believed.push_back(s.believed);
   }
   const torch::Tensor x = torch::stack(rgb), d = torch::stack(depth);
-  const Targets t = TargetsFromLabels(labels, config);
+  const Targets t = TargetsFromLabels(labels, believed, config);
   CalicaNet model(config);
   model->train();
   torch::optim::Adam opt(model->parameters(), torch::optim::AdamOptions(1e-3));
@@ -79,7 +92,8 @@ TEST(Train, PaperConfigRunsOneStep) {
   labels[1].delta = Rigid3d(QuaternionFromEulerXYZ(Eigen::Vector3d(0.01, 0, 0)), Eigen::Vector3d(0.1, 0, 0));
   torch::optim::Adam opt(model->parameters(), torch::optim::AdamOptions(config.train.lr));
   const torch::Tensor before = model->parameters()[0].detach().clone();
-  LossTerms l = ComputeLoss(model->forward(x, d), TargetsFromLabels(labels, config), config);
+  const std::vector<Calibration> believed(2, KittiLikeTheta());
+  LossTerms l = ComputeLoss(model->forward(x, d), TargetsFromLabels(labels, believed, config), config);
   ASSERT_TRUE(std::isfinite(l.total.item<double>()));
   opt.zero_grad();
   l.total.backward();
