@@ -1,0 +1,205 @@
+// The closed-loop temporal filter of issue 6 (torch-free).
+//
+// The tracker holds a believed theta_b. Per frame the caller builds the
+// network input with belief(), runs Predictor::Predict and hands the
+// Prediction to Update(), which
+//   1. applies the depth gates (SIFT count, IoU): a failing frame is rejected
+//      whole;
+//   2. per parameter group (intrinsics f+xi, rotation, translation) applies
+//      the predicted-uncertainty gate, then an outlier test, then a Kalman
+//      update; a rejected group is left alone, the others still update;
+//   3. flags a miscalibration when the filtered correction relative to the
+//      nominal (initial) theta exceeds thresholds, and says when it has too
+//      little to go on ("starved").
+//
+// Filter (error state on the manifold, DESIGN.md's correction convention).
+// The state is theta_b with covariance P over the 8-vector tangent
+//   x = (df [px], dxi, w [rad, rotation vector], v [m])
+// at theta_b: theta = ApplyCorrection(theta_b, {df, dxi, (Exp(w), v)}), i.e.
+// cam_from_lidar = (Exp(w), v) * cam_from_lidar_b (camera side). The groups
+// are filtered independently (P is block-diagonal: 2x2, 3x3, 3x3).
+//   Process: random walk, P += diag(process_*^2) every frame (Update or Skip).
+//   Measurement: z = the tangent of CorrectionBetween(theta_b, predicted)
+//     (H = I), so a prediction made from another belief is still used
+//     correctly. Noise R from the predicted sigmas (predictor.h) times
+//     noise_scale, each floored at noise_floor_*: intrinsics a 2x2 with the
+//     predicted f-xi correlation; rotation (sigma_rot_rad / sqrt 3)^2 I per
+//     axis; translation sigma_trans_m^2 I.
+//   Outlier test: innovation y = z, S = P + R, d2 = y^T S^-1 y against the
+//     chi-square quantile (dof 2 or 3) of outlier_probability. A group with
+//     outlier_reset_frames consecutive outliers is taken to have really
+//     stepped (a shock): P is reset to diag(reset_*^2) and the frame is used.
+//   Update: K = P S^-1, theta_b <- theta_b (+) K y, P <- (I - K) P, and P is
+//     kept at the new belief (the re-centring Jacobian is I to first order at
+//     the small steps of one frame).
+//
+// Miscalibration flag. The filtered correction from nominal,
+// CorrectionBetween(nominal, belief), is over threshold when its geodesic
+// rotation > flag_rot_deg, |translation| > flag_trans_m, |df| > flag_f_px or
+// |dxi| > flag_xi; `miscalibrated` when that held for flag_persistence_frames
+// consecutive frames (the delay is part of the detection delay scored).
+// Rotation / translation (0.25 deg, 0.10 m): the usual literature values.
+// Focal and xi thresholds, chosen for comparable image impact on a KITTI-like
+// camera (f = 721 px, 1242 x 375, mean image radius ~330 px, corner at
+// tan(angle) = 0.9): 0.25 deg moves every point by ~3.1 px; df = 10 px (1.4 %)
+// moves a point at the mean radius by ~4.6 px (8.6 px at the corner);
+// dxi = 0.05 at a held centre magnification g = f / (1 + xi) (the ridge along
+// which the net's f and xi errors lie) moves the corner by ~11 px and the
+// mean radius by ~1.7 px. Both are ~10 % of the label ranges (100 px, 0.48).
+//
+// Too little to go on ("starved"): starved_frames consecutive frames in which
+// no group was updated, or a state 1-sigma above starved_* (per axis for
+// rotation and translation). Defaults = the flag thresholds: with a 1-sigma
+// as large as the threshold, neither a flag nor its absence means anything.
+//
+// Units: options in px, -, degrees (named _deg, as in the YAML) and metres;
+// the state in radians. Process noise is per frame (the drift profiles' rates
+// are per sqrt(second): at 10 Hz divide by sqrt(10)).
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "calica/predictor.h"
+#include "core/calibration.h"
+
+namespace calica {
+
+struct TrackerOptions {
+  // --- Depth gates. < 0: the model's gate (Prediction::passed_sift /
+  // passed_iou, from the model's NetGateConfig); >= 0: this limit on
+  // Prediction::sift_keypoints / iou instead.
+  int sift_min_keypoints = -1;
+  double iou_min = -1.0;
+
+  // --- Predicted-uncertainty gate, per group: reject the group when the
+  // predicted 1-sigma (before noise_scale and floors) exceeds. Defaults are
+  // about a third of the label ranges: a net that unsure has no information.
+  double max_sigma_f_px = 40.0;
+  double max_sigma_xi = 0.15;
+  double max_sigma_rot_deg = 0.75;  // RMS geodesic angle
+  double max_sigma_trans_m = 0.08;  // per axis
+
+  // --- Measurement noise: predicted sigma * noise_scale, floored. The floors
+  // keep an over-confident net from freezing the filter (they are about the
+  // best single-pass errors of the paper divided by 3).
+  double noise_scale = 1.0;
+  double noise_floor_f_px = 2.0;
+  double noise_floor_xi = 0.005;
+  double noise_floor_rot_deg = 0.05;  // per axis
+  double noise_floor_trans_m = 0.01;  // per axis
+
+  // --- Random-walk process noise, 1-sigma per frame (per axis). Defaults
+  // follow the drift profiles' default random walk at 10 Hz (scenes/drift.h:
+  // 4 px, 0.004, 0.08 deg, 0.006 m per sqrt(s), / sqrt(10)), rounded down
+  // (a Kalman filter is optimal when they match the true drift). The filter
+  // then averages over about noise_sigma / process_sigma frames and its
+  // steady-state error is about sqrt(noise_sigma * process_sigma).
+  double process_f_px = 1.0;
+  double process_xi = 0.0015;
+  double process_rot_deg = 0.02;
+  double process_trans_m = 0.002;
+
+  // --- Initial state 1-sigma around the nominal theta (a target-based
+  // calibration is good to about this).
+  double initial_f_px = 4.0;
+  double initial_xi = 0.02;
+  double initial_rot_deg = 0.1;
+  double initial_trans_m = 0.03;
+
+  // --- Outlier test and shock recovery.
+  double outlier_probability = 0.999;  // chi-square quantile, (0, 1)
+  int outlier_reset_frames = 3;        // >= 1
+  double reset_f_px = 50.0;            // P after a reset (per axis)
+  double reset_xi = 0.2;
+  double reset_rot_deg = 1.0;
+  double reset_trans_m = 0.1;
+
+  // --- Miscalibration flag (see the header comment for the choice).
+  double flag_f_px = 10.0;
+  double flag_xi = 0.05;
+  double flag_rot_deg = 0.25;  // geodesic
+  double flag_trans_m = 0.10;  // norm
+  int flag_persistence_frames = 3;  // >= 1
+
+  // --- Too little to go on.
+  int starved_frames = 10;  // >= 1
+  double starved_f_px = 10.0;
+  double starved_xi = 0.05;
+  double starved_rot_deg = 0.25;
+  double starved_trans_m = 0.10;
+
+  // false: f and xi are not filtered (belief keeps the nominal f, xi) and do
+  // not count for the flag or starvation. Also off when the model does not
+  // predict intrinsics (Prediction::predicts_intrinsics).
+  bool track_intrinsics = true;
+
+  // Empty when valid, else "tracker.NAME: reason" for the first bad option.
+  std::string Check() const;
+};
+
+// One parameter group's fate in one frame.
+struct TrackerGroupStep {
+  bool active = false;     // tracked and predicted by the model
+  bool updated = false;    // the measurement entered the filter
+  bool uncertain = false;  // rejected by the predicted-uncertainty gate
+  bool outlier = false;    // failed the chi-square test
+  bool reset = false;      // outlier_reset_frames-th consecutive outlier: P reset, then updated
+  double mahalanobis2 = 0.0;  // y^T S^-1 y (0 when not tested)
+  double chi2_limit = 0.0;
+};
+
+struct TrackerStep {
+  int frame = 0;              // index of this Update/Skip call, from 0
+  bool accepted = false;      // gates passed and every active group updated
+  std::string rejected_by;    // "" when accepted; else "; "-joined reasons:
+                              // "no prediction" (Skip), "sift", "iou",
+                              // "uncertainty: rotation", "outlier: translation", ...
+  TrackerGroupStep intrinsics, rotation, translation;
+
+  Calibration belief;         // filtered theta after this frame
+  Correction from_nominal;    // CorrectionBetween(nominal, belief)
+  double f_from_nominal_px = 0, xi_from_nominal = 0;    // |df|, |dxi|
+  double rot_from_nominal_deg = 0;                      // geodesic
+  double trans_from_nominal_m = 0;                      // norm
+  // State 1-sigma after this frame (largest axis for rotation, translation).
+  double sigma_f_px = 0, sigma_xi = 0, sigma_rot_deg = 0, sigma_trans_m = 0;
+
+  bool over_threshold = false;  // this frame's filtered correction exceeds a flag threshold
+  bool miscalibrated = false;   // over threshold for flag_persistence_frames frames running
+  bool starved = false;         // too little to go on
+  int frames_without_update = 0;
+};
+
+class Tracker {
+ public:
+  // ConfigError: options.Check() fails, or the nominal theta is invalid
+  // ("tracker nominal theta: ...").
+  explicit Tracker(const Calibration& nominal, const TrackerOptions& options = {});
+
+  // One frame. The prediction should have been made with belief() (closed
+  // loop), but any believed theta of the same camera works (see "Measurement").
+  TrackerStep Update(const Prediction& prediction);
+  // A frame without a prediction: process noise only, counts as rejected.
+  TrackerStep Skip(const std::string& reason = "no prediction");
+
+  const Calibration& belief() const { return belief_; }
+  const Calibration& nominal() const { return nominal_; }
+  const TrackerOptions& options() const { return options_; }
+  // Tangent covariance (df, dxi, w, v) at belief(), radians and metres.
+  const Eigen::Matrix<double, 8, 8>& covariance() const { return p_; }
+  int frames() const { return frame_; }
+
+ private:
+  TrackerStep Finish(TrackerStep step, bool any_update);
+
+  TrackerOptions options_;
+  Calibration nominal_, belief_;
+  Eigen::Matrix<double, 8, 8> p_;
+  int frame_ = 0;
+  int consecutive_outliers_[3] = {0, 0, 0};
+  int frames_without_update_ = 0;
+  int over_threshold_run_ = 0;
+};
+
+}  // namespace calica
