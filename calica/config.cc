@@ -88,6 +88,7 @@ std::string NetConfig::Check() const {
   if (t.max_steps < 0) return "train.max_steps: must be >= 0";
   if (!(t.lr > 0) || !std::isfinite(t.lr)) return "train.lr: must be > 0";
   if (!(t.weight_decay >= 0)) return "train.weight_decay: must be >= 0";
+  if (!(t.photometric_jitter >= 0 && t.photometric_jitter < 1)) return "train.photometric_jitter: must be in [0, 1)";
   if (t.schedule != "cosine" && t.schedule != "step" && t.schedule != "constant")
     return "train.schedule: must be cosine, step or constant";
   if (t.warmup_steps < 0 || t.val_labels < 0 || t.threads < 1 || t.checkpoint_every < 1)
@@ -181,6 +182,7 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
     t.Get("max_steps", &x.max_steps);
     t.Get("lr", &x.lr);
     t.Get("weight_decay", &x.weight_decay);
+    t.Get("photometric_jitter", &x.photometric_jitter);
     t.Get("schedule", &x.schedule);
     t.Get("warmup_steps", &x.warmup_steps);
     t.Get("val_labels", &x.val_labels);

@@ -66,6 +66,10 @@ struct NetTrainConfig {
   int max_steps = 0;           // > 0: stop after this many steps
   double lr = 3e-3;            // Adam (paper)
   double weight_decay = 0.0;
+  // Photometric augmentation of training samples (not validation): per
+  // sample, gain in [1/(1+j), 1+j] and offset in [-j, j] (normalised units)
+  // on the valid image area; 0 = off.
+  double photometric_jitter = 0.0;
   std::string schedule = "cosine";  // cosine | step | constant
   int warmup_steps = 50;
   int val_labels = 64;

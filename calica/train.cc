@@ -30,13 +30,23 @@ struct Batch {
   std::vector<Calibration> believed, truth;
 };
 
+// Gain and offset drawn from the label key (so --resume repeats them), applied
+// inside the valid area only (outside stays 0, the "no image" value).
+void JitterPhotometric(Sample* s, double jitter, uint64_t key) {
+  RandomStream rs(key, 0, 0, "photometric");
+  const double gain = std::exp(rs.Uniform(-std::log1p(jitter), std::log1p(jitter)));
+  const double offset = rs.Uniform(-jitter, jitter);
+  s->rgb = (s->rgb * gain + offset) * s->valid;
+}
+
 Batch MakeBatch(const std::vector<BaseFrame>& frames, const std::vector<std::pair<int, uint64_t>>& items,
-                const NetConfig& config) {
+                const NetConfig& config, bool augment) {
   Batch b;
   std::vector<torch::Tensor> rgb, depth;
   for (const auto& [fi, key] : items) {
     const BaseFrame& base = frames[fi];
     Sample s = MakeSample(base, DrawDeviation(config, base.theta0, key), config);
+    if (augment && config.train.photometric_jitter > 0) JitterPhotometric(&s, config.train.photometric_jitter, key);
     rgb.push_back(s.rgb);
     depth.push_back(s.depth);
     b.labels.push_back(s.label);
@@ -107,7 +117,7 @@ ValMetrics Validate(CalicaNet& model, const std::vector<BaseFrame>& val, const N
     std::vector<std::pair<int, uint64_t>> items;
     for (int i = begin; i < std::min(c.train.val_labels, begin + c.train.batch_size); ++i)
       items.emplace_back(i % static_cast<int>(val.size()), HashKey(c.train.seed, i, 0, HashPurpose("val")));
-    Batch b = MakeBatch(val, items, c);
+    Batch b = MakeBatch(val, items, c, /*augment=*/false);
     Outputs o = model->forward(b.rgb, b.depth);
     m.loss += ComputeLoss(o, TargetsFromLabels(b.labels, b.believed, c), c).total.item<double>() * items.size();
     for (size_t i = 0; i < items.size(); ++i) {
@@ -225,7 +235,7 @@ int RunTrain(const TrainOptions& options) {
     // Labels are generated in this thread: a second thread running torch ops
     // doubles the OpenMP teams, which on a loaded 2-core machine cost more
     // (measured 3.0 vs 7.2 samples/s) than the ~25 % that overlap would win.
-    Batch b = MakeBatch(data.train, schedule.Items(step), config);
+    Batch b = MakeBatch(data.train, schedule.Items(step), config, /*augment=*/true);
     const int64_t this_step = step;
     const double lr = LearningRate(config.train, this_step, total);
     for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);

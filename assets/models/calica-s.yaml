@@ -41,6 +41,7 @@ train:
   lr: 0.003
   schedule: cosine
   warmup_steps: 100
+  photometric_jitter: 0.15
   val_labels: 128
   threads: 2
   checkpoint_every: 200

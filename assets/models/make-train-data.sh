@@ -17,8 +17,22 @@ jobs=("city 11 0" "city 12 2" "city 13 4" "residential 21 0" "residential 22 1" 
       "city 15 0" "city 16 1" "city 17 2" "city 18 0" "city 19 3" "city 20 1"
       "residential 25 0" "residential 26 2" "residential 27 0" "residential 28 1" "residential 29 2" "residential 30 3"
       "highway 34 0" "highway 35 1" "tunnel-wall 42 0" "tunnel-wall 43 2")
+# Many short sequences (10 frames, seeds 100..159): more distinct scenes, so
+# the net cannot learn what each scene's undistorted image looks like and has
+# to compare image and depth; rigs with xi spread over [0, 1] and a centre
+# magnification f / (1 + xi) within +-8 % of KITTI's 721.5 px.
+if [ "${SHORT_SEQUENCES:-1}" = 1 ]; then
+  scenes=(city residential city residential highway tunnel-wall)
+  for i in $(seq 0 59); do
+    xi=$(awk -v i="$i" 'BEGIN { printf "%.2f", (i * 37 % 11) / 10.0 }')
+    f=$(awk -v i="$i" -v xi="$xi" 'BEGIN { printf "%.1f", 721.5377 * (1 + xi) * (0.92 + 0.16 * ((i * 0.618034) % 1)) }')
+    rigs+=("r$i $f $xi")
+    jobs+=("${scenes[$((i % 6))]} $((100 + i)) $((${#rigs[@]} - 1)) 10")
+  done
+fi
 for job in "${jobs[@]}"; do
-  read -r scene seed ri <<<"$job"
+  read -r scene seed ri nframes <<<"$job"
+  nframes=${nframes:-$frames}
   read -r rig f xi <<<"${rigs[$ri]}"
   name=${scene}-s${seed}-${rig}
   [ -f "$out/$name/calibration_truth.csv" ] && continue
@@ -30,5 +44,5 @@ for job in "${jobs[@]}"; do
     sed -i -e "/^  camera:/,/^  cam_from_lidar:/ s/^\(    cx:\).*/\1 609.5593/" \
            -e "/^  camera:/,/^  cam_from_lidar:/ s/^\(    cy:\).*/\1 172.854/" "$yaml"
   fi
-  "$calica" sim --scene "$yaml" --frames "$frames" --seed "$seed" --drift random-walk --out "$out/$name" --quiet
+  "$calica" sim --scene "$yaml" --frames "$nframes" --seed "$seed" --drift random-walk --out "$out/$name" --quiet
 done
