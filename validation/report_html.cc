@@ -313,6 +313,7 @@ std::string FormatNumber(double v) {
 // A JSON value as table cell text.
 std::string CellText(const Json& v) {
   if (v.is_boolean()) return v.get<bool>() ? "yes" : "no";
+  if (v.is_number_integer()) return DumpJson(v);  // frames, seeds: every digit
   if (v.is_number()) return FormatNumber(v.get<double>());
   if (v.is_string()) return v.get<std::string>();
   if (v.is_null()) return "-";

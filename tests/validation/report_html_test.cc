@@ -221,11 +221,12 @@ TEST(ReportHtml, MissingKeysLeaveGapsNotErrors) {
 
   Json report;
   report["scenarios"] = Json::array();
-  report["scenarios"].push_back({{"name", "bare"}});
+  report["scenarios"].push_back({{"name", "bare"}, {"seed", 1234567890123}});
   Json broken_theta = {{"f", "not a number"}, {"cam_from_lidar", {{"q", {1, 1, 1, 1}}, {"t", {0, 0}}}}};
   report["scenarios"].push_back({{"per_frame", {{{"true", broken_theta}, {"accepted", "yes"}}, 7}}});
   const std::string html = RenderReportHtml(report, {{"elsewhere", "loose image", EncodeJpeg(cv::Mat(4, 4, CV_8UC3, cv::Scalar(1, 2, 3)))}});
   EXPECT_NE(html.find("No per-frame data to plot."), std::string::npos);
+  EXPECT_NE(html.find("<td>1234567890123</td>"), std::string::npos);  // integers keep every digit
   EXPECT_NE(html.find("scenario 1"), std::string::npos);  // unnamed: named by index
   EXPECT_NE(html.find("<h2>Other images</h2>"), std::string::npos);
   const Json plots = BuildReportPlots(report);
