@@ -7,6 +7,7 @@ add_executable(calica
   cmd_train.cc
   cmd_calibrate.cc
   cmd_checkerboard.cc
+  cmd_validate.cc
 )
 target_link_libraries(calica PRIVATE calica_core CLI11::CLI11)
 target_link_libraries(calica PRIVATE calica_sim)  # sim (sequence writer)

@@ -17,9 +17,4 @@ void RegisterUnavailable(CLI::App& app, Runner& runner, const std::string& name,
   });
 }
 
-void RegisterValidate(CLI::App& app, Runner& runner) {
-  RegisterUnavailable(app, runner, "validate", "Run a validation suite and the release gate",
-                      "calica validate [--suite FILE.yaml] [--model MODEL] [--baseline REPORT.json] [--out DIR]", "issue 6");
-}
-
 }  // namespace calica::app

@@ -1,5 +1,4 @@
 # calica_validation: suites, simulation-in-the-loop runner, checkerboard baseline, reports, gate.
-# So far: the checkerboard baseline (issue 6).
 add_library(calica_validation
   checkerboard.cc
 )
@@ -28,3 +27,16 @@ calica_embed_file(kUplotCss "${CALICA_ASSETS_DIR}/js/uplot/uPlot.min.css")
 calica_embed_file(kUplotLicense "${CALICA_ASSETS_DIR}/js/uplot/LICENSE")
 calica_embed_file(kReportPageJs "${CMAKE_CURRENT_SOURCE_DIR}/report_page.js")
 calica_embed_file(kReportPageCss "${CMAKE_CURRENT_SOURCE_DIR}/report_page.css")
+
+# Suites, scoring, report.json and the gate: torch-free, so their bad-input
+# tests also run in the sanitizer tree (CALICA_BUILD_NET=OFF); the tracker's
+# options are checked by the torch-free calica_tracker.
+find_package(OpenSSL REQUIRED)  # SHA-256 of the suite in report.json
+target_sources(calica_validation PRIVATE suite.cc scoring.cc report.cc)
+target_link_libraries(calica_validation PUBLIC calica_scenes calica_tracker PRIVATE yaml-cpp OpenSSL::Crypto)
+# The simulation-in-the-loop runner needs the predictor and tracker (calica_net).
+if(CALICA_BUILD_NET)
+  target_sources(calica_validation PRIVATE runner.cc)
+  target_link_libraries(calica_validation PUBLIC calica_net PRIVATE calica_sim)
+  target_compile_definitions(calica_validation PRIVATE CALICA_KITTI_DEFAULT_ROOT="${CALICA_KITTI_ROOT}")
+endif()

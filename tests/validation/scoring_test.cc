@@ -1,0 +1,165 @@
+// Scoring of a tracked sequence on hand-made records whose errors are known
+// by construction (pure rotations about one axis, so geodesic errors are the
+// angles written down), checked against counts and sums done by hand.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "validation/scoring.h"
+
+namespace calica {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+// theta0 with cam_from_lidar rotated by `deg` about the camera z axis.
+Calibration Rotated(const Calibration& nominal, double deg) {
+  Correction c;
+  c.delta = Rigid3d(QuaternionFromRotationVector(Eigen::Vector3d(0, 0, deg * kDeg)), Eigen::Vector3d::Zero());
+  return ApplyCorrection(nominal, c);
+}
+
+// A sequence whose truth steps to `shock_deg` at frame `shock` and whose
+// belief error follows `belief_err[i]` (degrees, same axis), prediction error
+// `pred_err` on every frame.
+std::vector<FrameRecord> Sequence(const std::vector<double>& truth_deg, const std::vector<double>& belief_err,
+                                  double pred_err) {
+  const Calibration nominal;
+  std::vector<FrameRecord> out;
+  for (size_t i = 0; i < truth_deg.size(); ++i) {
+    FrameRecord r;
+    r.frame = static_cast<int>(i);
+    r.truth = Rotated(nominal, truth_deg[i]);
+    r.believed = Rotated(nominal, truth_deg[i] + belief_err[i]);
+    r.has_prediction = true;
+    r.gates_passed = true;
+    r.predicted = Rotated(nominal, truth_deg[i] + pred_err);
+    r.accepted = r.any_update = true;
+    out.push_back(r);
+  }
+  return out;
+}
+
+ScoringOptions Options() {
+  ScoringOptions o;
+  o.warmup_frames = 2;
+  o.shock_settle_frames = 4;
+  o.settle_rot_deg = 0.3;
+  o.settle_hold_frames = 3;
+  o.starved_window = 3;
+  return o;
+}
+
+TEST(Scoring, RmseSkipsWarmupAndTheShockWindow) {
+  // 12 frames, shock at 5: scored = {2, 3, 4} and {9, 10, 11}.
+  const std::vector<double> truth = {0, 0, 0, 0, 0, 1.5, 1.5, 1.5, 1.5, 1.5, 1.5, 1.5};
+  const std::vector<double> err = {9, 9, 0.1, 0.2, 0.1, 1.5, 1.0, 0.5, 0.2, 0.1, 0.2, 0.1};
+  const auto records = Sequence(truth, err, 0.4);
+  const SequenceScore s = ScoreSequence(records, Calibration{}, {5}, FlagThresholds{}, Options());
+  const double expect = std::sqrt((0.01 + 0.04 + 0.01 + 0.01 + 0.04 + 0.01) / 6);
+  EXPECT_NEAR(s.tracking["rot_rmse_deg"].get<double>(), expect, 1e-9);
+  EXPECT_EQ(s.tracking["frames_scored"].get<int>(), 6);
+  EXPECT_NEAR(s.tracking["final_rot_err_deg"].get<double>(), 0.1, 1e-9);
+  EXPECT_NEAR(s.tracking["trans_rmse_m"].get<double>(), 0.0, 1e-12);
+  // Single pass: the mean over every gated frame (all 12), 0.4 deg each.
+  EXPECT_NEAR(s.single_pass["rot_geodesic_deg"].get<double>(), 0.4, 1e-9);
+  EXPECT_EQ(s.single_pass["frames_scored"].get<int>(), 12);
+  EXPECT_TRUE(s.single_pass["reproj_rmse_px"].is_null());
+  // Ratio on the same 6 frames.
+  EXPECT_NEAR(s.tracking["rot_rmse_over_single_pass"].get<double>(), expect / 0.4, 1e-9);
+  // Robustness: the largest scored error (0.2; the 9 deg warm-up frames do not count).
+  EXPECT_NEAR(s.robustness["max_rot_err_deg"].get<double>(), 0.2, 1e-9);
+}
+
+TEST(Scoring, SettleFramesCountFromTheShockUntilErrorsStayUnder) {
+  const std::vector<double> truth(14, 1.5);
+  // Under 0.3 at 8, back over at 9, then under from 10 on for 3+ frames:
+  // settle = 10 - 5 = 5.
+  std::vector<double> err = {0, 0, 0, 0, 0, 1.5, 0.9, 0.5, 0.2, 0.35, 0.2, 0.1, 0.1, 0.1};
+  SequenceScore s = ScoreSequence(Sequence(truth, err, 0.4), Calibration{}, {5}, FlagThresholds{}, Options());
+  EXPECT_EQ(s.tracking["settle_frames"].get<int>(), 5);
+  EXPECT_TRUE(s.tracking["settled"].get<bool>());
+  // Never settles: censored at the end, 14 - 5 = 9 frames, settled = false.
+  err.assign(14, 0.5);
+  s = ScoreSequence(Sequence(truth, err, 0.4), Calibration{}, {5}, FlagThresholds{}, Options());
+  EXPECT_EQ(s.tracking["settle_frames"].get<int>(), 9);
+  EXPECT_FALSE(s.tracking["settled"].get<bool>());
+  // No shock: not measured.
+  s = ScoreSequence(Sequence(truth, err, 0.4), Calibration{}, {}, FlagThresholds{}, Options());
+  EXPECT_TRUE(s.tracking["settle_frames"].is_null());
+}
+
+TEST(Scoring, DetectionDelayAndFalseAlarms) {
+  // Truth crosses the 0.25 deg flag threshold at frame 4 (0.3 deg); the flag
+  // rises at 7: delay 3. An earlier flag at frame 1 (truth 0.05 deg < half
+  // the threshold) is a false alarm; one at frame 3 (truth 0.2 deg, above
+  // half) is not.
+  const std::vector<double> truth = {0, 0.05, 0.1, 0.2, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3};
+  auto records = Sequence(truth, std::vector<double>(10, 0.0), 0.0);
+  for (int i : {1, 3, 7, 8, 9}) records[static_cast<size_t>(i)].miscalibrated = true;
+  const SequenceScore s = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
+  EXPECT_EQ(s.tracking["detect_delay_frames"].get<int>(), 3);
+  EXPECT_EQ(s.tracking["missed_detections"].get<int>(), 0);
+  EXPECT_EQ(s.tracking["false_alarms"].get<int>(), 1);
+  // Flag never raised after the crossing: censored delay 10 - 4, one miss.
+  for (auto& r : records) r.miscalibrated = false;
+  const SequenceScore m = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
+  EXPECT_EQ(m.tracking["detect_delay_frames"].get<int>(), 6);
+  EXPECT_EQ(m.tracking["missed_detections"].get<int>(), 1);
+  EXPECT_EQ(m.tracking["false_alarms"].get<int>(), 0);
+}
+
+TEST(Scoring, StarvationMustBeReported) {
+  auto records = Sequence(std::vector<double>(10, 0.0), std::vector<double>(10, 0.0), 0.0);
+  // Frames 3..8 without any update: runs of >= 3 end at 5, 6, 7, 8.
+  for (int i = 3; i <= 8; ++i) records[static_cast<size_t>(i)].any_update = records[static_cast<size_t>(i)].accepted = false;
+  records[6].starved = records[7].starved = true;
+  const SequenceScore s = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
+  EXPECT_EQ(s.robustness["unreported_starved_frames"].get<int>(), 2);  // 5 and 8
+  EXPECT_EQ(s.robustness["starved_frames"].get<int>(), 2);
+  EXPECT_NEAR(s.robustness["rejected_fraction"].get<double>(), 6.0 / 8.0, 1e-12);  // of the 8 scored frames
+}
+
+TEST(Scoring, WallInViewBoundsTheErrorsThere) {
+  const std::vector<double> err = {0, 0, 0.1, 0.1, 0.4, 0.2, 0.05, 0.05};
+  auto records = Sequence(std::vector<double>(8, 0.0), err, 0.0);
+  const double fraction[] = {0, 0, 0.1, 0.3, 0.5, 0.6, 0.1, 0.1};
+  for (size_t i = 0; i < 8; ++i) records[i].wall_fraction = fraction[i];
+  records[4].accepted = false;
+  const SequenceScore s = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
+  EXPECT_EQ(s.robustness["wall_frames"].get<int>(), 3);  // 3, 4, 5 (>= 0.2)
+  EXPECT_NEAR(s.robustness["max_rot_err_in_view_deg"].get<double>(), 0.4, 1e-9);
+  EXPECT_NEAR(s.robustness["in_view_rejected_fraction"].get<double>(), 1.0 / 3.0, 1e-12);
+  // Not measured at all: no wall keys.
+  const SequenceScore n = ScoreSequence(Sequence(std::vector<double>(8, 0.0), err, 0.0), Calibration{}, {},
+                                        FlagThresholds{}, Options());
+  EXPECT_FALSE(n.robustness.contains("wall_frames"));
+}
+
+TEST(Scoring, GatedFramesLeaveTheSinglePassMean) {
+  auto records = Sequence(std::vector<double>(4, 0.0), std::vector<double>(4, 0.0), 0.4);
+  records[1].predicted = Rotated(Calibration{}, 5.0);
+  records[1].gates_passed = false;
+  const SequenceScore s = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
+  EXPECT_NEAR(s.single_pass["rot_geodesic_deg"].get<double>(), 0.4, 1e-9);
+  EXPECT_EQ(s.single_pass["frames_scored"].get<int>(), 3);
+}
+
+TEST(Scoring, ShockFramesResolveTheDefault) {
+  DriftSpec d = LoadDriftSpec("shock+thermal");
+  EXPECT_EQ(ShockFrames(d, 100), std::vector<int>({50}));
+  d.components[0].frame = 7;
+  EXPECT_EQ(ShockFrames(d, 100), std::vector<int>({7}));
+}
+
+TEST(Scoring, PerFrameJsonHasTheContractKeys) {
+  const auto records = Sequence({0.0}, {0.2}, 0.4);
+  const auto j = PerFrameJson(records[0], Calibration{});
+  for (const char* k : {"frame", "true", "believed", "predicted", "accepted", "confidence"}) EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_NEAR(j["errors"]["believed"]["rot_deg"].get<double>(), 0.2, 1e-9);
+  // Deviation from nominal in degrees about camera z.
+  EXPECT_NEAR(j["deviation"]["predicted"]["rot_deg"][2].get<double>(), 0.4, 1e-9);
+}
+
+}  // namespace
+}  // namespace calica

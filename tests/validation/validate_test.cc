@@ -1,0 +1,191 @@
+// `calica validate` end to end on a tiny suite (2 scenarios, 20 small
+// frames): a no-correction predictor fails the gate with exit 1 and names the
+// failing metrics, an exact-plus-noise predictor passes it (so the failure is
+// the predictor's), a second run gives the same report apart from timings,
+// and bad input is exit 2 with one line.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+namespace calica {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int code = -1;
+  std::string output;  // stdout + stderr
+};
+
+Result RunCalica(const std::string& args) {
+  const std::string cmd = std::string(CALICA_EXE) + " " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  while (size_t n = fread(buf, 1, sizeof buf, p)) r.output.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+// The shock scenario: a 1.5 deg step at frame 4 of 14. A belief that never
+// moves ends 1.5 deg off and never settles; a tracker fed the exact
+// correction plus 0.15 deg/axis noise (oracle) is within a few tenths of a
+// degree a few frames after its outlier reset. Limits between the two:
+// final error 0.5 deg, settling within 8 of the 10 frames after the shock.
+const char* kTinySuite = R"(name: tiny
+seed: 3
+defaults:
+  camera_scale: 0.25
+  lidar: vlp16
+  scoring: {warmup_frames: 2, shock_settle_frames: 6, settle_hold_frames: 2, starved_window: 4}
+  thresholds: {tracking: {false_alarms: 0}}
+scenarios:
+  - name: shock
+    scene: city
+    frames: 14
+    drift: {components: [{profile: shock, frame: 4, rot_deg: 1.5, trans_m: 0.0, f_px: 0.0}]}
+    thresholds: {tracking: {final_rot_err_deg: 0.5, settle_frames: 8}}
+  - name: static
+    scene: residential
+    frames: 6
+    drift: none
+    thresholds: {tracking: {rot_rmse_deg: 0.3}}
+)";
+
+class Validate : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("calica_validate_test_" + std::to_string(getpid()));
+    fs::create_directories(dir_);
+    suite_ = (dir_ / "tiny.yaml").string();
+    std::ofstream(suite_) << kTinySuite;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  static nlohmann::json ReadReport(const fs::path& out) {
+    std::ifstream in(out / "report.json");
+    std::stringstream s;
+    s << in.rdbuf();
+    return nlohmann::json::parse(s.str());
+  }
+  // The report without its timings (the only part allowed to differ).
+  static nlohmann::json WithoutTimings(nlohmann::json j) {
+    j.erase("timing");
+    for (auto& s : j["scenarios"]) s.erase("timing");
+    return j;
+  }
+
+  fs::path dir_;
+  std::string suite_;
+};
+
+TEST_F(Validate, NoCorrectionPredictorFailsNamingMetrics) {
+  const fs::path out = dir_ / "none";
+  const Result r = RunCalica("validate --suite " + suite_ + " --predictor none --out " + out.string());
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("shock: tracking.final_rot_err_deg = 1.5 > 0.5 (threshold)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("shock: tracking.settle_frames = 10 > 8 (threshold)"), std::string::npos) << r.output;
+  const nlohmann::json j = ReadReport(out);
+  EXPECT_FALSE(j["gate"]["pass"].get<bool>());
+  EXPECT_FALSE(j["scenarios"][0]["pass"].get<bool>());
+  EXPECT_TRUE(j["scenarios"][1]["pass"].get<bool>());  // nothing drifts there: standing still is right
+  EXPECT_TRUE(fs::exists(out / "report.html"));
+}
+
+TEST_F(Validate, OraclePassesAndSecondRunIsIdentical) {
+  const fs::path a = dir_ / "a", b = dir_ / "b";
+  const Result ra = RunCalica("validate --suite " + suite_ + " --predictor oracle --out " + a.string());
+  ASSERT_EQ(ra.code, 0) << ra.output;
+  EXPECT_NE(ra.output.find("gate: pass"), std::string::npos) << ra.output;
+  const Result rb = RunCalica("validate --suite " + suite_ + " --predictor oracle --no-images --out " + b.string());
+  ASSERT_EQ(rb.code, 0) << rb.output;
+  const nlohmann::json ja = ReadReport(a), jb = ReadReport(b);
+  EXPECT_EQ(WithoutTimings(ja).dump(), WithoutTimings(jb).dump());
+  // The contract keys of DESIGN.md's report.json.
+  for (const char* k : {"calica_version", "model", "suite", "scenarios", "gate", "timing"}) EXPECT_TRUE(ja.contains(k)) << k;
+  for (const char* k : {"sim_ms_per_frame", "net_ms_per_frame", "total_s"}) EXPECT_TRUE(ja["timing"].contains(k)) << k;
+  const auto& s = ja["scenarios"][0];
+  for (const char* k : {"name", "scene", "drift", "frames", "seed", "single_pass", "tracking", "per_frame", "pass", "failures"})
+    EXPECT_TRUE(s.contains(k)) << k;
+  for (const char* k : {"rot_axis_mean_deg", "rot_geodesic_deg", "trans_axis_mean_m", "trans_norm_m", "f_err_px", "xi_err",
+                        "reproj_rmse_px", "reproj_rmse_baseline_px"})
+    EXPECT_TRUE(s["single_pass"].contains(k)) << k;
+  for (const char* k : {"rot_rmse_deg", "trans_rmse_m", "f_rmse_px", "xi_rmse", "final_rot_err_deg", "final_trans_err_m",
+                        "settle_frames", "detect_delay_frames", "false_alarms"})
+    EXPECT_TRUE(s["tracking"].contains(k)) << k;
+  ASSERT_EQ(s["per_frame"].size(), 14u);
+  for (const char* k : {"frame", "true", "believed", "predicted", "accepted", "confidence"})
+    EXPECT_TRUE(s["per_frame"][0].contains(k)) << k;
+  // The oracle's single passes scatter around the truth; tracking averages them.
+  EXPECT_LT(s["tracking"]["rot_rmse_deg"].get<double>(), s["single_pass"]["rot_geodesic_deg"].get<double>());
+}
+
+// With a model (the shipped one or $CALICA_TEST_MODEL): the network path is
+// deterministic too.
+TEST_F(Validate, NetSecondRunIsIdentical) {
+  const char* env = std::getenv("CALICA_TEST_MODEL");
+  const std::string model = env && *env ? env : std::string(CALICA_ASSETS_DIR) + "/models/calica-s.safetensors";
+  if (!fs::exists(model)) GTEST_SKIP() << "no model at " << model << " (set CALICA_TEST_MODEL)";
+  const fs::path a = dir_ / "na", b = dir_ / "nb";
+  const std::string args = "validate --suite " + suite_ + " --model " + model + " --scenario static --no-images --out ";
+  const Result ra = RunCalica(args + a.string()), rb = RunCalica(args + b.string());
+  ASSERT_TRUE(ra.code == 0 || ra.code == 1) << ra.output;
+  ASSERT_EQ(ra.code, rb.code) << rb.output;
+  EXPECT_EQ(WithoutTimings(ReadReport(a)).dump(), WithoutTimings(ReadReport(b)).dump());
+}
+
+// The KITTI protocol's plumbing: with the no-correction predictor the error
+// of each sample is the injected deviation itself. A rotation about the
+// camera x axis only and a translation along x keep E = delta^-1 exact per
+// axis: rot_axis_mean = 0.8 / 3 deg, trans_axis_mean = 0.09 / 3 m.
+TEST_F(Validate, KittiScenarioScoresTheInjectedDeviation) {
+  const std::string kitti = CALICA_KITTI_ROOT;
+  if (!fs::exists(fs::path(kitti) / "object" / "testing")) GTEST_SKIP() << "KITTI samples not at " << kitti;
+  const std::string suite = (dir_ / "kitti.yaml").string();
+  std::ofstream(suite) << "scenarios:\n  - name: k\n    kind: kitti\n    data: " << kitti
+                       << "\n    kitti_frames: [object/testing/000000]\n"
+                          "    deviations: [{f_px: 0, xi: 0, rot_deg: [0.8, 0, 0], trans_m: [0.09, 0, 0]}]\n"
+                          "    thresholds: {single_pass: {rot_axis_mean_deg: 0.2}}\n";
+  const fs::path out = dir_ / "kitti";
+  const Result r = RunCalica("validate --suite " + suite + " --predictor none --out " + out.string());
+  EXPECT_EQ(r.code, 1) << r.output;  // 0.267 > 0.2
+  EXPECT_NE(r.output.find("k: single_pass.rot_axis_mean_deg = 0.2667 > 0.2 (threshold)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("CaLiCaNet (paper)"), std::string::npos) << r.output;
+  const nlohmann::json j = ReadReport(out);
+  const auto& t = j["scenarios"][0]["paper_table"];
+  EXPECT_EQ(t["samples"].get<int>(), 1);
+  EXPECT_NEAR(t["rot_axis_mean_deg"].get<double>(), 0.8 / 3, 1e-9);
+  EXPECT_NEAR(t["roll_deg"].get<double>(), 0.8, 1e-9);
+  EXPECT_NEAR(t["trans_axis_mean_m"].get<double>(), 0.03, 1e-12);
+}
+
+TEST_F(Validate, BadInputIsExitTwoWithOneLine) {
+  const fs::path out = dir_ / "bad";
+  for (const std::string& args : {std::string("validate --suite ") + (dir_ / "missing.yaml").string(),
+                                  "validate --suite " + suite_ + " --predictor magic",
+                                  "validate --suite " + suite_ + " --predictor none --scenario nosuch",
+                                  "validate --suite " + suite_ + " --baseline " + (dir_ / "nope.json").string()}) {
+    const Result r = RunCalica(args + " --out " + out.string());
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+    EXPECT_FALSE(fs::exists(out / "report.json")) << args;
+  }
+  std::ofstream(dir_ / "bad.yaml") << "scenarios:\n  - name: a\n    scene: city\n    framez: 3\n";
+  const Result r = RunCalica("validate --suite " + (dir_ / "bad.yaml").string() + " --predictor none --out " + out.string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("bad.yaml:4: key 'scenarios[0].framez': unknown key"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace calica

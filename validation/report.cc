@@ -1,0 +1,199 @@
+#include "validation/report.h"
+
+#include <openssl/evp.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace calica {
+
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+// Short, stable number text for failure lines (4 significant digits).
+std::string Num(double x) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.4g", x);
+  return b;
+}
+
+}  // namespace
+
+const std::vector<GateMetric>& GateMetrics() {
+  // Default absolute tolerances: about the run-to-run scatter of a metric
+  // when the model changes slightly (a few hundredths of a degree, a few
+  // millimetres, a pixel, a couple of frames); counts of events have none.
+  static const std::vector<GateMetric> metrics = {
+      {"single_pass.rot_axis_mean_deg", 0.01, "mean per-axis rotation error of single passes [deg]"},
+      {"single_pass.rot_geodesic_deg", 0.02, "mean geodesic rotation error of single passes [deg]"},
+      {"single_pass.trans_axis_mean_m", 0.005, "mean per-axis translation error of single passes [m]"},
+      {"single_pass.trans_norm_m", 0.01, "mean translation error norm of single passes [m]"},
+      {"single_pass.f_err_px", 1.0, "mean |f error| of single passes [px]"},
+      {"single_pass.xi_err", 0.005, "mean |xi error| of single passes"},
+      {"single_pass.reproj_rmse_px", 0.1, "checkerboard reprojection RMSE with predicted intrinsics [px]"},
+      {"single_pass.reproj_rmse_baseline_px", 0.05, "checkerboard reprojection RMSE of the baseline (eps0) [px]"},
+      {"tracking.rot_rmse_deg", 0.02, "RMS geodesic rotation error of the belief (scored frames) [deg]"},
+      {"tracking.trans_rmse_m", 0.005, "RMS translation error of the belief [m]"},
+      {"tracking.f_rmse_px", 1.0, "RMS f error of the belief [px]"},
+      {"tracking.xi_rmse", 0.005, "RMS xi error of the belief"},
+      {"tracking.final_rot_err_deg", 0.05, "rotation error of the belief at the last frame [deg]"},
+      {"tracking.final_trans_err_m", 0.01, "translation error of the belief at the last frame [m]"},
+      {"tracking.settle_frames", 3, "frames after a shock until the error stays under the settle limit"},
+      {"tracking.detect_delay_frames", 3, "frames from the true deviation crossing a flag threshold to the flag"},
+      {"tracking.false_alarms", 0, "flags raised while the truth is well under the thresholds"},
+      {"tracking.missed_detections", 0, "1 when the flag never came after the truth crossed a threshold"},
+      {"tracking.rot_rmse_over_single_pass", 0.05, "tracked rotation RMSE / mean single-pass rotation error"},
+      {"tracking.trans_rmse_over_single_pass", 0.05, "tracked translation RMSE / mean single-pass translation error"},
+      {"tracking.reproj_rmse_px", 0.1, "checkerboard reprojection RMSE with the tracked intrinsics [px]"},
+      {"robustness.max_rot_err_deg", 0.05, "largest rotation error of the belief (scored frames) [deg]"},
+      {"robustness.max_trans_err_m", 0.01, "largest translation error of the belief [m]"},
+      {"robustness.rejected_fraction", 0.05, "fraction of scored frames the tracker rejected"},
+      {"robustness.unreported_starved_frames", 0, "information-poor frames the tracker did not call starved"},
+      {"robustness.max_rot_err_in_view_deg", 0.05, "tunnel-wall: largest rotation error with the wall in view [deg]"},
+      {"robustness.max_trans_err_in_view_m", 0.01, "tunnel-wall: largest translation error with the wall in view [m]"},
+  };
+  return metrics;
+}
+
+const GateMetric* FindGateMetric(const std::string& key) {
+  for (const GateMetric& m : GateMetrics())
+    if (m.key == key) return &m;
+  return nullptr;
+}
+
+std::optional<double> MetricValue(const nlohmann::ordered_json& scenario, const std::string& key) {
+  const size_t dot = key.find('.');
+  if (dot == std::string::npos) return std::nullopt;
+  const std::string section = key.substr(0, dot), name = key.substr(dot + 1);
+  if (!scenario.is_object() || !scenario.contains(section) || !scenario[section].is_object()) return std::nullopt;
+  const Json& s = scenario[section];
+  if (!s.contains(name) || !s[name].is_number()) return std::nullopt;
+  return s[name].get<double>();
+}
+
+GateResult ApplyGate(nlohmann::ordered_json* report, const Suite& suite, const nlohmann::json* baseline,
+                     const std::string& baseline_path) {
+  std::map<std::string, const Scenario*> by_name;
+  for (const Scenario& s : suite.scenarios) by_name[s.name] = &s;
+  std::map<std::string, Json> old_by_name;
+  if (baseline)
+    for (const auto& s : (*baseline)["scenarios"])
+      if (s.is_object() && s.contains("name") && s["name"].is_string()) old_by_name[s["name"].get<std::string>()] = Json(s);
+
+  GateResult gate;
+  for (Json& scenario : (*report)["scenarios"]) {
+    const std::string name = scenario.value("name", std::string("?"));
+    std::vector<std::string> failures;
+    if (scenario.contains("errors"))
+      for (const auto& e : scenario["errors"]) failures.push_back(name + ": " + e.get<std::string>());
+    if (auto it = by_name.find(name); it != by_name.end()) {
+      for (const auto& [metric, limit] : it->second->thresholds) {
+        const std::optional<double> v = MetricValue(scenario, metric);
+        if (!v)
+          failures.push_back(name + ": " + metric + " not measured (threshold " + Num(limit) + ")");
+        else if (*v > limit)
+          failures.push_back(name + ": " + metric + " = " + Num(*v) + " > " + Num(limit) + " (threshold)");
+      }
+    }
+    if (auto it = old_by_name.find(name); it != old_by_name.end()) {
+      for (const GateMetric& m : GateMetrics()) {
+        const std::optional<double> old = MetricValue(it->second, m.key);
+        if (!old) continue;  // not measured then: nothing to regress from
+        const std::optional<double> v = MetricValue(scenario, m.key);
+        const double allowed = suite.tolerances.Allowed(m.key, *old);
+        if (!v)
+          failures.push_back(name + ": " + m.key + " not measured (baseline " + Num(*old) + ")");
+        else if (*v > *old + allowed)
+          failures.push_back(name + ": " + m.key + " = " + Num(*v) + " > " + Num(*old + allowed) + " (baseline " +
+                             Num(*old) + " + tolerance " + Num(allowed) + ")");
+      }
+    }
+    scenario["pass"] = failures.empty();
+    scenario["failures"] = failures;
+    for (std::string& f : failures) gate.failures.push_back(std::move(f));
+  }
+  gate.pass = gate.failures.empty();
+  Json g;
+  g["pass"] = gate.pass;
+  g["failures"] = gate.failures;
+  g["baseline"] = baseline ? Json(baseline_path) : Json(nullptr);
+  (*report)["gate"] = g;
+  return gate;
+}
+
+nlohmann::json ReadReportJson(const std::string& path) {
+  const std::string bytes = ReadFileBytes(path);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(bytes);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path, "byte " + std::to_string(e.byte), "not valid JSON");
+  }
+  if (!j.is_object() || !j.contains("scenarios") || !j["scenarios"].is_array())
+    throw InputError(path, "", "not a calica report (no \"scenarios\" list)");
+  return j;
+}
+
+std::string WriteReportJson(const std::string& dir, const nlohmann::ordered_json& report) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError(dir, "", "cannot create the report folder: " + ec.message());
+  const std::string path = (std::filesystem::path(dir) / "report.json").string();
+  WriteFileAtomically(path, report.dump(1) + "\n");
+  return path;
+}
+
+std::string PaperTable(const nlohmann::ordered_json& report) {
+  std::ostringstream out;
+  char line[256];
+  const char* header = "%-34s %7s | %9s %6s %6s %6s | %9s %6s %6s %6s | %6s %6s\n";
+  bool any = false;
+  for (const Json& s : report["scenarios"]) {
+    if (s.value("kind", std::string()) != "kitti" || !s.contains("paper_table") || !s["paper_table"].is_object()) continue;
+    if (!any) {
+      out << "KITTI, paper protocol (deviation injected within the label ranges, one pass per sample)\n";
+      std::snprintf(line, sizeof line, header, "", "samples", "rot [deg]", "roll", "pitch", "yaw", "trans [m]", "x", "y",
+                    "z", "f [px]", "xi");
+      out << line;
+      any = true;
+    }
+    const Json& t = s["paper_table"];
+    auto v = [&](const char* k) { return t.contains(k) && t[k].is_number() ? t[k].get<double>() : 0.0; };
+    std::snprintf(line, sizeof line, "%-34s %7d | %9.3f %6.3f %6.3f %6.3f | %9.3f %6.3f %6.3f %6.3f | %6.2f %6.3f\n",
+                  s.value("name", std::string("kitti")).c_str(), t.value("samples", 0), v("rot_axis_mean_deg"),
+                  v("roll_deg"), v("pitch_deg"), v("yaw_deg"), v("trans_axis_mean_m"), v("x_m"), v("y_m"), v("z_m"),
+                  v("f_err_px"), v("xi_err"));
+    out << line;
+  }
+  if (!any) return "";
+  // DESIGN.md "The paper in one paragraph": KITTI single pass.
+  std::snprintf(line, sizeof line, "%-34s %7s | %9.3f %6s %6s %6s | %9.3f %6s %6s %6s | %6s %6s\n",
+                "CaLiCaNet (paper)", "-", 0.154, "-", "-", "-", 0.059, "-", "-", "-", "-", "-");
+  out << line;
+  std::snprintf(line, sizeof line, "%-34s %7s | %9.3f %6s %6s %6s | %9.3f %6s %6s %6s | %6s %6s\n",
+                "LCCNet trained in isolation (paper)", "-", 0.204, "-", "-", "-", 0.082, "-", "-", "-", "-", "-");
+  out << line;
+  return out.str();
+}
+
+std::string Sha256Hex(const std::string& bytes) {
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned int n = 0;
+  EVP_Digest(bytes.data(), bytes.size(), md, &n, EVP_sha256(), nullptr);
+  std::string hex;
+  char b[3];
+  for (unsigned int i = 0; i < n; ++i) {
+    std::snprintf(b, sizeof b, "%02x", md[i]);
+    hex += b;
+  }
+  return hex;
+}
+
+}  // namespace calica

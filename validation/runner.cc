@@ -1,0 +1,545 @@
+#include "validation/runner.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+#include <set>
+
+#include "calica/predictor.h"
+#include "calica/tracker.h"
+#include "core/calib_json.h"
+#include "core/dataset.h"
+#include "core/error.h"
+#include "core/point_cloud_io.h"
+#include "core/random.h"
+#include "core/version.h"
+#include "scenes/generate.h"
+#include "sim/camera_renderer.h"
+#include "sim/embree_scene.h"
+#include "sim/lidar.h"
+#include "sim/lidar_model.h"
+#include "validation/checkerboard.h"
+#include "validation/overlay.h"
+#include "validation/report.h"
+#include "validation/scoring.h"
+
+#ifndef CALICA_KITTI_DEFAULT_ROOT
+#define CALICA_KITTI_DEFAULT_ROOT "../shared/data/kitti"
+#endif
+
+namespace calica {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+using Clock = std::chrono::steady_clock;
+
+constexpr double kDegToRad = M_PI / 180.0;
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+double MsSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+// Progress over the whole suite: a bar on a terminal, plain lines (every
+// ~10 % or 15 s) otherwise; rate and ETA from the frames done so far.
+class Progress {
+ public:
+  Progress(bool enabled, int total) : enabled_(enabled), total_(total), tty_(isatty(2) != 0) {}
+  void Step(const std::string& scenario) {
+    ++done_;
+    if (!enabled_) return;
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+    const double rate = elapsed > 0 ? done_ / elapsed : 0.0;
+    const double eta = rate > 0 ? (total_ - done_) / rate : 0.0;
+    if (tty_) {
+      const int width = 30, filled = total_ > 0 ? width * done_ / total_ : width;
+      std::fprintf(stderr, "\rcalica validate [%s%s] %d/%d frames  %.2f frames/s  ETA %.0f s  %-24s", std::string(filled, '#').c_str(),
+                   std::string(width - filled, '.').c_str(), done_, total_, rate, eta, scenario.c_str());
+      if (done_ == total_) std::fprintf(stderr, "\n");
+      std::fflush(stderr);
+      return;
+    }
+    const int step = std::max(1, total_ / 10);
+    const double since_line = std::chrono::duration<double>(Clock::now() - last_line_).count();
+    if (done_ == total_ || done_ % step == 0 || since_line > 15.0) {
+      std::fprintf(stderr, "calica validate: %d/%d frames (%s), %.2f frames/s, ETA %.0f s\n", done_, total_,
+                   scenario.c_str(), rate, eta);
+      last_line_ = Clock::now();
+    }
+  }
+
+ private:
+  bool enabled_;
+  int total_, done_ = 0;
+  bool tty_;
+  Clock::time_point start_ = Clock::now(), last_line_ = Clock::now();
+};
+
+// The predictor under test, or a stand-in (runner.h).
+class FramePredictor {
+ public:
+  FramePredictor(const RunnerOptions& o) : options_(o) {
+    if (o.predictor == PredictorKind::kNet) net_ = std::make_unique<Predictor>(o.model_path, o.threads);
+  }
+  DeviationRanges label_ranges() const { return net_ ? net_->label_ranges() : DeviationRanges{}; }
+  Json ModelJson() const {
+    if (net_) return {{"path", net_->model_path()}, {"sha256", net_->model_sha256()}};
+    return {{"path", nullptr}, {"sha256", nullptr}, {"predictor", PredictorKindName(options_.predictor)}};
+  }
+
+  // `truth` only feeds the oracle; `recorded` != nullptr: KITTI injection.
+  Prediction Predict(const cv::Mat& bgr, const LidarCloud& cloud, const Calibration& believed, const Calibration& truth,
+                     const Calibration* recorded, uint64_t seed, uint64_t frame) const {
+    if (net_) return recorded ? net_->PredictSimulated(bgr, cloud, *recorded, truth, believed) : net_->Predict(bgr, cloud, believed);
+    Prediction p;
+    p.believed = believed;
+    if (options_.predictor == PredictorKind::kOracle) {
+      p.correction = CorrectionBetween(believed, truth);
+      RandomStream rng(seed, frame, 0, "oracle");
+      p.correction.df += options_.oracle_f_px * rng.Normal();
+      p.correction.dxi += options_.oracle_xi * rng.Normal();
+      Eigen::Vector3d w, v;
+      for (int k = 0; k < 3; ++k) w[k] = options_.oracle_rot_deg * kDegToRad * rng.Normal();
+      for (int k = 0; k < 3; ++k) v[k] = options_.oracle_trans_m * rng.Normal();
+      p.correction.delta = Rigid3d(QuaternionFromRotationVector(w), v) * p.correction.delta;
+      if (believed.xi + p.correction.dxi < 0) p.correction.dxi = -believed.xi;  // xi >= 0, as the net's output
+    }
+    p.predicted = ApplyCorrection(believed, p.correction);
+    // Stand-ins are as sure of themselves as the oracle's noise.
+    p.sigma_f_px = options_.oracle_f_px;
+    p.sigma_xi = options_.oracle_xi;
+    p.sigma_ln_g = options_.oracle_f_px / believed.f;
+    p.sigma_rot_rad = std::sqrt(3.0) * options_.oracle_rot_deg * kDegToRad;
+    p.sigma_trans_m = options_.oracle_trans_m;
+    return p;
+  }
+
+ private:
+  RunnerOptions options_;
+  std::unique_ptr<Predictor> net_;
+};
+
+FrameRecord MakeRecord(int frame, const Calibration& truth, const Calibration& input_belief, const Prediction& p,
+                       const TrackerStep& step) {
+  FrameRecord r;
+  r.frame = frame;
+  r.truth = truth;
+  r.input_belief = input_belief;
+  r.believed = step.belief;
+  r.has_prediction = true;
+  r.predicted = p.predicted;
+  r.gates_passed = p.passed_gates();
+  r.sigma_f_px = p.sigma_f_px;
+  r.sigma_xi = p.sigma_xi;
+  r.sigma_rot_deg = p.sigma_rot_rad * kRadToDeg;
+  r.sigma_trans_m = p.sigma_trans_m;
+  r.sift_keypoints = p.sift_keypoints;
+  r.iou = p.iou;
+  r.accepted = step.accepted;
+  r.any_update = step.intrinsics.updated || step.rotation.updated || step.translation.updated;
+  r.rejected_by = step.rejected_by;
+  r.over_threshold = step.over_threshold;
+  r.miscalibrated = step.miscalibrated;
+  r.starved = step.starved;
+  r.prep_ms = p.prep_ms;
+  r.net_ms = p.net_ms;
+  return r;
+}
+
+cv::Mat RgbToBgr(const cv::Mat& rgb) {
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  return bgr;
+}
+
+LidarCloud CloudOf(const LidarSweep& sweep) {
+  LidarCloud cloud(sweep.points.size());
+  for (size_t i = 0; i < sweep.points.size(); ++i) {
+    const auto& p = sweep.points[i];
+    cloud[i] = LidarPoint{p[0], p[1], p[2], p[3]};
+  }
+  return cloud;
+}
+
+// Share of the valid pixels whose centre ray first hits object `id`.
+double ObjectFraction(const CameraFrame& frame, int id) {
+  long on = 0, valid = 0;
+  for (int y = 0; y < frame.valid.rows; ++y) {
+    const uint8_t* v = frame.valid.ptr<uint8_t>(y);
+    const int32_t* o = frame.object_id.ptr<int32_t>(y);
+    for (int x = 0; x < frame.valid.cols; ++x) {
+      if (!v[x]) continue;
+      ++valid;
+      on += o[x] == id ? 1 : 0;
+    }
+  }
+  return valid ? double(on) / valid : 0.0;
+}
+
+int MeshObjectId(const Scene& scene, const std::string& mesh_name) {
+  for (const Mesh& m : scene.meshes)
+    if (m.name == mesh_name) return m.object_id;
+  return -1;
+}
+
+// Checkerboard baseline bookkeeping: the detections of each frame.
+struct BoardViews {
+  BoardGeometry board;
+  std::vector<std::vector<std::vector<Eigen::Vector2d>>> per_frame;  // frame -> views -> corners
+  std::string scratch_png;  // DetectCheckerboards reads a file (see DetectInMemory)
+};
+
+// DetectCheckerboards takes an image path; a lossless PNG round trip keeps
+// the pixels identical, so detections equal those of `calica checkerboard`
+// on a written sequence.
+std::vector<std::vector<Eigen::Vector2d>> DetectInMemory(const cv::Mat& bgr, BoardViews* views) {
+  if (!cv::imwrite(views->scratch_png, bgr)) throw InputError(views->scratch_png, "", "cannot write a scratch image");
+  return DetectCheckerboards(views->scratch_png, views->board);
+}
+
+// Pooled RMSE over frames: sqrt(sum n_i rmse_i^2 / sum n_i).
+std::optional<double> PooledReprojection(const BoardViews& views, const std::vector<Rigid3d>& poses,
+                                         const std::vector<Calibration>& intrinsics_per_frame) {
+  double sum = 0;
+  long n = 0;
+  size_t pose = 0;
+  for (size_t f = 0; f < views.per_frame.size(); ++f) {
+    const auto& det = views.per_frame[f];
+    if (det.empty()) continue;
+    const std::vector<Rigid3d> frame_poses(poses.begin() + pose, poses.begin() + pose + det.size());
+    pose += det.size();
+    const double rmse = ReprojectionRmse(views.board, det, frame_poses, intrinsics_per_frame[f]);
+    if (!std::isfinite(rmse)) return std::nullopt;
+    const long corners = static_cast<long>(det.size() * det.front().size());
+    sum += rmse * rmse * corners;
+    n += corners;
+  }
+  if (n == 0) return std::nullopt;
+  return std::sqrt(sum / n);
+}
+
+Json TimingJson(double sim_ms, double prep_ms, double net_ms, int frames, double seconds) {
+  const double n = std::max(1, frames);
+  return {{"sim_ms_per_frame", sim_ms / n}, {"prep_ms_per_frame", prep_ms / n}, {"net_ms_per_frame", net_ms / n},
+          {"total_s", seconds}};
+}
+
+struct Totals {
+  double sim_ms = 0, prep_ms = 0, net_ms = 0;
+  int frames = 0;
+};
+
+void CheckTracker(const Suite& suite, const Scenario& s) {
+  if (const std::string e = s.tracker.Check(); !e.empty())
+    throw ConfigError(suite.path + ":" + std::to_string(s.line) + ": scenario " + s.name + ": " + e);
+}
+
+Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor& predictor, const RunnerOptions& o,
+                    Progress* progress, Totals* totals, std::vector<ReportImage>* images) {
+  const auto start = Clock::now();
+  const SceneDescription& d = s.description;
+  const Calibration& nominal = d.rig.theta0;
+  const Scene scene = GenerateScene(d, s.seed);
+  const EmbreeScene embree(scene);
+  const LidarSimulator lidar(embree, LidarModelByName(d.rig.lidar));
+  const CameraRenderer camera(embree);
+  const std::vector<Calibration> thetas = DriftedCalibrations(s.drift, nominal, s.frames, scene.frame_period_s, s.seed);
+  CameraRenderOptions camera_options;
+  camera_options.seed = s.seed;
+  const int wall_id = d.kind == SceneKind::kTunnelWall ? MeshObjectId(scene, "painted_wall") : -1;
+  camera_options.object_ids = wall_id >= 0;
+  LidarOptions lidar_options;
+  lidar_options.seed = s.seed;
+
+  std::optional<BoardViews> boards;
+  if (d.kind == SceneKind::kCheckerboard) {
+    boards.emplace();
+    boards->board.rows = d.checkerboard.squares_y - 1;
+    boards->board.cols = d.checkerboard.squares_x - 1;
+    boards->board.square_m = d.checkerboard.square_m;
+    boards->scratch_png = (fs::temp_directory_path() / ("calica-validate-" + std::to_string(getpid()) + ".png")).string();
+  }
+
+  CheckTracker(suite, s);
+  Tracker tracker(nominal, s.tracker);
+  std::vector<FrameRecord> records;
+  Json per_frame = Json::array();
+  double sim_ms = 0, prep_ms = 0, net_ms = 0, detect_ms = 0;
+  cv::Mat last_bgr;
+  LidarCloud last_cloud;
+  bool predicts_intrinsics = true;
+  for (int i = 0; i < s.frames; ++i) {
+    const Calibration& truth = thetas[static_cast<size_t>(i)];
+    const auto t0 = Clock::now();
+    const CameraFrame image = camera.Render(i, truth, camera_options);
+    const LidarCloud cloud = CloudOf(lidar.Simulate(i, lidar_options));
+    const cv::Mat bgr = RgbToBgr(image.rgb);
+    const double frame_sim_ms = MsSince(t0);
+    const Calibration input_belief = tracker.belief();
+    const Prediction p = predictor.Predict(bgr, cloud, input_belief, truth, nullptr, s.seed, i);
+    predicts_intrinsics = p.predicts_intrinsics;
+    const TrackerStep step = tracker.Update(p);
+    FrameRecord r = MakeRecord(i, truth, input_belief, p, step);
+    r.sim_ms = frame_sim_ms;
+    if (wall_id >= 0) r.wall_fraction = ObjectFraction(image, wall_id);
+    if (boards) {
+      const auto td = Clock::now();
+      boards->per_frame.push_back(DetectInMemory(bgr, &*boards));
+      detect_ms += MsSince(td);
+    }
+    sim_ms += r.sim_ms, prep_ms += r.prep_ms, net_ms += r.net_ms;
+    per_frame.push_back(PerFrameJson(r, nominal));
+    records.push_back(std::move(r));
+    if (i + 1 == s.frames) last_bgr = bgr, last_cloud = cloud;
+    progress->Step(s.name);
+  }
+  if (boards) std::filesystem::remove(boards->scratch_png);
+
+  const SequenceScore score = ScoreSequence(records, nominal, ShockFrames(s.drift, s.frames),
+                                            FlagThresholds::FromTracker(s.tracker, predicts_intrinsics), s.scoring);
+  Json j;
+  j["name"] = s.name;
+  j["kind"] = ScenarioKindName(s.kind);
+  j["scene"] = s.scene;
+  j["drift"] = s.drift_name;
+  j["frames"] = s.frames;
+  j["seed"] = s.seed;
+  j["nominal"] = CalibrationToJson(nominal);
+  j["drift_spec"] = DriftSpecYaml(s.drift);
+  j["single_pass"] = score.single_pass;
+  j["tracking"] = score.tracking;
+  j["robustness"] = score.robustness;
+  Json errors = Json::array();
+  if (boards) {
+    // The baseline: every detection of the sequence, one pose per view.
+    std::vector<std::vector<Eigen::Vector2d>> all;
+    for (const auto& f : boards->per_frame)
+      for (const auto& v : f) all.push_back(v);
+    Json cb;
+    cb["views"] = static_cast<int>(all.size());
+    if (all.size() < 3) {
+      errors.push_back("checkerboard baseline: " + std::to_string(all.size()) + " board views detected, need >= 3");
+    } else {
+      const CheckerboardResult base = CalibrateCheckerboard(boards->board, all, nominal, CheckerboardOptions{});
+      std::vector<Calibration> predicted, believed, baseline;
+      for (const FrameRecord& r : records) predicted.push_back(r.predicted), believed.push_back(r.believed);
+      const std::optional<double> eps_pred = PooledReprojection(*boards, base.cam_from_board, predicted);
+      const std::optional<double> eps_tracked = PooledReprojection(*boards, base.cam_from_board, believed);
+      if (std::isfinite(base.rmse_px)) j["single_pass"]["reproj_rmse_baseline_px"] = base.rmse_px;
+      if (eps_pred) j["single_pass"]["reproj_rmse_px"] = *eps_pred;
+      j["tracking"]["reproj_rmse_px"] = eps_tracked ? Json(*eps_tracked) : Json(nullptr);
+      cb["converged"] = base.converged;
+      cb["baseline"] = CalibrationToJson(base.intrinsics);
+      const CalibrationErrors be = ComputeErrors(base.intrinsics, nominal);
+      cb["baseline_f_err_px"] = be.f_err_px;
+      cb["baseline_xi_err"] = be.xi_err;
+      if (!std::isfinite(base.rmse_px) || !base.converged) errors.push_back("checkerboard baseline: " + base.BriefReport());
+    }
+    j["checkerboard"] = cb;
+  }
+  j["per_frame"] = per_frame;
+  if (!errors.empty()) j["errors"] = errors;
+  j["timing"] = TimingJson(sim_ms, prep_ms, net_ms, s.frames, std::chrono::duration<double>(Clock::now() - start).count());
+  if (boards) j["timing"]["checkerboard_detect_ms_per_frame"] = detect_ms / s.frames;
+  totals->sim_ms += sim_ms, totals->prep_ms += prep_ms, totals->net_ms += net_ms, totals->frames += s.frames;
+
+  if (o.images && !last_bgr.empty()) {
+    const FrameRecord& last = records.back();
+    const std::string at = "frame " + std::to_string(last.frame) + ": ";
+    images->push_back({s.name, at + "Lidar through the nominal theta0", EncodeJpeg(DrawLidarOverlay(last_bgr, last_cloud, nominal))});
+    images->push_back({s.name, at + "Lidar through the tracked theta", EncodeJpeg(DrawLidarOverlay(last_bgr, last_cloud, last.believed))});
+  }
+  return j;
+}
+
+// The KITTI frame "FOLDER/ID" under `root`.
+DatasetFrame FindKittiFrame(const std::string& root, const std::string& spec, const std::string& camera) {
+  const size_t slash = spec.rfind('/');
+  const std::string folder = (fs::path(root) / spec.substr(0, slash)).string(), id = spec.substr(slash + 1);
+  const Dataset ds = OpenDataset(folder, camera);
+  for (const DatasetFrame& f : ds.frames)
+    if (f.id == id) return f;
+  throw InputError(folder, "", "no frame '" + id + "' (from kitti_frames entry " + spec + ")");
+}
+
+// The deviation of sample k of a frame: the suite's list, else drawn within
+// the ranges as the label generation does (dxi reflected so xi* >= 0).
+Correction KittiDeviation(const Scenario& s, const DeviationRanges& ranges, const Calibration& recorded, int frame_pos,
+                          int k) {
+  if (!s.deviations.empty()) return s.deviations[static_cast<size_t>(k)].ToCorrection();
+  Correction c = SampleDeviation(ranges, HashKey(s.seed, static_cast<uint64_t>(frame_pos), static_cast<uint64_t>(k),
+                                                 HashPurpose("validate_kitti_inject")));
+  if (recorded.xi + c.dxi < 0) c.dxi = -c.dxi;
+  return c;
+}
+
+Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const RunnerOptions& o, Progress* progress,
+                      Totals* totals) {
+  const auto start = Clock::now();
+  const std::string root =
+      !s.data.empty() ? s.data : DefaultKittiRoot(o.kitti_root.empty() ? CALICA_KITTI_DEFAULT_ROOT : o.kitti_root);
+  if (!fs::is_directory(root))
+    throw InputError(root, "", "KITTI root not found (scenario " + s.name + "; set data:, --kitti-root or KITTI_ROOT)");
+  const DeviationRanges ranges = predictor.label_ranges();
+  const int per_frame_count = s.deviations.empty() ? s.deviations_per_frame : static_cast<int>(s.deviations.size());
+
+  double rot_axis = 0, trans_axis = 0, rot_geo = 0, trans_norm = 0, f_err = 0, xi_err = 0;
+  Eigen::Vector3d rot_axes = Eigen::Vector3d::Zero(), trans_axes = Eigen::Vector3d::Zero();
+  int samples = 0, gated = 0;
+  double prep_ms = 0, net_ms = 0;
+  Json per_frame = Json::array();
+  for (size_t fi = 0; fi < s.kitti_frames.size(); ++fi) {
+    const DatasetFrame frame = FindKittiFrame(root, s.kitti_frames[fi], "02");
+    const cv::Mat bgr = cv::imread(frame.image_path, cv::IMREAD_COLOR);
+    if (bgr.empty()) throw InputError(frame.image_path, "", "not a readable image");
+    const LidarCloud cloud = ReadPointCloud(frame.cloud_path);
+    const Calibration recorded = frame.truth ? *frame.truth : frame.nominal;
+    for (int k = 0; k < per_frame_count; ++k) {
+      const Calibration truth = ApplyCorrection(recorded, KittiDeviation(s, ranges, recorded, static_cast<int>(fi), k));
+      const Prediction p = predictor.Predict(bgr, cloud, recorded, truth, &recorded, s.seed, fi * 100000 + k);
+      const CalibrationErrors e = ComputeErrors(p.predicted, truth);
+      prep_ms += p.prep_ms, net_ms += p.net_ms;
+      Json fj;
+      fj["frame"] = s.kitti_frames[fi];
+      fj["deviation"] = k;
+      fj["true"] = CalibrationToJson(truth);
+      fj["believed"] = CalibrationToJson(recorded);
+      fj["predicted"] = CalibrationToJson(p.predicted);
+      fj["accepted"] = p.passed_gates();
+      fj["gates"] = {{"sift_keypoints", p.sift_keypoints}, {"iou", p.iou}, {"passed", p.passed_gates()}};
+      fj["errors"] = {{"rot_axis_mean_deg", e.rot_axis_mean_deg}, {"rot_geodesic_deg", e.rot_geodesic_deg},
+                      {"trans_axis_mean_m", e.trans_axis_mean_m}, {"trans_norm_m", e.trans_norm_m},
+                      {"f_err_px", e.f_err_px}, {"xi_err", e.xi_err}};
+      per_frame.push_back(fj);
+      // The paper evaluates every injected sample (the gates are reported, not applied).
+      rot_axis += e.rot_axis_mean_deg, trans_axis += e.trans_axis_mean_m, rot_geo += e.rot_geodesic_deg;
+      trans_norm += e.trans_norm_m, f_err += e.f_err_px, xi_err += e.xi_err;
+      rot_axes += e.rot_axis_deg, trans_axes += e.trans_axis_m;
+      ++samples;
+      gated += p.passed_gates() ? 1 : 0;
+      progress->Step(s.name);
+    }
+  }
+  const double n = std::max(1, samples);
+  Json j;
+  j["name"] = s.name;
+  j["kind"] = ScenarioKindName(s.kind);
+  j["data"] = root;
+  j["frames"] = samples;
+  j["seed"] = s.seed;
+  j["single_pass"] = {{"rot_axis_mean_deg", rot_axis / n}, {"rot_geodesic_deg", rot_geo / n},
+                      {"trans_axis_mean_m", trans_axis / n}, {"trans_norm_m", trans_norm / n},
+                      {"f_err_px", f_err / n}, {"xi_err", xi_err / n},
+                      {"reproj_rmse_px", nullptr}, {"reproj_rmse_baseline_px", nullptr},
+                      {"frames_scored", samples}};
+  Json tracking;
+  for (const char* k : {"rot_rmse_deg", "trans_rmse_m", "f_rmse_px", "xi_rmse", "final_rot_err_deg", "final_trans_err_m",
+                        "settle_frames", "detect_delay_frames", "false_alarms"})
+    tracking[k] = nullptr;  // no sequence: nothing is tracked
+  j["tracking"] = tracking;
+  j["paper_table"] = {{"samples", samples},
+                      {"gates_passed", gated},
+                      {"rot_axis_mean_deg", rot_axis / n},
+                      {"roll_deg", rot_axes.x() / n},
+                      {"pitch_deg", rot_axes.y() / n},
+                      {"yaw_deg", rot_axes.z() / n},
+                      {"trans_axis_mean_m", trans_axis / n},
+                      {"x_m", trans_axes.x() / n},
+                      {"y_m", trans_axes.y() / n},
+                      {"z_m", trans_axes.z() / n},
+                      {"f_err_px", f_err / n},
+                      {"xi_err", xi_err / n},
+                      {"paper_rot_axis_mean_deg", 0.154},
+                      {"paper_trans_axis_mean_m", 0.059}};
+  j["per_frame"] = per_frame;
+  j["timing"] = TimingJson(0, prep_ms, net_ms, samples, std::chrono::duration<double>(Clock::now() - start).count());
+  totals->prep_ms += prep_ms, totals->net_ms += net_ms, totals->frames += samples;
+  return j;
+}
+
+int FramesOf(const Scenario& s) {
+  if (s.kind == ScenarioKind::kSim) return s.frames;
+  return static_cast<int>(s.kitti_frames.size()) * (s.deviations.empty() ? s.deviations_per_frame : static_cast<int>(s.deviations.size()));
+}
+
+}  // namespace
+
+PredictorKind PredictorKindFromName(const std::string& name) {
+  if (name == "net") return PredictorKind::kNet;
+  if (name == "none") return PredictorKind::kNone;
+  if (name == "oracle") return PredictorKind::kOracle;
+  throw ConfigError("--predictor: '" + name + "' is not one of: net, none, oracle");
+}
+
+const char* PredictorKindName(PredictorKind kind) {
+  switch (kind) {
+    case PredictorKind::kNet: return "net";
+    case PredictorKind::kNone: return "none";
+    case PredictorKind::kOracle: return "oracle";
+  }
+  return "?";
+}
+
+std::string RunnerOptions::Check() const {
+  if (predictor == PredictorKind::kNet && model_path.empty()) return "--model: required with --predictor net";
+  if (threads < 1) return "--threads: must be >= 1";
+  for (double s : {oracle_f_px, oracle_xi, oracle_rot_deg, oracle_trans_m})
+    if (!(s >= 0) || !std::isfinite(s)) return "oracle noise: must be finite and >= 0";
+  return "";
+}
+
+SuiteRun RunSuite(const Suite& suite, const RunnerOptions& o) {
+  if (const std::string e = o.Check(); !e.empty()) throw ConfigError(e);
+  const auto start = Clock::now();
+  std::vector<const Scenario*> chosen;
+  const std::set<std::string> only(o.only.begin(), o.only.end());
+  for (const Scenario& s : suite.scenarios)
+    if (only.empty() || only.count(s.name)) chosen.push_back(&s);
+  for (const std::string& name : only) {
+    bool found = false;
+    for (const Scenario& s : suite.scenarios) found = found || s.name == name;
+    if (!found) throw ConfigError("--scenario: the suite " + suite.path + " has no scenario '" + name + "'");
+  }
+  for (const Scenario* s : chosen) CheckTracker(suite, *s);  // before the long work
+
+  const FramePredictor predictor(o);
+  int total = 0;
+  for (const Scenario* s : chosen) total += FramesOf(*s);
+  Progress progress(o.progress, total);
+
+  SuiteRun run;
+  Json& report = run.report;
+  report["calica_version"] = kCalicaVersion;
+  report["model"] = predictor.ModelJson();
+  report["predictor"] = PredictorKindName(o.predictor);
+  report["suite"] = {{"path", suite.path}, {"sha256", Sha256Hex(suite.text)}, {"name", suite.name}};
+  report["scenarios"] = Json::array();
+  Totals totals;
+  for (const Scenario* s : chosen) {
+    report["scenarios"].push_back(s->kind == ScenarioKind::kSim
+                                      ? RunSimScenario(suite, *s, predictor, o, &progress, &totals, &run.images)
+                                      : RunKittiScenario(*s, predictor, o, &progress, &totals));
+  }
+  report["gate"] = nullptr;  // ApplyGate (report.h)
+  const int sim_frames = [&] {
+    int n = 0;
+    for (const Scenario* s : chosen) n += s->kind == ScenarioKind::kSim ? s->frames : 0;
+    return std::max(1, n);
+  }();
+  report["timing"] = {{"sim_ms_per_frame", totals.sim_ms / sim_frames},
+                      {"net_ms_per_frame", totals.net_ms / std::max(1, totals.frames)},
+                      {"prep_ms_per_frame", totals.prep_ms / std::max(1, totals.frames)},
+                      {"frames", totals.frames},
+                      {"total_s", std::chrono::duration<double>(Clock::now() - start).count()}};
+  return run;
+}
+
+}  // namespace calica
