@@ -1,10 +1,19 @@
 # calica_net: CaLiCaNet (libtorch), label generation, datasets, training,
 # single-pass inference, benchmarks. libtorch stays PRIVATE: the public
-# headers (config.h, safetensors.h, train.h, calibrate.h, bench.h) are
-# torch-free; net.h / weights.h / data.h are internal and include torch.
+# headers (config.h, safetensors.h, train.h, calibrate.h, bench.h,
+# predictor.h, tracker.h) are torch-free; net.h / weights.h / data.h are
+# internal and include torch.
+
+# The temporal tracker is torch-free and built in every configuration (the
+# validator's scoring and its tests need no net); calica_net re-exports it.
+find_package(Boost REQUIRED)  # header-only Boost.Math: chi-square quantiles
+add_library(calica_tracker tracker.cc)
+target_include_directories(calica_tracker PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(calica_tracker PUBLIC calica_core PRIVATE Boost::headers)
+
 if(NOT CALICA_BUILD_NET)
   add_library(calica_net INTERFACE)
-  target_link_libraries(calica_net INTERFACE calica_core)
+  target_link_libraries(calica_net INTERFACE calica_core calica_tracker)
   return()
 endif()
 
@@ -19,12 +28,13 @@ add_library(calica_net
   weights.cc
   data.cc
   train.cc
+  predictor.cc
   calibrate.cc
   bench.cc
 )
 target_include_directories(calica_net PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(calica_net
-  PUBLIC calica_core yaml-cpp nlohmann_json::nlohmann_json
+  PUBLIC calica_core calica_tracker yaml-cpp nlohmann_json::nlohmann_json
   PRIVATE ${TORCH_LIBRARIES} opencv_core opencv_imgproc opencv_features2d opencv_imgcodecs OpenSSL::Crypto
 )
 target_compile_definitions(calica_net PUBLIC CALICA_HAVE_NET=1

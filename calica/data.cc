@@ -68,12 +68,19 @@ std::vector<DatasetFrame> SelectFrames(const std::vector<DatasetFrame>& frames, 
   return out;
 }
 
-BaseFrame LoadBaseFrame(const DatasetFrame& frame, const Calibration& theta0, const NetConfig& config) {
-  cv::Mat image = ReadImage(frame.image_path, cv::Size(theta0.width, theta0.height));
-  if (image.depth() != CV_8U) throw InputError(frame.image_path, "", "expected an 8-bit image");
-  if (image.channels() == 1) cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
-  if (image.channels() == 4) cv::cvtColor(image, image, cv::COLOR_BGRA2BGR);
-  const LidarCloud cloud = ReadVelodyneBin(frame.cloud_path);
+cv::Mat ToBgr8(const cv::Mat& image, const std::string& where) {
+  if (image.depth() != CV_8U) throw InputError(where, "", "expected an 8-bit image");
+  cv::Mat bgr;
+  switch (image.channels()) {
+    case 1: cv::cvtColor(image, bgr, cv::COLOR_GRAY2BGR); break;
+    case 3: bgr = image; break;
+    case 4: cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR); break;
+    default: throw InputError(where, "", "expected 1, 3 or 4 channels, got " + std::to_string(image.channels()));
+  }
+  return bgr;
+}
+
+torch::Tensor CloudTensor(const LidarCloud& cloud) {
   torch::Tensor pts = torch::empty({static_cast<int64_t>(cloud.size()), 3});
   auto a = pts.accessor<float, 2>();
   for (size_t i = 0; i < cloud.size(); ++i) {
@@ -81,7 +88,15 @@ BaseFrame LoadBaseFrame(const DatasetFrame& frame, const Calibration& theta0, co
     a[i][1] = cloud[i].y;
     a[i][2] = cloud[i].z;
   }
-  BaseFrame b = MakeBaseFrame(image, pts, theta0, config);
+  return pts;
+}
+
+cv::Mat ReadFrameImage(const DatasetFrame& frame, const Calibration& theta) {
+  return ToBgr8(ReadImage(frame.image_path, cv::Size(theta.width, theta.height)), frame.image_path);
+}
+
+BaseFrame LoadBaseFrame(const DatasetFrame& frame, const Calibration& theta0, const NetConfig& config) {
+  BaseFrame b = MakeBaseFrame(ReadFrameImage(frame, theta0), CloudTensor(ReadVelodyneBin(frame.cloud_path)), theta0, config);
   b.id = frame.id;
   return b;
 }

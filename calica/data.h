@@ -13,6 +13,7 @@
 
 #include "calica/net.h"
 #include "core/dataset.h"
+#include "core/point_cloud_io.h"
 
 namespace calica::net {
 
@@ -35,6 +36,14 @@ std::string FrameGroup(const Dataset& dataset, const DatasetFrame& frame);
 // "A:B" (half-open; either side may be empty) applied to a frame list.
 std::vector<DatasetFrame> SelectFrames(const std::vector<DatasetFrame>& frames, const std::string& range,
                                        const std::string& where);
+
+// An 8-bit image with 1, 3 or 4 channels as 3-channel BGR (InputError naming
+// `where` for another depth or channel count).
+cv::Mat ToBgr8(const cv::Mat& image, const std::string& where);
+// The frame's image at theta's size (ReadImage's size check), as ToBgr8.
+cv::Mat ReadFrameImage(const DatasetFrame& frame, const Calibration& theta);
+// [N, 3] float32 positions of a Lidar cloud.
+torch::Tensor CloudTensor(const LidarCloud& cloud);
 
 // Reads image and cloud and prepares the base frame with theta0 (InputError
 // for unreadable files or an image whose size differs from theta0's).

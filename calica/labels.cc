@@ -213,19 +213,42 @@ Correction DrawDeviation(const NetConfig& config, const Calibration& theta0, uin
   return c;
 }
 
+namespace {
+
+// s.label, s.believed and s.truth set; believed_cam_from_recorded_cam moves
+// base.points_in_cam into the believed camera.
+void RenderSample(const BaseFrame& base, const Rigid3d& believed_cam_from_recorded_cam, const NetConfig& config,
+                  Sample* s) {
+  const int w = config.model.input_width, h = config.model.input_height;
+  const Calibration truth_n = ScaleCalibration(s->truth, w, h);
+  const Calibration believed_n = ScaleCalibration(s->believed, w, h);
+  auto [img, valid] = ResampleImage(base.image, base.image_theta, truth_n);
+  s->valid = valid;
+  s->rgb = (img - kRgbMean) / kRgbStd * valid;
+  const torch::Tensor moved = TransformPoints(base.points_in_cam, believed_cam_from_recorded_cam);
+  s->depth = (RenderDepth(moved, believed_n) / config.labels.max_depth_m).clamp(0.0, 1.0);
+}
+
+}  // namespace
+
 Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& config) {
   Sample s;
   s.label = c;
   s.believed = base.theta0;
   s.truth = ApplyCorrection(base.theta0, c);
-  const int w = config.model.input_width, h = config.model.input_height;
-  const Calibration truth_n = ScaleCalibration(s.truth, w, h);
-  const Calibration believed_n = ScaleCalibration(base.theta0, w, h);
-  auto [img, valid] = ResampleImage(base.image, base.image_theta, truth_n);
-  s.valid = valid;
-  s.rgb = (img - kRgbMean) / kRgbStd * valid;
-  const torch::Tensor moved = TransformPoints(base.points_in_cam, c.delta.Inverse());
-  s.depth = (RenderDepth(moved, believed_n) / config.labels.max_depth_m).clamp(0.0, 1.0);
+  // c.delta itself rather than the round trip through cam_from_lidar, so
+  // training samples stay bit-identical.
+  RenderSample(base, c.delta.Inverse(), config, &s);
+  return s;
+}
+
+Sample MakeSampleBetween(const BaseFrame& base, const Calibration& truth, const Calibration& believed,
+                         const NetConfig& config) {
+  Sample s;
+  s.label = CorrectionBetween(believed, truth);
+  s.believed = believed;
+  s.truth = truth;
+  RenderSample(base, believed.cam_from_lidar * truth.cam_from_lidar.Inverse(), config, &s);
   return s;
 }
 

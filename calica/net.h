@@ -152,6 +152,16 @@ Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& c
 // Inference: build the BaseFrame with theta0 = the believed theta and call
 // MakeSample with a zero correction (the image is then only scaled).
 
+// The general form: a frame recorded with base.theta0, made to look as if its
+// true theta were `truth`, seen through `believed`. The image is re-sampled
+// from base.theta0's to truth's intrinsics; the points go into the believed
+// camera as believed.cam_from_lidar * truth.cam_from_lidar^-1 (the Lidar frame
+// re-labelled so that truth's extrinsics hold) and are projected with
+// believed. label = CorrectionBetween(believed, truth). MakeSample(base, c)
+// is this with truth = ApplyCorrection(base.theta0, c), believed = theta0.
+Sample MakeSampleBetween(const BaseFrame& base, const Calibration& truth, const Calibration& believed,
+                         const NetConfig& config);
+
 // believed[i] is the theta label i starts from (the scale target needs f, xi).
 Targets TargetsFromLabels(const std::vector<Correction>& labels, const std::vector<Calibration>& believed,
                           const NetConfig& config);

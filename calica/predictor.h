@@ -78,21 +78,24 @@ class Predictor {
 
   // A frame as recorded: image_bgr (8-bit, 1/3/4 channels, the size of
   // `believed`) taken by the true camera, the cloud in the Lidar frame, seen
-  // through `believed`. InputError if the image size differs or believed
-  // fails Calibration::Validate() (where = "believed theta").
+  // through `believed`. InputError (path "in-memory frame") for another image
+  // type or size, or a theta failing Calibration::Validate().
   Prediction Predict(const cv::Mat& image_bgr, const LidarCloud& cloud_in_lidar, const Calibration& believed) const;
 
   // A real frame recorded with `recorded` made to look as if the true theta
   // were `truth` (the label generation of training, used for KITTI with an
   // injected deviation): the image is re-distorted from recorded's to truth's
   // f, xi; the Lidar frame is re-labelled so that truth.cam_from_lidar holds;
-  // the depth image is built with `believed`. With believed == recorded this
-  // is `calica calibrate --inject-seed`'s input.
+  // the depth image is built with `believed` from the whole cloud. With
+  // believed == recorded this is `calica calibrate --inject-seed`'s input.
+  // The gates are measured on the recorded frame (as the training data
+  // build does).
   Prediction PredictSimulated(const cv::Mat& image_bgr, const LidarCloud& cloud_in_lidar, const Calibration& recorded,
                               const Calibration& truth, const Calibration& believed) const;
 
-  const NetGateConfig& gates() const;
-  const DeviationRanges& label_ranges() const;  // the model's training ranges
+  const NetConfig& config() const;              // the model's (embedded in the file)
+  const NetGateConfig& gates() const;           // config().gates
+  const DeviationRanges& label_ranges() const;  // config().labels.ranges: the training ranges
   const std::string& model_path() const;
   const std::string& model_sha256() const;      // of the file's bytes, lower-case hex
   int threads() const;

@@ -89,25 +89,33 @@ struct TrackerOptions {
   double noise_floor_rot_deg = 0.05;  // per axis
   double noise_floor_trans_m = 0.01;  // per axis
 
-  // --- Random-walk process noise, 1-sigma per frame (per axis). Defaults
-  // follow the drift profiles' default random walk at 10 Hz (scenes/drift.h:
-  // 4 px, 0.004, 0.08 deg, 0.006 m per sqrt(s), / sqrt(10)), rounded down
-  // (a Kalman filter is optimal when they match the true drift). The filter
-  // then averages over about noise_sigma / process_sigma frames and its
-  // steady-state error is about sqrt(noise_sigma * process_sigma).
-  double process_f_px = 1.0;
-  double process_xi = 0.0015;
-  double process_rot_deg = 0.02;
+  // --- Random-walk process noise, 1-sigma per frame (per axis). The drift
+  // profiles' default random walk at 10 Hz is 1.3 px, 0.0013, 0.025 deg,
+  // 0.0019 m per frame (scenes/drift.h: 4 px, 0.004, 0.08 deg, 0.006 m per
+  // sqrt(s)). The filter averages over about noise_sigma / process_sigma
+  // frames and its steady-state error is about sqrt(noise_sigma *
+  // process_sigma) per axis; f, xi and rotation are set at about half the
+  // default walk, which costs ~20 % lag error on that profile but keeps a
+  // steady calibration >= 4.5 sigma inside the flag thresholds at the
+  // paper's single-pass noise (0.19 deg, 0.075 m per axis) and f noise up to
+  // 10 px: no false alarms.
+  double process_f_px = 0.5;
+  double process_xi = 0.001;
+  double process_rot_deg = 0.01;
   double process_trans_m = 0.002;
 
-  // --- Initial state 1-sigma around the nominal theta (a target-based
-  // calibration is good to about this).
-  double initial_f_px = 4.0;
-  double initial_xi = 0.02;
-  double initial_rot_deg = 0.1;
-  double initial_trans_m = 0.03;
+  // --- Initial state 1-sigma around the nominal theta. Small: the nominal is
+  // trusted (a target-based calibration) and a real initial offset is caught
+  // by the outlier reset below within outlier_reset_frames frames, while a
+  // loose prior would let the first noisy frames push the belief towards the
+  // flag thresholds.
+  double initial_f_px = 2.0;
+  double initial_xi = 0.01;
+  double initial_rot_deg = 0.05;
+  double initial_trans_m = 0.02;
 
   // --- Outlier test and shock recovery.
+  bool outlier_test = true;            // false: every gated measurement is used (ablation)
   double outlier_probability = 0.999;  // chi-square quantile, (0, 1)
   int outlier_reset_frames = 3;        // >= 1
   double reset_f_px = 50.0;            // P after a reset (per axis)
@@ -191,6 +199,8 @@ class Tracker {
   int frames() const { return frame_; }
 
  private:
+  void AddProcessNoise();
+  bool GroupActive(int group) const;  // 0 intrinsics, 1 rotation, 2 translation
   TrackerStep Finish(TrackerStep step, bool any_update);
 
   TrackerOptions options_;
@@ -200,6 +210,7 @@ class Tracker {
   int consecutive_outliers_[3] = {0, 0, 0};
   int frames_without_update_ = 0;
   int over_threshold_run_ = 0;
+  bool predicts_intrinsics_ = true, predicts_extrinsics_ = true;  // of the last prediction
 };
 
 }  // namespace calica

@@ -1,4 +1,7 @@
-# CaLiCaNet tests (need libtorch; skipped entirely with CALICA_BUILD_NET=OFF).
+# The tracker is torch-free: tested in every configuration.
+calica_add_test(calica tracker tracker_test.cc LIBS calica_tracker)
+
+# CaLiCaNet tests (need libtorch; skipped with CALICA_BUILD_NET=OFF).
 if(NOT CALICA_BUILD_NET)
   return()
 endif()
@@ -12,3 +15,6 @@ calica_add_test(calica train train_test.cc LIBS ${NET_TEST_LIBS})
 calica_add_test(calica weights_badinput weights_badinput_test.cc LIBS ${NET_TEST_LIBS} LABELS badinput)
 add_dependencies(test_calica_weights_badinput calica)
 add_dependencies(test_calica_labels calica)  # SyntheticDepthMatchesExr renders a frame with `calica sim`
+# Predictor against the inline per-frame path on a real KITTI frame.
+calica_add_test(calica predictor predictor_test.cc LIBS ${NET_TEST_LIBS})
+calica_add_test(calica predictor_badinput predictor_badinput_test.cc LIBS ${NET_TEST_LIBS} LABELS badinput)

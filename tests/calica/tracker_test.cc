@@ -1,0 +1,354 @@
+// The temporal tracker (calica/tracker.h) against synthetic predictions with
+// a known truth: no network. A synthetic prediction is the true theta plus
+// Gaussian noise of known per-axis sigma in the correction convention, and
+// reports that sigma honestly (the predictor's physical sigmas). "Realistic"
+// noise is the paper's single-pass level: 0.154 deg / 0.06 m mean absolute
+// per-axis error, i.e. sigma = mean * sqrt(pi / 2) = 0.19 deg / 0.075 m; the
+// paper gives no focal figure, so f takes a pessimistic 10 px and xi 0.03.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "calica/tracker.h"
+#include "core/error.h"
+#include "core/random.h"
+
+namespace calica {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+struct Noise {
+  double f_px = 10.0, xi = 0.03, rot_deg = 0.19, trans_m = 0.075;  // per axis
+};
+
+// A KITTI-like USM camera (xi > 0 keeps the noisy xi away from the xi >= 0
+// clamp, whose asymmetry is not what these tests are about).
+Calibration Nominal() {
+  Calibration t;
+  t.xi = 0.3;
+  t.f = 721.5 * 1.3;
+  Eigen::Matrix<double, 3, 4> m;
+  m << 0, -1, 0, -0.004,  //
+      0, 0, -1, -0.076,   //
+      1, 0, 0, -0.272;
+  t.cam_from_lidar = Rigid3d::FromMatrix(m);
+  return t;
+}
+
+Correction Offset(double df, double dxi, const Eigen::Vector3d& rot_deg, const Eigen::Vector3d& t_m) {
+  Correction c;
+  c.df = df;
+  c.dxi = dxi;
+  c.delta = Rigid3d(QuaternionFromRotationVector(rot_deg * kDeg), t_m);
+  return c;
+}
+
+class Synth {
+ public:
+  explicit Synth(uint64_t seed, Noise noise = {}) : rng_(seed, 0, 0, "tracker_test"), noise_(noise) {}
+
+  // What a calibrated net would answer for a frame whose true theta is
+  // `truth`, seen through `believed`.
+  Prediction Predict(const Calibration& truth, const Calibration& believed) {
+    const Eigen::Vector3d r(rng_.Normal(), rng_.Normal(), rng_.Normal());
+    const Eigen::Vector3d t(rng_.Normal(), rng_.Normal(), rng_.Normal());
+    const Correction n =
+        Offset(noise_.f_px * rng_.Normal(), noise_.xi * rng_.Normal(), noise_.rot_deg * r, noise_.trans_m * t);
+    Prediction p;
+    p.believed = believed;
+    p.predicted = ApplyCorrection(truth, n);
+    p.correction = CorrectionBetween(believed, p.predicted);
+    p.sigma_f_px = noise_.f_px;
+    p.sigma_xi = noise_.xi;
+    p.sigma_rot_rad = std::sqrt(3.0) * noise_.rot_deg * kDeg;  // RMS geodesic of an isotropic per-axis error
+    p.sigma_trans_m = noise_.trans_m;
+    p.sift_keypoints = 800;
+    p.iou = 0.8;
+    return p;
+  }
+
+ private:
+  RandomStream rng_;
+  Noise noise_;
+};
+
+double Rms(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x * x;
+  return std::sqrt(s / v.size());
+}
+
+// A constant offset within the thresholds: after the filter has settled, the
+// tracked error is well below the per-frame (single-pass) error. Steady-state
+// theory (tracker.h): error / noise ~ sqrt(process / noise) = 0.23 (rotation),
+// 0.16 (translation), 0.22 (f), 0.18 (xi) at the defaults; the bound of 0.5
+// is the issue's "at most half the single-pass" and leaves room for the
+// sampling scatter of 200 correlated frames (~ +-15 % on an RMS).
+TEST(Tracker, ReducesNoiseOnConstantOffset) {
+  const Calibration nominal = Nominal();
+  const Calibration truth = ApplyCorrection(nominal, Offset(6.0, 0.02, {0.12, -0.1, 0.05}, {0.03, -0.02, 0.01}));
+  Tracker tracker(nominal);
+  Synth synth(1);
+  std::vector<double> single[4], tracked[4];
+  for (int i = 0; i < 300; ++i) {
+    const Prediction p = synth.Predict(truth, tracker.belief());
+    const TrackerStep s = tracker.Update(p);
+    if (i < 100) continue;  // settling (about noise / process frames, <= 40)
+    const CalibrationErrors es = ComputeErrors(p.predicted, truth), et = ComputeErrors(s.belief, truth);
+    single[0].push_back(es.rot_geodesic_deg), tracked[0].push_back(et.rot_geodesic_deg);
+    single[1].push_back(es.trans_norm_m), tracked[1].push_back(et.trans_norm_m);
+    single[2].push_back(es.f_err_px), tracked[2].push_back(et.f_err_px);
+    single[3].push_back(es.xi_err), tracked[3].push_back(et.xi_err);
+  }
+  const char* names[4] = {"rotation", "translation", "f", "xi"};
+  for (int k = 0; k < 4; ++k) {
+    std::printf("%-11s single-pass RMS %.4g, tracked RMS %.4g (ratio %.2f)\n", names[k], Rms(single[k]), Rms(tracked[k]),
+                Rms(tracked[k]) / Rms(single[k]));
+    EXPECT_LT(Rms(tracked[k]), 0.5 * Rms(single[k])) << names[k];
+  }
+}
+
+// The predictions need not come from the tracker's belief: the measurement is
+// taken relative to the current belief whatever believed theta built it.
+// Open loop (every prediction made from the nominal) must converge to the
+// same truth. Bounds: 4.5 x the steady-state per-axis error (0.044 deg,
+// 0.0122 m, 2.24 px; see above), which an isotropic 3-D Gaussian exceeds in
+// radius with probability ~1.5e-4 (chi-square 3 dof > 20.25).
+TEST(Tracker, UsesPredictionsFromAnotherBelief) {
+  const Calibration nominal = Nominal();
+  const Calibration truth = ApplyCorrection(nominal, Offset(-5.0, 0.01, {-0.1, 0.1, 0.1}, {0.02, 0.03, -0.02}));
+  Tracker tracker(nominal);
+  Synth synth(2);
+  TrackerStep s;
+  for (int i = 0; i < 200; ++i) s = tracker.Update(synth.Predict(truth, nominal));
+  const CalibrationErrors e = ComputeErrors(s.belief, truth);
+  EXPECT_LT(e.rot_geodesic_deg, 4.5 * 0.044);
+  EXPECT_LT(e.trans_norm_m, 4.5 * 0.0122);
+  EXPECT_LT(e.f_err_px, 4.5 * 2.24);
+}
+
+// A 1.5 deg shock (the drift profiles' default shock: also 20 px, 0.08 m):
+// the issue asks for a rotation error back under 0.3 deg within 20 frames.
+// Also: the miscalibration flag rises within 10 frames (two rejected outlier
+// frames, the reset, and flag_persistence_frames = 3), never before the shock.
+TEST(Tracker, RecoversFromShock) {
+  const Calibration nominal = Nominal();
+  const Correction shock = Offset(20.0, 0.0, Eigen::Vector3d(1, 2, -1).normalized() * 1.5, Eigen::Vector3d(0.06, 0, 0.05).normalized() * 0.08);
+  const Calibration after = ApplyCorrection(nominal, shock);
+  constexpr int kShock = 100;
+  for (uint64_t seed : {3, 4, 5}) {
+    Tracker tracker(nominal);
+    Synth synth(seed);
+    int first_flag = -1, resets = 0;
+    for (int i = 0; i < kShock + 60; ++i) {
+      const Calibration& truth = i < kShock ? nominal : after;
+      const TrackerStep s = tracker.Update(synth.Predict(truth, tracker.belief()));
+      resets += s.rotation.reset;
+      if (s.miscalibrated && first_flag < 0) first_flag = i;
+      if (i >= kShock + 20) {
+        EXPECT_LT(ComputeErrors(s.belief, truth).rot_geodesic_deg, 0.3) << "seed " << seed << " frame " << i;
+      }
+    }
+    EXPECT_GE(first_flag, kShock) << "seed " << seed;
+    EXPECT_LE(first_flag, kShock + 10) << "seed " << seed;
+    EXPECT_EQ(resets, 1) << "seed " << seed;
+  }
+}
+
+// No drift, realistic noise: zero false alarms over 200 frames (issue 6
+// acceptance), repeated over 5 seeds, and no spurious resets (3 consecutive
+// 0.1 % outliers: ~1e-9 per frame) or starvation.
+TEST(Tracker, NoFalseAlarmsWithoutDrift) {
+  const Calibration nominal = Nominal();
+  for (uint64_t seed = 10; seed < 15; ++seed) {
+    Tracker tracker(nominal);
+    Synth synth(seed);
+    int alarms = 0, resets = 0, starved = 0;
+    double worst_rot = 0;
+    for (int i = 0; i < 200; ++i) {
+      const TrackerStep s = tracker.Update(synth.Predict(nominal, tracker.belief()));
+      alarms += s.miscalibrated;
+      resets += s.intrinsics.reset + s.rotation.reset + s.translation.reset;
+      starved += s.starved;
+      worst_rot = std::max(worst_rot, s.rot_from_nominal_deg);
+    }
+    std::printf("seed %d: worst rotation from nominal %.3f deg\n", static_cast<int>(seed), worst_rot);
+    EXPECT_EQ(alarms, 0) << "seed " << seed;
+    EXPECT_EQ(resets, 0) << "seed " << seed;
+    EXPECT_EQ(starved, 0) << "seed " << seed;
+  }
+}
+
+// Isolated gross outliers (every 10th frame 3 deg and 0.5 m off) are
+// rejected by the chi-square test and leave the belief's rotation untouched;
+// the same stream with the test off is dragged past the flag threshold, so
+// the test is what protects it.
+TEST(Tracker, RejectsOutliers) {
+  const Calibration nominal = Nominal();
+  const Correction gross = Offset(0, 0, {3.0, 0, 0}, {0.5, 0, 0});
+  TrackerOptions off;
+  off.outlier_test = false;
+  for (const bool test_on : {true, false}) {
+    Tracker tracker(nominal, test_on ? TrackerOptions{} : off);
+    Synth synth(20);
+    double worst_rot = 0;
+    int rejected = 0, good_rejected = 0;
+    for (int i = 0; i < 100; ++i) {
+      Prediction p = synth.Predict(nominal, tracker.belief());
+      const bool bad = i % 10 == 5;
+      if (bad) {
+        p.predicted = ApplyCorrection(p.predicted, gross);
+        p.correction = CorrectionBetween(p.believed, p.predicted);
+      }
+      const Eigen::Quaterniond before = tracker.belief().cam_from_lidar.rotation;
+      const TrackerStep s = tracker.Update(p);
+      worst_rot = std::max(worst_rot, s.rot_from_nominal_deg);
+      if (test_on && bad) {
+        EXPECT_TRUE(s.rotation.outlier && s.translation.outlier) << i;
+        EXPECT_FALSE(s.rotation.updated || s.translation.updated || s.accepted) << i;
+        EXPECT_NE(s.rejected_by.find("outlier: rotation"), std::string::npos) << s.rejected_by;
+        EXPECT_TRUE(s.intrinsics.updated) << "the unaffected group still updates";
+        // Only the intrinsics moved the belief: its rotation is unchanged up
+        // to the re-normalisation of the quaternion product (1e-15 rad).
+        EXPECT_LT(RotationAngle(before.conjugate() * s.belief.cam_from_lidar.rotation), 1e-12) << i;
+        ++rejected;
+      }
+      if (test_on && !bad && !s.accepted) ++good_rejected;
+    }
+    if (test_on) {
+      EXPECT_EQ(rejected, 10);
+      // Honest noise fails the 0.999 test in 0.1 % of 270 group tests:
+      // Poisson(0.27), P(> 3) ~ 2e-4.
+      EXPECT_LE(good_rejected, 3);
+      EXPECT_LT(worst_rot, 0.25);
+    } else {
+      EXPECT_GT(worst_rot, 0.25);
+    }
+  }
+}
+
+// Gates: the model's SIFT / IoU verdicts, explicit limits instead of them,
+// and the per-group predicted-uncertainty gate. A gated frame leaves the
+// belief exactly as it was and only adds process noise to P.
+TEST(Tracker, GatesReject) {
+  const Calibration nominal = Nominal();
+  const Calibration truth = ApplyCorrection(nominal, Offset(0, 0, {0.1, 0, 0}, {0, 0, 0}));
+  Synth synth(30);
+  {
+    Tracker tracker(nominal);
+    Prediction p = synth.Predict(truth, nominal);
+    p.passed_sift = false;
+    const Eigen::Matrix<double, 8, 8> p0 = tracker.covariance();
+    const TrackerStep s = tracker.Update(p);
+    EXPECT_FALSE(s.accepted);
+    EXPECT_EQ(s.rejected_by, "sift");
+    EXPECT_FALSE(s.rotation.updated || s.translation.updated || s.intrinsics.updated);
+    EXPECT_EQ(s.belief.cam_from_lidar.rotation.coeffs(), nominal.cam_from_lidar.rotation.coeffs());
+    const double q = tracker.options().process_rot_deg * kDeg;
+    EXPECT_NEAR(tracker.covariance()(2, 2), p0(2, 2) + q * q, 1e-18);
+    p.passed_sift = true;
+    p.passed_iou = false;
+    EXPECT_EQ(tracker.Update(p).rejected_by, "iou");
+    p.passed_iou = true;
+    EXPECT_TRUE(tracker.Update(p).accepted);
+  }
+  {
+    TrackerOptions o;
+    o.sift_min_keypoints = 1000;  // above the synthetic 800, though the model's gate passed
+    o.iou_min = 0.9;              // above 0.8
+    Tracker tracker(nominal, o);
+    EXPECT_EQ(tracker.Update(synth.Predict(truth, nominal)).rejected_by, "sift; iou");
+  }
+  {
+    Tracker tracker(nominal);
+    Prediction p = synth.Predict(truth, nominal);
+    p.sigma_rot_rad = 2 * tracker.options().max_sigma_rot_deg * kDeg;
+    const TrackerStep s = tracker.Update(p);
+    EXPECT_TRUE(s.rotation.uncertain);
+    EXPECT_FALSE(s.rotation.updated || s.accepted);
+    EXPECT_TRUE(s.translation.updated && s.intrinsics.updated);
+    EXPECT_EQ(s.rejected_by, "uncertainty: rotation");
+  }
+}
+
+// Too little to go on: starved_frames frames running without an update; and,
+// with that count out of reach, the state sigma growing past its limit under
+// the random walk alone: sqrt(initial^2 + n process^2) > starved from the
+// n-th frame on, n = floor((starved^2 - initial^2) / process^2) + 1 (the
+// formula, not the tracker's arithmetic; process_rot_deg = 0.011 keeps n away
+// from an exact tie).
+TEST(Tracker, SaysWhenStarved) {
+  const Calibration nominal = Nominal();
+  Synth synth(40);
+  {
+    Tracker tracker(nominal);
+    for (int i = 0; i < 12; ++i) {
+      Prediction p = synth.Predict(nominal, tracker.belief());
+      p.passed_sift = false;
+      const TrackerStep s = tracker.Update(p);
+      EXPECT_EQ(s.frames_without_update, i + 1);
+      EXPECT_EQ(s.starved, i + 1 >= tracker.options().starved_frames) << i;
+    }
+    const TrackerStep s = tracker.Update(synth.Predict(nominal, tracker.belief()));
+    EXPECT_TRUE(s.accepted);
+    EXPECT_FALSE(s.starved);
+  }
+  {
+    TrackerOptions o;
+    o.starved_frames = 100000;
+    o.track_intrinsics = false;  // only the rotation and translation limits
+    o.process_rot_deg = 0.011;
+    Tracker tracker(nominal, o);
+    const auto first = [](double limit, double initial, double process) {
+      return std::floor((limit * limit - initial * initial) / (process * process)) + 1;
+    };
+    const double rot_n = first(o.starved_rot_deg, o.initial_rot_deg, o.process_rot_deg);   // 496
+    const double trans_n = first(o.starved_trans_m, o.initial_trans_m, o.process_trans_m);  // 2401
+    const int n = static_cast<int>(std::min(rot_n, trans_n));
+    for (int i = 1; i <= n + 1; ++i) {
+      const TrackerStep s = tracker.Skip();
+      EXPECT_EQ(s.rejected_by, "no prediction");
+      EXPECT_EQ(s.starved, i >= n) << i << " of " << n;
+    }
+  }
+}
+
+// Options::Check names the option; the constructor throws ConfigError.
+TEST(Tracker, OptionsCheck) {
+  EXPECT_EQ(TrackerOptions{}.Check(), "");
+  struct Bad {
+    void (*set)(TrackerOptions&);
+    const char* name;
+  };
+  const Bad bad[] = {
+      {[](TrackerOptions& o) { o.process_rot_deg = -0.1; }, "tracker.process_rot_deg"},
+      {[](TrackerOptions& o) { o.flag_trans_m = 0; }, "tracker.flag_trans_m"},
+      {[](TrackerOptions& o) { o.noise_scale = std::nan(""); }, "tracker.noise_scale"},
+      {[](TrackerOptions& o) { o.flag_rot_deg = 60; }, "tracker.flag_rot_deg"},
+      {[](TrackerOptions& o) { o.outlier_probability = 1.0; }, "tracker.outlier_probability"},
+      {[](TrackerOptions& o) { o.outlier_reset_frames = 0; }, "tracker.outlier_reset_frames"},
+      {[](TrackerOptions& o) { o.flag_persistence_frames = 0; }, "tracker.flag_persistence_frames"},
+      {[](TrackerOptions& o) { o.starved_frames = 0; }, "tracker.starved_frames"},
+      {[](TrackerOptions& o) { o.iou_min = 1.5; }, "tracker.iou_min"},
+      {[](TrackerOptions& o) { o.initial_xi = 0; }, "tracker.initial_xi"},
+  };
+  for (const Bad& b : bad) {
+    TrackerOptions o;
+    b.set(o);
+    EXPECT_EQ(o.Check().rfind(b.name, 0), 0u) << o.Check();
+    try {
+      Tracker t(Nominal(), o);
+      ADD_FAILURE() << b.name << " accepted";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(b.name), std::string::npos) << e.what();
+    }
+  }
+  Calibration broken = Nominal();
+  broken.f = -1;
+  EXPECT_THROW(Tracker t(broken), ConfigError);
+}
+
+}  // namespace
+}  // namespace calica
