@@ -1,15 +1,13 @@
 #!/usr/bin/env bash
-# The README's main command, until `calica validate` exists (issue 6): set up,
-# render the default city with a drifting calibration (thermal + a shock),
-# summarise it, and calibrate the checkerboard baseline.
-#   scripts/run.sh [OUT_DIR]      (default: out/)
+# The README's main command: set up, then run `calica validate` on its
+# embedded default (assets/suites/default.yaml with the shipped model
+# assets/models/calica-s.safetensors): every scenario is rendered with the
+# true, drifting calibration in the loop, tracked, scored and gated.
+#   scripts/run.sh [OUT_DIR]      (default: calica-report/)
+# Writes OUT_DIR/report.json and OUT_DIR/report.html; exits 0 when the gate
+# passes, 1 when it fails, 2 on bad input.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out=${1:-out}
+out=${1:-calica-report}
 scripts/setup.sh build
-mkdir -p "$out"
-rm -rf "$out/city" "$out/checkerboard"
-build/app/calica sim --scene city --frames 50 --seed 1 --drift thermal+shock --out "$out/city"
-build/app/calica info "$out/city"
-build/app/calica sim --scene checkerboard --frames 10 --seed 1 --spp 4 --out "$out/checkerboard"
-build/app/calica checkerboard --data "$out/checkerboard" --out "$out/checkerboard/calib_checkerboard.json"
+exec build/app/calica validate --out "$out"
