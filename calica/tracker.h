@@ -81,8 +81,10 @@ struct TrackerOptions {
   double max_sigma_trans_m = 0.08;  // per axis
 
   // --- Measurement noise: predicted sigma * noise_scale, floored. The floors
-  // keep an over-confident net from freezing the filter (they are about the
-  // best single-pass errors of the paper divided by 3).
+  // keep an over-confident net from freezing the filter; they lie well below
+  // the paper's single-pass errors (0.19 deg, 0.075 m per axis), so an honest
+  // net's sigmas pass through. noise_scale > 1 corrects a net whose sigmas
+  // are too small (measured: RMS error / predicted sigma on labelled frames).
   double noise_scale = 1.0;
   double noise_floor_f_px = 2.0;
   double noise_floor_xi = 0.005;
@@ -94,11 +96,12 @@ struct TrackerOptions {
   // 0.0019 m per frame (scenes/drift.h: 4 px, 0.004, 0.08 deg, 0.006 m per
   // sqrt(s)). The filter averages over about noise_sigma / process_sigma
   // frames and its steady-state error is about sqrt(noise_sigma *
-  // process_sigma) per axis; f, xi and rotation are set at about half the
-  // default walk, which costs ~20 % lag error on that profile but keeps a
-  // steady calibration >= 4.5 sigma inside the flag thresholds at the
-  // paper's single-pass noise (0.19 deg, 0.075 m per axis) and f noise up to
-  // 10 px: no false alarms.
+  // process_sigma) per axis. f and rotation are set at ~40 % of the default
+  // walk (xi and translation about matched), which raises the steady error on
+  // that profile by ~20 % over a matched filter but keeps a steady
+  // calibration >= 4.5 sigma inside the flag thresholds at the paper's
+  // single-pass noise (0.19 deg, 0.075 m per axis) and f noise up to 10 px:
+  // no false alarms.
   double process_f_px = 0.5;
   double process_xi = 0.001;
   double process_rot_deg = 0.01;
