@@ -27,6 +27,44 @@ Rigid3d PoseAt(const Scene& scene, double t) {
   return scene.trajectory.times_s.empty() ? Rigid3d() : scene.trajectory.At(t);
 }
 
+// What the camera's hit decode needs of one Embree triangle geometry (=
+// mesh index), in one compact record: Mesh and Material span several cache
+// lines each and sit far apart.
+struct GeomInfo {
+  int material = 0;
+  int object_id = 0;
+  bool needs_uv = false;                       // the material's albedo depends on uv
+  const Eigen::Vector3i* triangles = nullptr;  // for the per-vertex uvs
+  const Eigen::Vector2f* uvs = nullptr;        // null: dominant-plane uv
+};
+
+bool TextureUsesUv(TextureKind kind) {
+  return !(kind == TextureKind::kFlat || kind == TextureKind::kCarPaint || kind == TextureKind::kLanePaint);
+}
+
+std::vector<GeomInfo> BuildGeomTable(const Scene& scene) {
+  std::vector<GeomInfo> table(scene.meshes.size());
+  for (size_t g = 0; g < scene.meshes.size(); ++g) {
+    const Mesh& mesh = scene.meshes[g];
+    GeomInfo& info = table[g];
+    info.material = mesh.material;
+    info.object_id = mesh.object_id;
+    info.needs_uv = TextureUsesUv(scene.materials[mesh.material].texture);
+    info.triangles = mesh.triangles.data();
+    info.uvs = mesh.uvs.empty() ? nullptr : mesh.uvs.data();
+  }
+  return table;
+}
+
+// Surface coordinates on the dominant plane of the triangle (as
+// EmbreeScene::DecodeHit: drop the axis of the largest normal component).
+Eigen::Vector2f DominantPlaneUv(const Eigen::Vector3d& p, const Eigen::Vector3f& n) {
+  const Eigen::Vector3f a = n.cwiseAbs();
+  if (a.z() >= a.x() && a.z() >= a.y()) return Eigen::Vector2f(static_cast<float>(p.x()), static_cast<float>(p.y()));
+  if (a.x() >= a.y()) return Eigen::Vector2f(static_cast<float>(p.y()), static_cast<float>(p.z()));
+  return Eigen::Vector2f(static_cast<float>(p.x()), static_cast<float>(p.z()));
+}
+
 // Per-frame constants shared by all tiles.
 struct FrameContext {
   const EmbreeScene* scene;
@@ -36,9 +74,12 @@ struct FrameContext {
   Eigen::Matrix3d world_from_cam_rot;
   Eigen::Matrix3f cam_from_world_rot;
   Eigen::Vector3d origin_in_world;
+  Eigen::Vector3f origin_f;        // the float origin the rays start from
+  Eigen::Vector3d origin_error;    // origin_f - origin_in_world
   Eigen::Vector3f to_sun;  // unit, world frame
   std::array<double, UsmModel::kNumParams> params;
   int tiles_x;
+  std::vector<GeomInfo> geoms;  // by Embree geometry ID (triangle meshes)
 };
 
 // The shaded outcome of one packet of primary rays.
@@ -47,6 +88,45 @@ struct PacketResult {
   SurfaceHit surface[kLanes];
   Eigen::Vector3f radiance[kLanes];
 };
+
+// Light decode of a triangle hit (as the Lidar's): no re-read of the
+// triangle's vertices, whose cache misses were most of the primary-ray cost
+// beyond the Embree ceiling. Distance = Embree's float tfar (~1e-7
+// relative) plus the first-order correction for the float rounding of the
+// origin; normal = normalised Ng facing the ray; uv (with `with_uv` and a
+// textured material only) from Embree's barycentrics over the mesh's
+// per-vertex uvs, else the dominant plane of the hit point, as DecodeHit.
+// The path depends on the geometry only, never on `with_uv`, so that the
+// geometry buffers of a supersampled frame equal those of its 1 spp pass
+// bit for bit. Returns false (DecodeHit must do it) for a degenerate Ng.
+bool LightDecode(const FrameContext& ctx, const GeomInfo& g, const Eigen::Vector3d& d, const float* ng, float tfar,
+                 unsigned prim, float bary_u, float bary_v, bool with_uv, SurfaceHit* h) {
+  const double nx = ng[0], ny = ng[1], nz = ng[2];
+  const double n_len2 = nx * nx + ny * ny + nz * nz;
+  if (!(n_len2 > 0.0) || !std::isfinite(n_len2)) return false;
+  const double n_dot_d = nx * d.x() + ny * d.y() + nz * d.z();
+  const double n_len = std::sqrt(n_len2);
+  double t = tfar;
+  if (std::abs(n_dot_d) > 1e-3 * n_len) t += ctx.origin_error.dot(Eigen::Vector3d(nx, ny, nz)) / n_dot_d;
+  h->distance_m = t;
+  h->point_in_world = ctx.origin_in_world + t * d;
+  Eigen::Vector3f n = Eigen::Vector3d(nx / n_len, ny / n_len, nz / n_len).cast<float>();
+  if (n_dot_d > 0.0) n = -n;
+  h->normal_in_world = n;
+  h->material = g.material;
+  h->object_id = g.object_id;
+  if (with_uv && g.needs_uv) {
+    if (g.uvs) {
+      const Eigen::Vector3i& tri = g.triangles[prim];
+      h->uv = (1.0f - bary_u - bary_v) * g.uvs[tri[0]] + bary_u * g.uvs[tri[1]] + bary_v * g.uvs[tri[2]];
+    } else {
+      h->uv = DominantPlaneUv(h->point_in_world, n);
+    }
+  } else {
+    h->uv.setZero();
+  }
+  return true;
+}
 
 // Traces a packet of primary rays (world directions; `active` lanes only)
 // and decodes the hits; with `shade`, also casts the sun's shadow rays and
@@ -58,7 +138,7 @@ void TraceAndShade(const FrameContext& ctx, const Eigen::Vector3d* dir_in_world,
   RTCIntersectContext context = internal::CoherentContext();
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[kLanes];
-  const Eigen::Vector3f o = ctx.origin_in_world.cast<float>();
+  const Eigen::Vector3f& o = ctx.origin_f;
   for (int i = 0; i < kLanes; ++i) {
     if (active[i]) {
       internal::SetRay16(rh.ray, i, o.x(), o.y(), o.z(), static_cast<float>(dir_in_world[i].x()),
@@ -84,40 +164,12 @@ void TraceAndShade(const FrameContext& ctx, const Eigen::Vector3d* dir_in_world,
     if (out->hit[i]) {
       const float ng[3] = {rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]};
       const unsigned geom = rh.hit.geomID[i];
-      const Mesh* mesh = geom == ctx.scene->sphere_geom_id() ? nullptr : &scene.meshes[geom];
-      const TextureKind tex = mesh ? scene.materials[mesh->material].texture : TextureKind::kFlat;
-      const float n_len2 = ng[0] * ng[0] + ng[1] * ng[1] + ng[2] * ng[2];
-      if (mesh && n_len2 > 0.0f && std::isfinite(n_len2) &&
-          (tex == TextureKind::kFlat || tex == TextureKind::kCarPaint || tex == TextureKind::kLanePaint)) {
-        // Light decode (as the Lidar's): untextured triangles need no uv, so
-        // the double re-read of the triangle's vertices in DecodeHit (cache
-        // misses: most of the primary-ray cost beyond the Embree ceiling) is
-        // skipped. Distance = Embree's float tfar (~1e-7 relative) plus the
-        // first-order correction for the float rounding of the origin, normal
-        // = normalised Ng facing the ray. The choice depends on the material
-        // only, never on `shade`, so that the geometry buffers of a
-        // supersampled frame equal those of its 1 spp pass bit for bit.
-        SurfaceHit& h = out->surface[i];
-        const Eigen::Vector3d& d = dir_in_world[i];
-        const double nx = ng[0], ny = ng[1], nz = ng[2];
-        const double n_dot_d = nx * d.x() + ny * d.y() + nz * d.z();
-        const double n_len = std::sqrt(nx * nx + ny * ny + nz * nz);
-        double t = rh.ray.tfar[i];
-        const Eigen::Vector3d origin_error = o.cast<double>() - ctx.origin_in_world;
-        if (std::abs(n_dot_d) > 1e-3 * n_len)
-          t += (nx * origin_error.x() + ny * origin_error.y() + nz * origin_error.z()) / n_dot_d;
-        h.distance_m = t;
-        h.point_in_world = ctx.origin_in_world + t * d;
-        Eigen::Vector3f n = Eigen::Vector3d(nx / n_len, ny / n_len, nz / n_len).cast<float>();
-        if (n_dot_d > 0.0) n = -n;
-        h.normal_in_world = n;
-        h.material = mesh->material;
-        h.object_id = mesh->object_id;
-        h.uv.setZero();
-      } else {
+      // Spheres keep DecodeHit's exact re-solve in double.
+      if (geom == ctx.scene->sphere_geom_id() ||
+          !LightDecode(ctx, ctx.geoms[geom], dir_in_world[i], ng, rh.ray.tfar[i], rh.hit.primID[i], rh.hit.u[i],
+                       rh.hit.v[i], shade, &out->surface[i]))
         out->surface[i] = ctx.scene->DecodeHit(ctx.origin_in_world, dir_in_world[i], geom, rh.hit.primID[i],
                                                rh.hit.u[i], rh.hit.v[i], ng, rh.ray.tfar[i], shade);
-      }
       if (!shade) continue;
       const SurfaceHit& s = out->surface[i];
       albedo[i] = scene.materials[s.material].Albedo(s.uv);
@@ -150,13 +202,85 @@ void TraceAndShade(const FrameContext& ctx, const Eigen::Vector3d* dir_in_world,
   }
 }
 
+// Row pointers of the output buffers for the four pixel rows of a block
+// (null past the image's last row or for a buffer not asked for): one
+// cv::Mat::ptr per row and block instead of one per pixel and buffer.
+struct BlockRows {
+  uint8_t* rgb[kBlock] = {};
+  uint8_t* valid[kBlock] = {};
+  float* depth[kBlock] = {};
+  float* normal[kBlock] = {};
+  int32_t* object_id[kBlock] = {};
+  BlockRows(CameraFrame* f, int by, int height, const CameraRenderOptions& options) {
+    for (int r = 0; r < kBlock && by + r < height; ++r) {
+      rgb[r] = f->rgb.ptr<uint8_t>(by + r);
+      valid[r] = f->valid.ptr<uint8_t>(by + r);
+      depth[r] = f->depth.ptr<float>(by + r);
+      if (options.normals) normal[r] = f->normal.ptr<float>(by + r);
+      if (options.object_ids) object_id[r] = f->object_id.ptr<int32_t>(by + r);
+    }
+  }
+};
+
+// Per-frame constants of the sensor model (shading.h).
+struct SensorModel {
+  float gain = 1.0f;  // exposure / spp
+  bool noise = false;
+  float read_var = 0.0f, shot_var = 0.0f;
+  // The noise of a pixel is one hash, SplitMix64(noise_key_prefix ^ pixel),
+  // whose 64 bits feed the three channels (ApproxNormal3FromBits).
+  uint64_t noise_key_prefix = 0;
+};
+
+// The sensor stage of one packet: exposure, noise, sRGB, 8 bits, into
+// codes[lane][channel]. Channel-major lane arrays, so that the 48
+// independent square roots and table look-ups pipeline; lanes that are not
+// written out cost a little waste. (Not Eigen arrays: Eigen's SSE square
+// root is the rsqrtps approximation, whose bits differ between CPU vendors.)
+void SensorCodes(const SensorModel& m, const Eigen::Vector3f* radiance_sum, const long* pixel,
+                 uint8_t codes[kLanes][3]) {
+  float v[3][kLanes];
+  for (int i = 0; i < kLanes; ++i)
+    for (int c = 0; c < 3; ++c) v[c][i] = radiance_sum[i][c] * m.gain;
+  if (m.noise) {
+    float normal[3][kLanes];
+    for (int i = 0; i < kLanes; ++i) {
+      float draw[3];
+      ApproxNormal3FromBits(SplitMix64(m.noise_key_prefix ^ static_cast<uint64_t>(pixel[i])), draw);
+      for (int c = 0; c < 3; ++c) normal[c][i] = draw[c];
+    }
+    for (int c = 0; c < 3; ++c)
+      for (int i = 0; i < kLanes; ++i)
+        v[c][i] += std::sqrt(m.read_var + m.shot_var * std::max(v[c][i], 0.0f)) * normal[c][i];
+  }
+  for (int i = 0; i < kLanes; ++i)
+    for (int c = 0; c < 3; ++c) codes[i][c] = LinearToSrgb8(v[c][i]);
+}
+
 }  // namespace
 
 struct CameraRenderer::RayTable {
   int width = 0, height = 0;
   std::array<double, UsmModel::kNumParams> params{};
-  std::vector<float> dir;      // 3 per pixel, unit, camera frame
-  std::vector<uint8_t> valid;  // 1 per pixel
+  // Pixel-centre rays (unit, camera frame) in render order, so that a frame
+  // streams through them: per 4 x 4 block, tiles row-major and the blocks
+  // of a tile row-major, 16 x, then 16 y, then 16 z (lane i = pixel
+  // (i % 4, i / 4) of the block) in `dir` and 16 flags in `valid` (0 also
+  // for a block's lanes beyond the image).
+  int tiles_x = 0;
+  std::vector<float> dir;
+  std::vector<uint8_t> valid;
+  static constexpr int kBlocksPerTileRow = CameraRenderer::kTileSize / kBlock;
+
+  // The block whose top-left pixel is (bx, by) (multiples of 4).
+  size_t Block(int bx, int by) const {
+    const int tile = (by / CameraRenderer::kTileSize) * tiles_x + bx / CameraRenderer::kTileSize;
+    const int in_tile = ((by % CameraRenderer::kTileSize) / kBlock) * kBlocksPerTileRow +
+                        (bx % CameraRenderer::kTileSize) / kBlock;
+    return static_cast<size_t>(tile) * kBlocksPerTileRow * kBlocksPerTileRow + in_tile;
+  }
+  const float* BlockDir(size_t block) const { return &dir[3 * kLanes * block]; }
+  const uint8_t* BlockValid(size_t block) const { return &valid[kLanes * block]; }
   // Rays through the pixel corners (x - 0.5, y - 0.5), (width + 1) x (height + 1),
   // for supersampling (empty unless spp > 1 was asked for).
   std::vector<double> corner_dir;
@@ -211,15 +335,18 @@ std::shared_ptr<const CameraRenderer::RayTable> CameraRenderer::Rays(const Calib
   table->width = theta.width;
   table->height = theta.height;
   table->params = params;
-  table->dir.assign(3 * static_cast<size_t>(theta.width) * theta.height, 0.0f);
-  table->valid.assign(static_cast<size_t>(theta.width) * theta.height, 0);
+  table->tiles_x = (theta.width + kTileSize - 1) / kTileSize;
+  const size_t blocks = static_cast<size_t>(NumTiles(theta)) * kTileSize * kTileSize / (kBlock * kBlock);
+  table->dir.assign(3 * kLanes * blocks, 0.0f);
+  table->valid.assign(kLanes * blocks, 0);
   tbb::parallel_for(0, theta.height, [&](int y) {
     for (int x = 0; x < theta.width; ++x) {
       const auto ray = CamFromImg(CameraModelId::kUsm, params.data(), Eigen::Vector2d(x, y));
       if (!ray) continue;
-      const size_t p = static_cast<size_t>(y) * theta.width + x;
-      for (int k = 0; k < 3; ++k) table->dir[3 * p + k] = static_cast<float>((*ray)[k]);
-      table->valid[p] = 1;
+      const size_t block = table->Block(x - x % kBlock, y - y % kBlock);
+      const int lane = (y % kBlock) * kBlock + x % kBlock;
+      for (int k = 0; k < 3; ++k) table->dir[3 * kLanes * block + k * kLanes + lane] = static_cast<float>((*ray)[k]);
+      table->valid[kLanes * block + lane] = 1;
     }
   });
   if (!corners) {
@@ -291,19 +418,24 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
   ctx.world_from_cam_rot = world_from_cam.rotation.toRotationMatrix();
   ctx.cam_from_world_rot = ctx.world_from_cam_rot.transpose().cast<float>();
   ctx.origin_in_world = world_from_cam.translation;
+  ctx.origin_f = ctx.origin_in_world.cast<float>();
+  ctx.origin_error = ctx.origin_f.cast<double>() - ctx.origin_in_world;
+  ctx.geoms = BuildGeomTable(scene);
   ctx.to_sun = scene.sun.direction_to_sun.normalized();
   ctx.params = theta.UsmParams();
   ctx.tiles_x = (theta.width + kTileSize - 1) / kTileSize;
   const int spp = options.samples_per_pixel;
   const int strata_x = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(spp))));
   const int strata_y = (spp + strata_x - 1) / strata_x;
-  const float read_var = static_cast<float>(options.read_noise * options.read_noise);
-  const float shot_var = static_cast<float>(options.shot_noise * options.shot_noise);
-
-  // HashKey(seed, frame, pixel, "camera_noise") with its (seed, frame) half
-  // hoisted out of the pixel loop: the same keys (same bytes), two of the
-  // seven hashes a pixel fewer.
-  const uint64_t noise_key_prefix = SplitMix64(SplitMix64(options.seed) ^ static_cast<uint64_t>(frame));
+  SensorModel sensor;
+  sensor.gain = static_cast<float>(options.exposure / spp);
+  sensor.noise = options.noise;
+  sensor.read_var = static_cast<float>(options.read_noise * options.read_noise);
+  sensor.shot_var = static_cast<float>(options.shot_noise * options.shot_noise);
+  // The (seed, frame, "camera_noise") part of HashKey, hoisted out of the
+  // pixel loop; one hash a pixel remains (it was five).
+  sensor.noise_key_prefix =
+      SplitMix64(SplitMix64(SplitMix64(options.seed) ^ static_cast<uint64_t>(frame)) ^ kNoisePurpose);
 
   auto render_tile = [&](int tile) {
     const int x0 = (tile % ctx.tiles_x) * kTileSize, y0 = (tile / ctx.tiles_x) * kTileSize;
@@ -311,35 +443,38 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
     for (int by = y0; by < std::min(y0 + kTileSize, theta.height); by += kBlock) {
       for (int bx = x0; bx < std::min(x0 + kTileSize, theta.width); bx += kBlock) {
         // Lane i = pixel (bx + i % 4, by + i / 4).
-        bool in_image[kLanes], active[kLanes];
+        const size_t block = rays->Block(bx, by);
+        const float* dir_cam = rays->BlockDir(block);  // x lanes, y lanes, z lanes
+        const uint8_t* block_valid = rays->BlockValid(block);
+        bool active[kLanes];
         long pixel[kLanes];
         Eigen::Vector3d dir_in_world[kLanes];
         for (int i = 0; i < kLanes; ++i) {
           const int x = bx + i % kBlock, y = by + i / kBlock;
-          in_image[i] = x < theta.width && y < theta.height;
-          pixel[i] = in_image[i] ? static_cast<long>(y) * theta.width + x : 0;
-          active[i] = in_image[i] && rays->valid[pixel[i]];
+          active[i] = block_valid[i] != 0;  // 0 beyond the image
+          pixel[i] = active[i] ? static_cast<long>(y) * theta.width + x : 0;
           if (active[i])
-            dir_in_world[i] = ctx.world_from_cam_rot *
-                              Eigen::Map<const Eigen::Vector3f>(&rays->dir[3 * pixel[i]]).cast<double>();
+            dir_in_world[i] =
+                ctx.world_from_cam_rot *
+                Eigen::Vector3d(dir_cam[i], dir_cam[kLanes + i], dir_cam[2 * kLanes + i]);
         }
         // 1) Pixel-centre rays: geometry buffers (and the colour when spp = 1).
         TraceAndShade(ctx, dir_in_world, active, /*shade=*/spp == 1, &result);
+        const BlockRows rows(out, by, theta.height, options);
         Eigen::Vector3f sum[kLanes];
         for (int i = 0; i < kLanes; ++i) {
           sum[i] = spp == 1 ? result.radiance[i] : Eigen::Vector3f::Zero();
           if (!active[i]) continue;
-          const int x = bx + i % kBlock, y = by + i / kBlock;
-          out->valid.ptr<uint8_t>(y)[x] = 255;
-          const Eigen::Vector3f dir_cam(rays->dir[3 * pixel[i]], rays->dir[3 * pixel[i] + 1], rays->dir[3 * pixel[i] + 2]);
+          const int r = i / kBlock, x = bx + i % kBlock;
+          rows.valid[r][x] = 255;
           if (result.hit[i]) {
             const SurfaceHit& s = result.surface[i];
-            out->depth.ptr<float>(y)[x] = static_cast<float>(s.distance_m * dir_cam.z());
-            if (options.normals) {
+            rows.depth[r][x] = static_cast<float>(s.distance_m * dir_cam[2 * kLanes + i]);
+            if (rows.normal[r]) {
               const Eigen::Vector3f n = ctx.cam_from_world_rot * s.normal_in_world;
-              for (int k = 0; k < 3; ++k) out->normal.ptr<float>(y)[3 * x + k] = n[k];
+              for (int k = 0; k < 3; ++k) rows.normal[r][3 * x + k] = n[k];
             }
-            if (options.object_ids) out->object_id.ptr<int32_t>(y)[x] = s.object_id;
+            if (rows.object_id[r]) rows.object_id[r][x] = s.object_id;
           }
         }
         // 2) Stratified, jittered samples for the colour when spp > 1.
@@ -364,20 +499,12 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
           }
         }
         // 3) Sensor: exposure, noise, sRGB, 8 bits.
+        uint8_t codes[kLanes][3];
+        SensorCodes(sensor, sum, pixel, codes);
         for (int i = 0; i < kLanes; ++i) {
           if (!active[i]) continue;
-          const int x = bx + i % kBlock, y = by + i / kBlock;
-          const Eigen::Vector3f signal = sum[i] * static_cast<float>(options.exposure / spp);
-          const uint64_t key = SplitMix64(SplitMix64(noise_key_prefix ^ static_cast<uint64_t>(pixel[i])) ^ kNoisePurpose);
-          uint8_t* rgb = out->rgb.ptr<uint8_t>(y) + 3 * x;
-          for (int c = 0; c < 3; ++c) {
-            float v = signal[c];
-            if (options.noise) {
-              const float sigma = std::sqrt(read_var + shot_var * std::max(v, 0.0f));
-              v += sigma * ApproxNormalFromBits(SplitMix64(key + static_cast<uint64_t>(c)));
-            }
-            rgb[c] = LinearToSrgb8(v);
-          }
+          uint8_t* rgb = rows.rgb[i / kBlock] + 3 * (bx + i % kBlock);
+          for (int c = 0; c < 3; ++c) rgb[c] = codes[i][c];
         }
       }
     }
@@ -402,12 +529,12 @@ RayPackets CameraRenderer::CentrePackets(double time_s, const Calibration& theta
     const int x0 = (tile % tiles_x) * kTileSize, y0 = (tile / tiles_x) * kTileSize;
     for (int by = y0; by < std::min(y0 + kTileSize, theta.height); by += kBlock)
       for (int bx = x0; bx < std::min(x0 + kTileSize, theta.width); bx += kBlock) {
+        const size_t block = rays->Block(bx, by);
+        const float* dir_cam = rays->BlockDir(block);
         for (int i = 0; i < kLanes; ++i) {
-          const int x = bx + i % kBlock, y = by + i / kBlock;
-          if (x >= theta.width || y >= theta.height) continue;
-          const size_t p = static_cast<size_t>(y) * theta.width + x;
-          if (!rays->valid[p]) continue;
-          const Eigen::Vector3d d = rot * Eigen::Map<const Eigen::Vector3f>(&rays->dir[3 * p]).cast<double>();
+          if (!rays->BlockValid(block)[i]) continue;
+          const Eigen::Vector3d d =
+              rot * Eigen::Vector3d(dir_cam[i], dir_cam[kLanes + i], dir_cam[2 * kLanes + i]);
           packets.Push(origin, d.cast<float>(), std::numeric_limits<float>::infinity());
         }
         packets.ClosePacket();

@@ -167,9 +167,12 @@ SurfaceHit EmbreeScene::DecodeHit(const Eigen::Vector3d& origin, const Eigen::Ve
     hit.material = s.material;
     hit.object_id = s.object_id;
     if (with_uv) {
-      const Eigen::Vector3d e = (hit.point_in_world - c) / r;
-      hit.uv = Eigen::Vector2f(static_cast<float>(r * std::atan2(e.y(), e.x())),
-                               static_cast<float>(r * std::asin(std::clamp(e.z(), -1.0, 1.0))));
+      // In float: the textures need ~1e-4 m, and the double atan2 / asin were
+      // a third of the cost of a camera's sphere hit (~15% of a city frame's
+      // pixels are on spheres).
+      const Eigen::Vector3f e = ((hit.point_in_world - c) / r).cast<float>();
+      const float rf = s.radius;
+      hit.uv = Eigen::Vector2f(rf * std::atan2(e.y(), e.x()), rf * std::asin(std::clamp(e.z(), -1.0f, 1.0f)));
     }
   } else {
     const Mesh& mesh = scene_->meshes[geom_id];

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <opencv2/calib3d.hpp>
@@ -12,6 +13,7 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "core/error.h"
+#include "core/random.h"
 #include "sim/shading.h"
 #include "tests/sim/analytic_scenes.h"
 
@@ -264,6 +266,50 @@ TEST(CameraRenderer, NoiseIsZeroMeanWithTheConfiguredSpread) {
   // (8-bit rounding adds 1/12 code^2 of variance to ~2.5 codes).
   EXPECT_LT(std::abs(mean[0]), 0.5);
   EXPECT_NEAR(sd[0], slope * sigma_lin, 0.2 * slope * sigma_lin);
+}
+
+TEST(Shading, Srgb8IsTheRoundedTransferCurveAtEveryGridStep) {
+  // The reference is the sRGB formula itself, in double, at the grid step
+  // LinearToSrgb8 documents (nearest of 65536 steps over [0, 1]); the
+  // function's two small tables must reproduce it exactly, step by step.
+  for (int i = 0; i < 65536; ++i) {
+    const float v = static_cast<float>(i) / 65535.0f;
+    const int step = static_cast<int>(v * 65535.0f + 0.5f);
+    const double x = step / 65535.0;
+    const double s = x <= 0.0031308 ? 12.92 * x : 1.055 * std::pow(x, 1.0 / 2.4) - 0.055;
+    ASSERT_EQ(LinearToSrgb8(v), static_cast<int>(std::lround(255.0 * s))) << "step " << i;
+  }
+  EXPECT_EQ(LinearToSrgb8(-0.5f), 0);
+  EXPECT_EQ(LinearToSrgb8(std::nanf("")), 0);
+  EXPECT_EQ(LinearToSrgb8(7.0f), 255);
+}
+
+TEST(Shading, ThreeNormalDrawsFromOneHashAreStandardAndUncorrelated) {
+  // 2e5 hashes: the sample mean of a unit-variance draw is within
+  // 5 / sqrt(n) = 0.011 of 0 and cross-channel correlations within 0.011 of
+  // 0 (5 standard errors, so a correct draw fails once in ~1e6 runs); the
+  // sample variance of a light-tailed (Irwin-Hall) draw has a standard
+  // error below sqrt(2 / n) = 0.0032, so 0.016 is again 5 of them.
+  constexpr int kN = 200000;
+  double sum[3] = {0, 0, 0}, sq[3] = {0, 0, 0}, cross[3] = {0, 0, 0};
+  float worst = 0.0f;
+  for (int k = 0; k < kN; ++k) {
+    float d[3];
+    ApproxNormal3FromBits(SplitMix64(static_cast<uint64_t>(k)), d);
+    for (int c = 0; c < 3; ++c) {
+      sum[c] += d[c];
+      sq[c] += static_cast<double>(d[c]) * d[c];
+      cross[c] += static_cast<double>(d[c]) * d[(c + 1) % 3];
+      worst = std::max(worst, std::abs(d[c]));
+    }
+  }
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(sum[c] / kN, 0.0, 0.011) << "channel " << c;
+    EXPECT_NEAR(sq[c] / kN, 1.0, 0.016) << "channel " << c;
+    EXPECT_NEAR(cross[c] / kN, 0.0, 0.011) << "channels " << c << ", " << (c + 1) % 3;
+  }
+  // Four 5-bit uniforms: |K - 62| <= 62 codes of sqrt(3 / 1023).
+  EXPECT_LE(worst, 62.0f * std::sqrt(3.0f / 1023.0f) + 1e-5f);
 }
 
 TEST(CameraRenderer, RejectsBadOptionsAndTheta) {
