@@ -1,5 +1,5 @@
 // calica sim --scene NAME|FILE.yaml [--frames N] [--seed S] [--drift PROFILE|FILE]
-//            --out SEQ [--shard K/N] [--spp N] [--quiet]
+//            --out SEQ [--shard K/N] [--spp N] [--no-camera-noise] [--quiet]
 #include <cstdio>
 #include <memory>
 
@@ -25,6 +25,8 @@ void RegisterSim(CLI::App& app, Runner& runner) {
   cmd->add_option("--out", options->out, "Output sequence folder SEQ")->required();
   cmd->add_option("--shard", *shard, "Render only slice K of N (0-based), e.g. 0/4; the union of all N is the whole run");
   cmd->add_option("--spp", options->samples_per_pixel, "Camera samples per pixel")->capture_default_str();
+  cmd->add_flag("--no-camera-noise{false}", options->camera_noise,
+                "Render the camera without sensor noise (e.g. checkerboard baselines on noise-free renders)");
   cmd->add_flag("--quiet", *quiet, "No progress output");
   cmd->callback([&runner, options, shard, quiet] {
     runner = [options, shard, quiet] {

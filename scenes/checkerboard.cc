@@ -3,12 +3,48 @@
 // Each board is a white plate (margin) carrying squares_x x squares_y
 // squares; Scene::checkerboards lists their exact poses for target-based
 // calibration and the reprojection metric.
+#include <algorithm>
 #include <cmath>
+#include <utility>
 
+#include "core/camera_models.h"
 #include "scenes/generators.h"
 #include "scenes/street_kit.h"
 
 namespace calica::scenes_internal {
+
+namespace {
+
+// Angular extent of the image through the principal point [rad]: azimuth
+// (+ = right) along the row v = cy, elevation (+ = up) along the column
+// u = cx, from unprojecting the outermost valid pixels.
+struct FieldOfView {
+  double az_min = 0, az_max = 0, el_min = 0, el_max = 0;
+};
+
+FieldOfView CameraFieldOfView(const Calibration& theta) {
+  const auto params = theta.UsmParams();
+  // The ray of the first valid pixel walking from `edge` towards the centre.
+  auto ray = [&](Eigen::Vector2d edge) {
+    const Eigen::Vector2d centre(theta.cx, theta.cy);
+    for (int step = 0; step < 100; ++step) {
+      const Eigen::Vector2d uv = edge + (centre - edge) * (step / 100.0);
+      if (const auto r = CamFromImg(CameraModelId::kUsm, params.data(), uv)) return *r;
+    }
+    return Eigen::Vector3d(0, 0, 1);
+  };
+  const double cy = std::clamp(theta.cy, 0.0, theta.height - 1.0), cx = std::clamp(theta.cx, 0.0, theta.width - 1.0);
+  auto azimuth = [](const Eigen::Vector3d& r) { return std::atan2(r.x(), r.z()); };
+  auto elevation = [](const Eigen::Vector3d& r) { return std::atan2(-r.y(), std::hypot(r.x(), r.z())); };
+  FieldOfView fov;
+  fov.az_min = azimuth(ray({0.0, cy}));
+  fov.az_max = azimuth(ray({theta.width - 1.0, cy}));
+  fov.el_max = elevation(ray({cx, 0.0}));
+  fov.el_min = elevation(ray({cx, theta.height - 1.0}));
+  return fov;
+}
+
+}  // namespace
 
 Scene GenerateCheckerboard(const SceneDescription& d, uint64_t seed) {
   SceneBuilder b("checkerboard");
@@ -43,34 +79,59 @@ Scene GenerateCheckerboard(const SceneDescription& d, uint64_t seed) {
   plate.lidar_reflectivity = 0.6f;
   const int plate_mat = b.AddMaterial(plate);
 
-  // Boards in azimuth slots across the camera's horizontal field of view,
-  // each far enough that it fits its slot, so no two overlap in the image
-  // from the start pose.
-  const double fov_half = 32.0 * M_PI / 180.0;
-  const double slot = 2.0 * fov_half / c.boards;
+  // Boards are placed in the camera frame of the first frame (the true rig
+  // theta0 on the ego's start pose), one per azimuth slot across the
+  // camera's whole horizontal field of view: f and xi are only separable
+  // from corners far off the axis (near it the USM is a pinhole of focal
+  // f / (1 + xi)). Each board is as close as its slot and the vertical field
+  // of view allow, so its squares are large in the image, then tilted.
+  Trajectory trajectory = MakeEgoTrajectory(d, 0.0, d.ego.start_x_m + d.road.length_m, seed);
+  const Calibration& theta = d.rig.theta0;
+  const Rigid3d world_from_cam = trajectory.At(0.0) * theta.cam_from_lidar.Inverse();
+  const FieldOfView fov = CameraFieldOfView(theta);
+  // The outer boards start half the ego's yaw weave inside the image edge;
+  // the weave and the ego's approach carry them out of view now and then,
+  // which only costs views.
+  const double pad = 0.5 * d.ego.yaw_wobble_deg * M_PI / 180.0;
+  const double az_lo = fov.az_min + pad, az_hi = fov.az_max - pad;
+  const double slot = (az_hi - az_lo) / c.boards;
   const double width = c.squares_x * c.square_m + 2 * c.margin_m;
-  const double camera_z = d.rig.lidar_height_m - 0.08;
+  const double height = c.squares_y * c.square_m + 2 * c.margin_m;
   RandomStream rng(seed, 0, 0, "checkerboard_poses");
-  const Eigen::Vector3d eye(d.ego.start_x_m + 0.27, 0.0, camera_z);
   const double tilt = c.max_tilt_deg * M_PI / 180.0;
+  const Eigen::Vector3d up_in_cam = world_from_cam.rotation.inverse() * Eigen::Vector3d::UnitZ();
   for (int i = 0; i < c.boards; ++i) {
-    const double azimuth = -fov_half + (i + 0.5) * slot;  // towards +y = left
-    const double fit = 0.5 * width / std::tan(0.38 * slot);
-    const double lo = std::max(c.distance_min_m, std::min(fit, c.distance_max_m));
-    const double dist = rng.Uniform(lo, std::max(lo, c.distance_max_m));
-    const double max_dz = 0.6 * dist * std::tan(9.0 * M_PI / 180.0);  // stay inside the vertical field of view
-    const Eigen::Vector3d centre =
-        eye + Eigen::Vector3d(dist * std::cos(azimuth), dist * std::sin(azimuth), rng.Uniform(-max_dz, max_dz) * 0.5);
-    // Board frame facing the eye: x right (-y world), y up, z towards the eye;
-    // then tilted about its own axes.
-    const double yaw = azimuth;  // turn it to face the eye
+    // The board (seen face-on) fills at most 80% of its slot and 70% of the
+    // vertical field of view (room for its elevation offset and for the ego
+    // creeping closer).
+    const double fit_h = 0.5 * width / std::tan(0.8 * 0.5 * slot);
+    const double fit_v = 0.5 * height / std::tan(0.7 * 0.5 * (fov.el_max - fov.el_min));
+    const double lo = std::clamp(std::max(fit_h, fit_v), c.distance_min_m, c.distance_max_m);
+    const double dist = rng.Uniform(lo, std::min(c.distance_max_m, 1.1 * lo));
+    const double az = az_lo + (i + 0.5) * slot;  // camera azimuth, + = right
+    const double board_el = std::atan(0.5 * height / dist);
+    const double el_room = std::max(0.0, 0.5 * (fov.el_max - fov.el_min) - board_el) * 0.5;
+    const double el = 0.5 * (fov.el_max + fov.el_min) + rng.Uniform(-el_room, el_room);  // + = up
+    const Eigen::Vector3d dir(std::sin(az) * std::cos(el), -std::sin(el), std::cos(az) * std::cos(el));
+    // Board frame facing the eye, upright: z towards the eye, x to the
+    // camera's right, y up.
     Eigen::Matrix3d facing;
-    facing.col(0) = Eigen::Vector3d(std::sin(yaw), -std::cos(yaw), 0.0);
-    facing.col(1) = Eigen::Vector3d(0, 0, 1);
-    facing.col(2) = facing.col(0).cross(facing.col(1));
-    const Eigen::Matrix3d tilted = facing * Eigen::AngleAxisd(rng.Uniform(-tilt, tilt), Eigen::Vector3d::UnitY()) *
-                                   Eigen::AngleAxisd(rng.Uniform(-0.6 * tilt, 0.6 * tilt), Eigen::Vector3d::UnitX()) *
-                                   Eigen::AngleAxisd(rng.Uniform(-0.2, 0.2), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    facing.col(2) = -dir;
+    facing.col(0) = up_in_cam.cross(facing.col(2)).normalized();
+    facing.col(1) = facing.col(2).cross(facing.col(0));
+    // Tilted by 70-100% of max_tilt_deg about an in-plane axis near a
+    // diagonal, a different diagonal for each board, plus a small roll:
+    // every board then has finite vanishing points in both of its
+    // directions, which is what ties f down (Zhang's constraints). Random
+    // tilts about the board axes left some seeds' layouts with a 3x larger
+    // f error (Monte Carlo over seeds with 0.012 px corner noise).
+    const double phi = M_PI / 4 + i * M_PI / 2 + rng.Uniform(-M_PI / 12, M_PI / 12);
+    const double tau = rng.Uniform(0.7, 1.0) * tilt;
+    const Eigen::Matrix3d tilted_in_cam =
+        facing * Eigen::AngleAxisd(tau, Eigen::Vector3d(std::cos(phi), std::sin(phi), 0.0)).toRotationMatrix() *
+        Eigen::AngleAxisd(rng.Uniform(-0.2, 0.2), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Matrix3d tilted = world_from_cam.rotation.toRotationMatrix() * tilted_in_cam;
+    const Eigen::Vector3d centre = world_from_cam * (dist * dir);
     CheckerboardTarget target;
     target.squares_x = c.squares_x;
     target.squares_y = c.squares_y;
@@ -113,7 +174,7 @@ Scene GenerateCheckerboard(const SceneDescription& d, uint64_t seed) {
   }
   Scene scene = b.Finish();
   SetLight(d.light, &scene);
-  scene.trajectory = MakeEgoTrajectory(d, 0.0, d.ego.start_x_m + d.road.length_m, seed);
+  scene.trajectory = std::move(trajectory);
   return scene;
 }
 

@@ -261,7 +261,7 @@ SceneDescription DefaultSceneDescription(SceneKind kind) {
       d.road.length_m = 40.0;
       d.road.sidewalk_width_m = 0.0;
       d.road.curb_height_m = 0.0;
-      d.ego.speed_mps = 1.0;
+      d.ego.speed_mps = 0.2;  // creeps: the boards, ~3 m ahead, stay in view for tens of frames
       d.ego.lateral_wobble_m = 0.0;
       d.ego.yaw_wobble_deg = 2.0;
       d.light.sun_azimuth_deg = 180.0;

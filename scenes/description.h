@@ -124,15 +124,17 @@ struct TunnelWallParams {
 };
 
 // Planar checkerboards (white margin, squares_x x squares_y squares of
-// square_m) at varied poses in front of the sensors; the ego creeps along +x.
+// square_m) at varied poses in front of the sensors, one per azimuth slot
+// across the camera's whole field of view, each as close as its slot allows
+// (within [distance_min_m, distance_max_m]); the ego creeps along +x.
 struct CheckerboardParams {
-  int boards = 4;
-  int squares_x = 8;
-  int squares_y = 6;
-  double square_m = 0.15;
-  double margin_m = 0.12;
-  double distance_min_m = 5.0;
-  double distance_max_m = 12.0;
+  int boards = 3;
+  int squares_x = 10;
+  int squares_y = 7;
+  double square_m = 0.12;
+  double margin_m = 0.1;
+  double distance_min_m = 2.0;
+  double distance_max_m = 8.0;
   double max_tilt_deg = 35.0;
 };
 

@@ -40,7 +40,7 @@ std::string FrameName(int frame, const char* extension) {
 class FrameSource {
  public:
   FrameSource(const SceneDescription& description, int frames, uint64_t seed, const DriftSpec& drift,
-              int samples_per_pixel)
+              int samples_per_pixel, bool camera_noise)
       : description_(description),
         scene_(GenerateScene(description, seed)),
         embree_(scene_),
@@ -48,6 +48,7 @@ class FrameSource {
         camera_(embree_),
         thetas_(DriftedCalibrations(drift, description.rig.theta0, frames, scene_.frame_period_s, seed)) {
     camera_options_.samples_per_pixel = samples_per_pixel;
+    camera_options_.noise = camera_noise;
     camera_options_.seed = seed;
     lidar_options_.seed = seed;
     const std::string why = camera_options_.Check();
@@ -135,7 +136,7 @@ void WriteSharedFiles(const std::string& dir, const SceneDescription& descriptio
   WritePoses(dir + "/poses.txt", poses);
   std::ostringstream yaml;
   yaml << "# Written by: calica sim --scene " << description.source << " --frames " << options.frames << " --seed "
-       << options.seed << " --drift " << options.drift << "\n";
+       << options.seed << " --drift " << options.drift << (options.camera_noise ? "" : " --no-camera-noise") << "\n";
   yaml << "# Re-run with --scene <this file> and the same --frames/--seed/--drift.\n";
   yaml << "# Drift profile (resolved):\n";
   std::istringstream drift_lines(DriftSpecYaml(drift));
@@ -245,7 +246,8 @@ SequenceSummary WriteSequence(const SequenceOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   const SceneDescription description = LoadSceneDescription(options.scene);
   const DriftSpec drift = LoadDriftSpec(options.drift);
-  const FrameSource source(description, options.frames, options.seed, drift, options.samples_per_pixel);
+  const FrameSource source(description, options.frames, options.seed, drift, options.samples_per_pixel,
+                           options.camera_noise);
   int begin = 0, end = 0;
   ShardRange(options.frames, options.shard_index, options.shard_count, &begin, &end);
 
@@ -296,7 +298,7 @@ SequenceSummary WriteSequence(const SequenceOptions& options) {
 ExtraBenchCase SequenceFrameBenchCase(const std::string& scene_name, const std::string& scratch_dir) {
   constexpr int kFrames = 1000;  // frames available to successive calls (wraps)
   const SceneDescription description = LoadSceneDescription(scene_name);
-  auto source = std::make_shared<FrameSource>(description, kFrames, 0, LoadDriftSpec("none"), 1);
+  auto source = std::make_shared<FrameSource>(description, kFrames, 0, LoadDriftSpec("none"), 1, true);
   MakeFrameFolders(scratch_dir);
   auto next = std::make_shared<int>(0);
   ExtraBenchCase c;

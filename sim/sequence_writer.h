@@ -47,6 +47,7 @@ struct SequenceOptions {
   int shard_index = 0;         // K of --shard K/N
   int shard_count = 1;         // N
   int samples_per_pixel = 1;
+  bool camera_noise = true;    // sensor noise of the camera (false: --no-camera-noise, noise-free renders)
   bool progress = true;        // progress bar / lines on stderr
   std::string Check() const;   // empty when valid, else the message naming the option
 };

@@ -3,10 +3,12 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/ccalib/omnidir.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -40,11 +42,138 @@ std::string CheckerboardOptions::Check() const {
   return "";
 }
 
+namespace {
+
+// Intensity model of an X-junction in a blurred image: two straight edges
+// through the corner c with unit normals n1(a1), n2(a2), each a step blurred
+// by a Gaussian of sigma s; the checker pattern is the product of the two
+// signed steps: I(x) = mid + amp * E(n1 . (x - c)) * E(n2 . (x - c)),
+// E(t) = erf(t / (sqrt(2) s)). Fitting it to the (linear, pre-blurred)
+// pixels around a corner locates it to ~0.007 px on ideal area-sampled
+// images and ~0.02 px on 16-spp renders, where cv::cornerSubPix leaves
+// 0.07-0.09 px RMSE (measured against the projected 3-D corners).
+struct XJunctionCost {
+  XJunctionCost(double x, double y, double value) : x_(x), y_(y), value_(value) {}
+
+  template <typename T>
+  bool operator()(const T* centre, const T* angles, const T* shape, T* residual) const {
+    const T dx = T(x_) - centre[0], dy = T(y_) - centre[1];
+    const T t1 = cos(angles[0]) * dx + sin(angles[0]) * dy;
+    const T t2 = cos(angles[1]) * dx + sin(angles[1]) * dy;
+    const T k = T(M_SQRT1_2) / shape[0];
+    residual[0] = shape[1] + shape[2] * erf(t1 * k) * erf(t2 * k) - T(value_);
+    return true;
+  }
+
+  const double x_, y_, value_;
+};
+
+constexpr double kPreBlurSigmaPx = 1.0;
+
+// Linear luminance (Rec. 709 weights) of an 8-bit sRGB BGR image, CV_64F in
+// [0, 1]. The corner model is a blurred area average, which holds for
+// radiance, not for gamma-encoded codes: fitting it to sRGB codes biased
+// corners by ~0.04 px (measured on ideal renders with a 2.2 gamma).
+cv::Mat LinearLuminance(const cv::Mat& bgr) {
+  double eotf[256];
+  for (int i = 0; i < 256; ++i) {
+    const double c = i / 255.0;
+    eotf[i] = c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+  }
+  cv::Mat out(bgr.size(), CV_64F);
+  for (int y = 0; y < bgr.rows; ++y) {
+    for (int x = 0; x < bgr.cols; ++x) {
+      const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x);
+      out.at<double>(y, x) = 0.0722 * eotf[p[0]] + 0.7152 * eotf[p[1]] + 0.2126 * eotf[p[2]];
+    }
+  }
+  return out;
+}
+
+// Edge normal angle of the line through `a` and `b` [rad].
+double NormalAngle(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d d = b - a;
+  return std::atan2(d.x(), -d.y());
+}
+
+// Refines each corner of a rows x cols grid by fitting XJunctionCost to the
+// pixels within a disc around it (radius 0.4 of the local corner spacing, so
+// no neighbouring corner is inside). Initial edge directions come from the
+// neighbouring corners. A corner whose fit fails or moves more than 1 px
+// keeps its input position.
+void RefineCornersByModelFit(const cv::Mat& linear, int rows, int cols, std::vector<cv::Point2f>* corners) {
+  // A Gaussian pre-blur makes every edge profile close to an erf whatever
+  // its angle: without it an axis-aligned edge of an area-sampled image is a
+  // one-pixel ramp, and the erf's sigma trades against the edge position.
+  cv::Mat image;
+  cv::GaussianBlur(linear, image, cv::Size(0, 0), kPreBlurSigmaPx);
+  const std::vector<cv::Point2f> input = *corners;
+  auto at = [&](int i, int j) { return Eigen::Vector2d(input[i * cols + j].x, input[i * cols + j].y); };
+  for (int i = 0; i < rows; ++i) {
+    for (int j = 0; j < cols; ++j) {
+      const Eigen::Vector2d p = at(i, j);
+      const Eigen::Vector2d row_a = at(i, std::max(j - 1, 0)), row_b = at(i, std::min(j + 1, cols - 1));
+      const Eigen::Vector2d col_a = at(std::max(i - 1, 0), j), col_b = at(std::min(i + 1, rows - 1), j);
+      const double spacing = std::min((row_b - row_a).norm() / (row_a == p || row_b == p ? 1 : 2),
+                                      (col_b - col_a).norm() / (col_a == p || col_b == p ? 1 : 2));
+      const double radius = std::clamp(0.4 * spacing, 2.5, 12.0);
+      const int x0 = static_cast<int>(std::floor(p.x() - radius)), x1 = static_cast<int>(std::ceil(p.x() + radius));
+      const int y0 = static_cast<int>(std::floor(p.y() - radius)), y1 = static_cast<int>(std::ceil(p.y() + radius));
+      if (x0 < 0 || y0 < 0 || x1 >= image.cols || y1 >= image.rows) continue;
+
+      double centre[2] = {p.x(), p.y()};
+      double angles[2] = {NormalAngle(row_a, row_b), NormalAngle(col_a, col_b)};
+      double shape[3] = {kPreBlurSigmaPx, 0.5, 0.0};  // sigma [px], mid, amp
+      // Start mid and amp by linear least squares at the initial geometry.
+      Eigen::Matrix2d ata = Eigen::Matrix2d::Zero();
+      Eigen::Vector2d atb = Eigen::Vector2d::Zero();
+      ceres::Problem problem;
+      int pixels = 0;
+      for (int y = y0; y <= y1; ++y) {
+        for (int x = x0; x <= x1; ++x) {
+          if (Eigen::Vector2d(x - p.x(), y - p.y()).squaredNorm() > radius * radius) continue;
+          const double v = image.at<double>(y, x);
+          const double k = M_SQRT1_2 / shape[0];
+          const double e = std::erf((std::cos(angles[0]) * (x - p.x()) + std::sin(angles[0]) * (y - p.y())) * k) *
+                           std::erf((std::cos(angles[1]) * (x - p.x()) + std::sin(angles[1]) * (y - p.y())) * k);
+          ata += Eigen::Vector2d(1, e) * Eigen::Vector2d(1, e).transpose();
+          atb += Eigen::Vector2d(1, e) * v;
+          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<XJunctionCost, 1, 2, 2, 3>(new XJunctionCost(x, y, v)),
+                                   nullptr, centre, angles, shape);
+          ++pixels;
+        }
+      }
+      if (pixels < 12 || std::abs(ata.determinant()) < 1e-9) continue;
+      const Eigen::Vector2d mid_amp = ata.ldlt().solve(atb);
+      shape[1] = mid_amp[0];
+      shape[2] = mid_amp[1];
+      problem.SetParameterLowerBound(shape, 0, 0.5 * kPreBlurSigmaPx);
+      problem.SetParameterUpperBound(shape, 0, 4.0 * kPreBlurSigmaPx);
+      ceres::Solver::Options options;
+      options.linear_solver_type = ceres::DENSE_QR;
+      options.max_num_iterations = 50;
+      options.function_tolerance = 1e-12;
+      options.parameter_tolerance = 1e-10;
+      options.num_threads = 1;
+      ceres::Solver::Summary summary;
+      ceres::Solve(options, &problem, &summary);
+      const Eigen::Vector2d refined(centre[0], centre[1]);
+      if (summary.IsSolutionUsable() && (refined - p).norm() < 1.0)
+        (*corners)[i * cols + j] = cv::Point2f(static_cast<float>(refined.x()), static_cast<float>(refined.y()));
+    }
+  }
+}
+
+}  // namespace
+
 std::vector<std::vector<Eigen::Vector2d>> DetectCheckerboards(const std::string& image_path, const BoardGeometry& board,
                                                               int max_boards) {
-  cv::Mat image = cv::imread(image_path, cv::IMREAD_GRAYSCALE);
-  if (image.empty()) throw InputError(image_path, "", "not a readable image");
-  const cv::Mat original = image.clone();  // sub-pixel refinement on unmasked pixels
+  const cv::Mat bgr = cv::imread(image_path, cv::IMREAD_COLOR);
+  if (bgr.empty()) throw InputError(image_path, "", "not a readable image");
+  cv::Mat image;
+  cv::cvtColor(bgr, image, cv::COLOR_BGR2GRAY);
+  const cv::Mat original = image.clone();  // refinement on unmasked pixels
+  const cv::Mat linear = LinearLuminance(bgr);
   const cv::Size pattern(board.cols, board.rows);
   std::vector<std::vector<Eigen::Vector2d>> out;
   for (int b = 0; b < max_boards; ++b) {
@@ -53,19 +182,21 @@ std::vector<std::vector<Eigen::Vector2d>> DetectCheckerboards(const std::string&
       break;
     cv::cornerSubPix(original, corners, cv::Size(5, 5), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100, 1e-4));
+    RefineCornersByModelFit(linear, board.rows, board.cols, &corners);
     std::vector<Eigen::Vector2d> det;
-    std::vector<cv::Point> hull_input;
-    for (const auto& c : corners) {
-      det.emplace_back(c.x, c.y);
-      hull_input.emplace_back(cvRound(c.x), cvRound(c.y));
-    }
+    for (const auto& c : corners) det.emplace_back(c.x, c.y);
+    // Paint the board over (grey) so the next search finds another one: the
+    // corner grid extrapolated by two squares on every side covers the outer
+    // squares and the white margin, and little of any neighbouring board.
+    auto grid = [&](int i, int j) { return det[static_cast<size_t>(i * board.cols + j)]; };
+    const int r = board.rows - 1, c = board.cols - 1;
+    auto outer = [&](int i, int j, int di, int dj) {
+      const Eigen::Vector2d q = grid(i, j) + 2.0 * (grid(i, j) - grid(i + di, j)) + 2.0 * (grid(i, j) - grid(i, j + dj));
+      return cv::Point(cvRound(q.x()), cvRound(q.y()));
+    };
+    const std::vector<cv::Point> hull = {outer(0, 0, 1, 1), outer(0, c, 1, -1), outer(r, c, -1, -1), outer(r, 0, -1, 1)};
+    cv::fillConvexPoly(image, hull, cv::Scalar(128));
     out.push_back(std::move(det));
-    // Paint the board (its corner hull grown by half a hull size: the outer
-    // squares and the margin) so the next search finds another one.
-    cv::Rect r = cv::boundingRect(hull_input);
-    r = cv::Rect(r.x - r.width / 4, r.y - r.height / 4, r.width * 3 / 2, r.height * 3 / 2) &
-        cv::Rect(0, 0, image.cols, image.rows);
-    image(r).setTo(128);
   }
   return out;
 }
@@ -226,11 +357,83 @@ CheckerboardResult CalibrateCheckerboard(const BoardGeometry& board,
   return result;
 }
 
+OmnidirCrossCheck CrossCheckWithOmnidir(const BoardGeometry& board,
+                                        const std::vector<std::vector<Eigen::Vector2d>>& detections,
+                                        const Calibration& start, const CheckerboardResult& ours) {
+  OmnidirCrossCheck out;
+  // OpenCV's initialiser (Li et al. 2013) guesses xi = 1 per view and drops
+  // every view whose mean reprojection error under that guess exceeds a
+  // fixed 100 px. On a narrow lens with xi ~ 0.5 large, close boards exceed
+  // it (measured: 15 of 24 views dropped, and the fit on the rest diverged),
+  // so OpenCV gets the corners in units of kUnitPx pixels: an exact change
+  // of units for this model (f, cx, cy scale by 1 / kUnitPx; xi and the
+  // poses do not), undone on the result.
+  constexpr double kUnitPx = 4.0;
+  const auto corners = board.CornersInBoard();
+  std::vector<cv::Mat> object_points, image_points;
+  for (const auto& view : detections) {
+    CALICA_CHECK(view.size() == corners.size());
+    const int n = static_cast<int>(view.size());
+    cv::Mat obj(1, n, CV_64FC3), img(1, n, CV_64FC2);
+    for (int i = 0; i < n; ++i) {
+      obj.at<cv::Vec3d>(0, i) = cv::Vec3d(corners[i].x(), corners[i].y(), corners[i].z());
+      img.at<cv::Vec2d>(0, i) = cv::Vec2d(view[i].x(), view[i].y()) / kUnitPx;
+    }
+    object_points.push_back(obj);
+    image_points.push_back(img);
+  }
+  cv::Mat K, D, xi, idx;
+  std::vector<cv::Mat> rvecs, tvecs;
+  const int flags = cv::omnidir::CALIB_FIX_SKEW | cv::omnidir::CALIB_FIX_K1 | cv::omnidir::CALIB_FIX_K2 |
+                    cv::omnidir::CALIB_FIX_P1 | cv::omnidir::CALIB_FIX_P2;
+  const cv::Size size(static_cast<int>(std::lround(start.width / kUnitPx)),
+                      static_cast<int>(std::lround(start.height / kUnitPx)));
+  try {
+    out.rms_px = kUnitPx * cv::omnidir::calibrate(object_points, image_points, size, K, xi, D, rvecs, tvecs, flags,
+                                                  cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-12),
+                                                  idx);
+  } catch (const cv::Exception& e) {
+    out.message = std::string("cv::omnidir::calibrate failed: ") + e.what();
+    return out;
+  }
+  out.views_used = static_cast<int>(idx.total());
+  if (K.empty() || xi.empty() || out.views_used < 3) {
+    out.message = "cv::omnidir::calibrate kept " + std::to_string(out.views_used) + " views";
+    return out;
+  }
+  out.fx = kUnitPx * K.at<double>(0, 0);
+  out.fy = kUnitPx * K.at<double>(1, 1);
+  out.f = 0.5 * (out.fx + out.fy);
+  out.cx = kUnitPx * K.at<double>(0, 2);
+  out.cy = kUnitPx * K.at<double>(1, 2);
+  out.xi = xi.at<double>(0);
+  // Compare on the same views: when OpenCV dropped some, calibrate ours
+  // again on the ones it kept.
+  CheckerboardResult same = ours;
+  if (out.views_used != static_cast<int>(detections.size())) {
+    std::vector<std::vector<Eigen::Vector2d>> kept;
+    for (int i = 0; i < out.views_used; ++i) kept.push_back(detections[static_cast<size_t>(idx.at<int>(i))]);
+    same = CalibrateCheckerboard(board, kept, start, CheckerboardOptions{});
+    out.message = "cv::omnidir::calibrate kept " + std::to_string(out.views_used) + " of " +
+                  std::to_string(detections.size()) + " views; compared with Ceres on those";
+  }
+  auto rel = [](double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-12); };
+  out.max_relative_difference = std::max({rel(same.intrinsics.f, out.f), rel(same.intrinsics.xi, out.xi),
+                                          rel(same.intrinsics.cx, out.cx), rel(same.intrinsics.cy, out.cy)});
+  out.ok = true;
+  return out;
+}
+
 std::string CheckerboardResult::BriefReport() const {
   std::ostringstream os;
   os << "checkerboard: " << num_views << " views, " << num_corners << " corners, f=" << intrinsics.f
      << " xi=" << intrinsics.xi << " cx=" << intrinsics.cx << " cy=" << intrinsics.cy << " eps0=" << rmse_px << " px"
      << (converged ? "" : " (NOT converged)");
+  if (opencv) {
+    os << "; cv::omnidir: f=" << opencv->f << " xi=" << opencv->xi << " cx=" << opencv->cx << " cy=" << opencv->cy
+       << " rms=" << opencv->rms_px << " px, max rel. diff " << opencv->max_relative_difference;
+    if (!opencv->message.empty()) os << " (" << opencv->message << ")";
+  }
   return os.str();
 }
 
@@ -265,6 +468,8 @@ CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& op
   Calibration start = nominal;  // size and principal point; f, xi are searched
   CheckerboardResult result = CalibrateCheckerboard(board, detections, start, options.calibration);
   result.intrinsics.cam_from_lidar = nominal.cam_from_lidar;
+  if (options.cross_check_opencv && result.converged && !options.calibration.estimate_distortion)
+    result.opencv = CrossCheckWithOmnidir(board, detections, start, result);
 
   nlohmann::ordered_json j;
   j["theta"] = CalibrationToJson(result.intrinsics);
@@ -280,6 +485,22 @@ CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& op
                      {"t", {p.translation.x(), p.translation.y(), p.translation.z()}}});
   j["cam_from_board"] = poses;
   j["solver"] = result.solver_report;
+  if (result.opencv) {
+    const OmnidirCrossCheck& cv = *result.opencv;
+    nlohmann::ordered_json o;
+    o["ok"] = cv.ok;
+    o["f"] = cv.f;
+    o["fx"] = cv.fx;
+    o["fy"] = cv.fy;
+    o["xi"] = cv.xi;
+    o["cx"] = cv.cx;
+    o["cy"] = cv.cy;
+    o["rms_px"] = cv.rms_px;
+    o["views"] = cv.views_used;
+    o["max_relative_difference"] = cv.max_relative_difference;
+    if (!cv.message.empty()) o["message"] = cv.message;
+    j["opencv_omnidir"] = o;
+  }
   if (!std::isfinite(result.rmse_px)) throw InputError(options.data, "", "checkerboard calibration failed: " + result.BriefReport());
   WriteFileAtomically(options.out, j.dump(2) + "\n");
   return result;

@@ -26,11 +26,14 @@ struct BoardGeometry {
 };
 
 // Every board of `board`'s pattern in one image: cv::findChessboardCorners
-// on the whole image, cv::cornerSubPix, then the found board is painted over
-// (grey) and the search repeats, up to `max_boards`. Each detection is
-// rows * cols corners, row-major. Throws InputError for an unreadable image.
-// Corner order may come out rotated by 180 deg for symmetric patterns; every
-// detection gets its own pose in the calibration, so that is harmless.
+// on the whole image, cv::cornerSubPix, then each corner is refined by
+// fitting a blurred X-junction model to the linearised (sRGB -> linear)
+// luminance around it; the found board is painted over (grey) and the
+// search repeats, up to `max_boards`. Each detection is rows * cols corners,
+// row-major, pixel centre of the top-left pixel at (0, 0). Throws
+// InputError for an unreadable image. Corner order may come out rotated or
+// mirrored relative to the board frame; every detection gets its own pose
+// in the calibration (a planar grid fits either way), so that is harmless.
 std::vector<std::vector<Eigen::Vector2d>> DetectCheckerboards(const std::string& image_path, const BoardGeometry& board,
                                                               int max_boards = 8);
 
@@ -41,6 +44,23 @@ struct CheckerboardOptions {
   std::string Check() const;
 };
 
+// The independent cross-check of the issue: cv::omnidir::calibrate (Mei's
+// model, OpenCV's own initialisation and Levenberg-Marquardt) on the same
+// detections, skew and k1 k2 p1 p2 fixed at 0; the corners go in as units
+// of 4 px so that its xi = 1 initialiser keeps close boards (an exact change
+// of units, undone on the result). OpenCV fits fx and fy apart; f is their
+// mean.
+struct OmnidirCrossCheck {
+  bool ok = false;          // omnidir::calibrate ran and kept >= 3 views
+  std::string message;      // why not ok, or which views were compared
+  double f = 0, fx = 0, fy = 0, xi = 0, cx = 0, cy = 0;
+  double rms_px = 0;        // OpenCV's reprojection RMS (per corner, as eps0)
+  int views_used = 0;       // views OpenCV's initialiser kept
+  // Largest relative difference to the Ceres result on the same views over
+  // f, xi, cx, cy (|a - b| / |b|, b = OpenCV); the issue asks for <= 1e-3.
+  double max_relative_difference = 0;
+};
+
 struct CheckerboardResult {
   Calibration intrinsics;                // f, xi, cx, cy (k); cam_from_lidar untouched
   std::vector<Rigid3d> cam_from_board;   // one per view
@@ -48,6 +68,7 @@ struct CheckerboardResult {
   int num_views = 0, num_corners = 0;
   bool converged = false;
   std::string solver_report;  // Ceres BriefReport()
+  std::optional<OmnidirCrossCheck> opencv;  // filled by RunSequenceCheckerboard (cross_check_opencv)
   std::string BriefReport() const;
 };
 
@@ -56,6 +77,13 @@ struct CheckerboardResult {
 CheckerboardResult CalibrateCheckerboard(const BoardGeometry& board,
                                          const std::vector<std::vector<Eigen::Vector2d>>& detections,
                                          const Calibration& start, const CheckerboardOptions& options);
+
+// Runs cv::omnidir::calibrate on `detections` (see OmnidirCrossCheck) and
+// compares with `ours` (CalibrateCheckerboard on the same detections).
+// `start` gives the image size.
+OmnidirCrossCheck CrossCheckWithOmnidir(const BoardGeometry& board,
+                                        const std::vector<std::vector<Eigen::Vector2d>>& detections,
+                                        const Calibration& start, const CheckerboardResult& ours);
 
 // RMSE of reprojecting the corners with `intrinsics` and the given poses
 // (the paper's reprojection metric: eps_pred with predicted intrinsics and
@@ -66,11 +94,13 @@ double ReprojectionRmse(const BoardGeometry& board, const std::vector<std::vecto
 // `calica checkerboard --data SEQ --out CALIB.json`: detect the boards of
 // the sequence's scene.yaml in every frame, calibrate, and write the
 // intrinsics as a theta JSON (cam_from_lidar: the folder's nominal) plus
-// eps0, view/corner counts and per-view poses. Atomic write.
+// eps0, view/corner counts, per-view poses and the OpenCV cross-check.
+// Atomic write.
 struct SequenceCheckerboardOptions {
   std::string data;  // sequence folder with scene.yaml (checkerboard scene)
   std::string out;   // CALIB.json
   int max_frames = 0;  // 0 = all frames
+  bool cross_check_opencv = true;  // also run CrossCheckWithOmnidir (result.opencv, CALIB.json "opencv_omnidir")
   CheckerboardOptions calibration;
 };
 CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& options);

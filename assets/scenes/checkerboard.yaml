@@ -11,7 +11,7 @@ road:
   dash_length_m: 3.0
   dash_gap_m: 6.0
 ego:
-  speed_mps: 1.0
+  speed_mps: 0.2
   lane: 0
   start_x_m: 0.0
   lateral_wobble_m: 0.0
@@ -36,11 +36,11 @@ rig:
     q: [0.5, 0.5, -0.5, 0.5]
     t: [-0.06, -0.08, -0.27]
 checkerboard:
-  boards: 4
-  squares_x: 8
-  squares_y: 6
-  square_m: 0.15
-  margin_m: 0.12
-  distance_min_m: 5.0
-  distance_max_m: 12.0
+  boards: 3
+  squares_x: 10
+  squares_y: 7
+  square_m: 0.12
+  margin_m: 0.1
+  distance_min_m: 2.0
+  distance_max_m: 8.0
   max_tilt_deg: 35.0

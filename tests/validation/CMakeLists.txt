@@ -1,4 +1,7 @@
 calica_add_test(validation checkerboard checkerboard_test.cc LIBS calica_validation calica_core ${OpenCV_LIBS})
+# Rendered, noise-free boards through `calica sim` and the baseline (issue 6 acceptance).
+calica_add_test(validation checkerboard_render checkerboard_render_test.cc
+  LIBS calica_validation calica_sim calica_scenes calica_core nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 
 # report.html and overlays. The fixture (a generated, realistic report.json)
 # is shared by the structure test and the Chromium test.

@@ -154,5 +154,30 @@ TEST(Checkerboard, AgreesWithOmnidirCalibrate) {
   EXPECT_NEAR(ours.intrinsics.cy / K.at<double>(1, 2), 1.0, 1e-3);
 }
 
+// The library's cross-check on the same exact corners: OpenCV's result in
+// pixels (after its change of units) is the truth, and agrees with Ceres.
+TEST(Checkerboard, CrossCheckWithOmnidirRecoversTheTruth) {
+  const BoardGeometry board{6, 9, 0.1};
+  const Calibration truth = TrueIntrinsics(0.5);
+  const auto det = Project(board, BoardPoses(12, 4), truth, 0.0, 0);
+  Calibration start = truth;
+  start.f = 500;
+  start.xi = 0;
+  const CheckerboardResult ours = CalibrateCheckerboard(board, det, start, CheckerboardOptions{});
+  ASSERT_TRUE(ours.converged);
+  const OmnidirCrossCheck cv = CrossCheckWithOmnidir(board, det, start, ours);
+  ASSERT_TRUE(cv.ok) << cv.message;
+  EXPECT_EQ(cv.views_used, 12);
+  // Exact corners: both optimisers end at the truth up to their tolerances
+  // (a unit left unscaled would be off by a factor 4).
+  EXPECT_NEAR(cv.fx, truth.f, 1e-3 * truth.f);
+  EXPECT_NEAR(cv.fy, truth.f, 1e-3 * truth.f);
+  EXPECT_NEAR(cv.cx, truth.cx, 0.5);
+  EXPECT_NEAR(cv.cy, truth.cy, 0.5);
+  EXPECT_NEAR(cv.xi, truth.xi, 1e-3);
+  EXPECT_LT(cv.rms_px, 1e-2);
+  EXPECT_LT(cv.max_relative_difference, 1e-3);
+}
+
 }  // namespace
 }  // namespace calica
