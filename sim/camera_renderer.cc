@@ -2,6 +2,9 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include <algorithm>
 #include <array>
@@ -233,28 +236,54 @@ struct SensorModel {
 };
 
 // The sensor stage of one packet: exposure, noise, sRGB, 8 bits, into
-// codes[lane][channel]. Channel-major lane arrays, so that the 48
-// independent square roots and table look-ups pipeline; lanes that are not
-// written out cost a little waste. (Not Eigen arrays: Eigen's SSE square
-// root is the rsqrtps approximation, whose bits differ between CPU vendors.)
+// codes[lane][channel]; channel-major lane arrays, so that the 48 square
+// roots, clamps and conversions go four at a time. Hand-written SSE2
+// rather than Eigen arrays: Eigen's SSE square root is the rsqrtps
+// approximation, whose bits differ between CPU vendors; sqrtps is exactly
+// rounded, as is the scalar fallback, so both give the same bytes.
 void SensorCodes(const SensorModel& m, const Eigen::Vector3f* radiance_sum, const long* pixel,
                  uint8_t codes[kLanes][3]) {
-  float v[3][kLanes];
+  alignas(16) float v[3][kLanes];
+  alignas(16) float normal[3][kLanes];
   for (int i = 0; i < kLanes; ++i)
     for (int c = 0; c < 3; ++c) v[c][i] = radiance_sum[i][c] * m.gain;
   if (m.noise) {
-    float normal[3][kLanes];
     for (int i = 0; i < kLanes; ++i) {
       float draw[3];
       ApproxNormal3FromBits(SplitMix64(m.noise_key_prefix ^ static_cast<uint64_t>(pixel[i])), draw);
       for (int c = 0; c < 3; ++c) normal[c][i] = draw[c];
     }
-    for (int c = 0; c < 3; ++c)
-      for (int i = 0; i < kLanes; ++i)
-        v[c][i] += std::sqrt(m.read_var + m.shot_var * std::max(v[c][i], 0.0f)) * normal[c][i];
   }
+  // v += sqrt(read_var + shot_var * max(v, 0)) * normal, then the grid step
+  // of LinearToSrgb8 (clamp to [0, 1], NaN to 0).
+  alignas(16) int32_t step[3][kLanes];
+#if defined(__SSE2__)
+  const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), half = _mm_set1_ps(0.5f);
+  const __m128 steps = _mm_set1_ps(65535.0f), read = _mm_set1_ps(m.read_var), shot = _mm_set1_ps(m.shot_var);
+  for (int c = 0; c < 3; ++c) {
+    for (int i = 0; i < kLanes; i += 4) {
+      __m128 x = _mm_load_ps(&v[c][i]);
+      if (m.noise) {
+        const __m128 sigma = _mm_sqrt_ps(_mm_add_ps(read, _mm_mul_ps(shot, _mm_max_ps(x, zero))));
+        x = _mm_add_ps(x, _mm_mul_ps(sigma, _mm_load_ps(&normal[c][i])));
+      }
+      x = _mm_min_ps(_mm_max_ps(x, zero), one);  // maxps returns its second operand (0) for NaN
+      _mm_store_si128(reinterpret_cast<__m128i*>(&step[c][i]), _mm_cvttps_epi32(_mm_add_ps(_mm_mul_ps(x, steps), half)));
+    }
+  }
+#else
+  for (int c = 0; c < 3; ++c) {
+    for (int i = 0; i < kLanes; ++i) {
+      float x = v[c][i];
+      if (m.noise) x += std::sqrt(m.read_var + m.shot_var * (x > 0.0f ? x : 0.0f)) * normal[c][i];
+      x = x > 0.0f ? x : 0.0f;
+      x = x < 1.0f ? x : 1.0f;
+      step[c][i] = static_cast<int32_t>(x * 65535.0f + 0.5f);
+    }
+  }
+#endif
   for (int i = 0; i < kLanes; ++i)
-    for (int c = 0; c < 3; ++c) codes[i][c] = LinearToSrgb8(v[c][i]);
+    for (int c = 0; c < 3; ++c) codes[i][c] = SrgbCodeOfStep(step[c][i]);
 }
 
 }  // namespace

@@ -55,16 +55,18 @@ struct SrgbTables {
 extern const SrgbTables kSrgbTables;
 }  // namespace internal
 
+// The 8-bit sRGB code of grid step `step` in [0, 65535] (LinearToSrgb8).
+inline uint8_t SrgbCodeOfStep(int step) {
+  const int c = internal::kSrgbTables.coarse[step >> 4];
+  return static_cast<uint8_t>(c + (step >= static_cast<int>(internal::kSrgbTables.first_index[c + 1]) ? 1 : 0));
+}
+
 // Linear value (clamped to [0, 1]) -> 8-bit sRGB code: rounded
 // 255 * sRGB(v) at the nearest of 65536 grid steps. NaN maps to 0.
 inline uint8_t LinearToSrgb8(float linear) {
-  // Two selects that compile to maxss / minss (no branches); NaN compares
-  // false in the first and lands on 0.
-  float v = linear > 0.0f ? linear : 0.0f;
+  float v = linear > 0.0f ? linear : 0.0f;  // NaN compares false: 0
   v = v < 1.0f ? v : 1.0f;
-  const int i = static_cast<int>(v * 65535.0f + 0.5f);
-  const int c = internal::kSrgbTables.coarse[i >> 4];
-  return static_cast<uint8_t>(c + (i >= static_cast<int>(internal::kSrgbTables.first_index[c + 1]) ? 1 : 0));
+  return SrgbCodeOfStep(static_cast<int>(v * 65535.0f + 0.5f));
 }
 
 }  // namespace calica
