@@ -58,6 +58,7 @@ void VisitTracker(V& v, TrackerOptions& o) {
   v.Field("initial_xi", o.initial_xi, 0.0, 10.0);
   v.Field("initial_rot_deg", o.initial_rot_deg, 0.0, 180.0);
   v.Field("initial_trans_m", o.initial_trans_m, 0.0, 100.0);
+  v.Field("outlier_test", o.outlier_test);
   v.Field("outlier_probability", o.outlier_probability, 0.0, 1.0);
   v.Field("outlier_reset_frames", o.outlier_reset_frames, 1, 100000);
   v.Field("reset_f_px", o.reset_f_px, 0.0, 1e4);

@@ -88,7 +88,7 @@ TEST(Suite, ScenarioOverridesAndDropsDefaults) {
       "    frames: 12\n"
       "    lidar: vlp16\n"
       "    drift: thermal+shock\n"
-      "    tracker: {flag_rot_deg: 0.5}\n"
+      "    tracker: {flag_rot_deg: 0.5, outlier_test: false}\n"
       "    thresholds: {tracking: {false_alarms: ~, settle_frames: 20}}\n",
       "s.yaml", "");
   ASSERT_EQ(s.scenarios.size(), 2u);
@@ -101,6 +101,8 @@ TEST(Suite, ScenarioOverridesAndDropsDefaults) {
   EXPECT_DOUBLE_EQ(a.tracker.process_rot_deg, 0.03);
   EXPECT_DOUBLE_EQ(b.tracker.process_rot_deg, 0.03);  // inherited
   EXPECT_DOUBLE_EQ(b.tracker.flag_rot_deg, 0.5);
+  EXPECT_FALSE(b.tracker.outlier_test);
+  EXPECT_TRUE(a.tracker.outlier_test);
   EXPECT_DOUBLE_EQ(a.tracker.flag_rot_deg, TrackerOptions{}.flag_rot_deg);
   EXPECT_EQ(a.thresholds.size(), 2u);
   EXPECT_EQ(b.thresholds.count("tracking.false_alarms"), 0u);  // dropped with ~
