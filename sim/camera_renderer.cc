@@ -104,16 +104,18 @@ struct PacketResult {
 // bit for bit. Returns false (DecodeHit must do it) for a degenerate Ng.
 bool LightDecode(const FrameContext& ctx, const GeomInfo& g, const Eigen::Vector3d& d, const float* ng, float tfar,
                  unsigned prim, float bary_u, float bary_v, bool with_uv, SurfaceHit* h) {
-  const double nx = ng[0], ny = ng[1], nz = ng[2];
-  const double n_len2 = nx * nx + ny * ny + nz * nz;
-  if (!(n_len2 > 0.0) || !std::isfinite(n_len2)) return false;
-  const double n_dot_d = nx * d.x() + ny * d.y() + nz * d.z();
-  const double n_len = std::sqrt(n_len2);
+  // The unit normal in float (the precision it is stored in): one square
+  // root and one division; only the distance needs double.
+  Eigen::Vector3f n(ng[0], ng[1], ng[2]);
+  const float n_len2 = n.squaredNorm();
+  if (!(n_len2 > 0.0f) || !std::isfinite(n_len2)) return false;
+  n *= 1.0f / std::sqrt(n_len2);
+  const Eigen::Vector3d nd = n.cast<double>();
+  const double n_dot_d = nd.dot(d);
   double t = tfar;
-  if (std::abs(n_dot_d) > 1e-3 * n_len) t += ctx.origin_error.dot(Eigen::Vector3d(nx, ny, nz)) / n_dot_d;
+  if (std::abs(n_dot_d) > 1e-3) t += ctx.origin_error.dot(nd) / n_dot_d;
   h->distance_m = t;
   h->point_in_world = ctx.origin_in_world + t * d;
-  Eigen::Vector3f n = Eigen::Vector3d(nx / n_len, ny / n_len, nz / n_len).cast<float>();
   if (n_dot_d > 0.0) n = -n;
   h->normal_in_world = n;
   h->material = g.material;

@@ -161,7 +161,8 @@ SurfaceHit EmbreeScene::DecodeHit(const Eigen::Vector3d& origin, const Eigen::Ve
     }
     hit.distance_m = td;
     hit.point_in_world = origin + td * dir;
-    Eigen::Vector3d n = (hit.point_in_world - c) / r;
+    const Eigen::Vector3d outward = (hit.point_in_world - c) / r;
+    Eigen::Vector3d n = outward;
     if (n.dot(dir) > 0.0) n = -n;
     hit.normal_in_world = n.normalized().cast<float>();
     hit.material = s.material;
@@ -170,7 +171,7 @@ SurfaceHit EmbreeScene::DecodeHit(const Eigen::Vector3d& origin, const Eigen::Ve
       // In float: the textures need ~1e-4 m, and the double atan2 / asin were
       // a third of the cost of a camera's sphere hit (~15% of a city frame's
       // pixels are on spheres).
-      const Eigen::Vector3f e = ((hit.point_in_world - c) / r).cast<float>();
+      const Eigen::Vector3f e = outward.cast<float>();
       const float rf = s.radius;
       hit.uv = Eigen::Vector2f(rf * std::atan2(e.y(), e.x()), rf * std::asin(std::clamp(e.z(), -1.0f, 1.0f)));
     }
