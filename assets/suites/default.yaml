@@ -1,8 +1,9 @@
 # calica validation suite 'default': what `calica validate` runs with no arguments.
 # Keys: validation/suite.h. Metrics and their meaning: validation/report.h, scoring.h.
 #
-# Sized for <= 10 minutes on a 2-core machine (about 1000 full-size frames:
-# ~110 ms rendering, ~15 ms network, ~40 ms SIFT gate each).
+# Sized for <= 10 minutes on a 2-core machine: 890 full-size frames; a
+# loaded-machine run of 990 frames took 490 s of CPU time in all (rendering,
+# network on one thread, gates, checkerboard detection, scoring).
 #
 # Thresholds come from the release criteria of issue 6, not from a model's
 # results: tracking at most half the single-pass error on drifting scenes,
@@ -56,7 +57,7 @@ scenarios:
   - name: residential-drift
     scene: residential
     seed: 12
-    frames: 300
+    frames: 250
     drift: random-walk+thermal
     tracker: &walk {process_f_px: 1.3, process_xi: 0.0013, process_rot_deg: 0.025, process_trans_m: 0.002}
     thresholds:
@@ -73,7 +74,7 @@ scenarios:
   - name: highway
     scene: highway
     seed: 13
-    frames: 200
+    frames: 150
     drift: random-walk
     tracker: *walk
     thresholds:
