@@ -36,6 +36,7 @@ find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(OpenEXR 3 REQUIRED)
 find_package(PCL 1.12 REQUIRED COMPONENTS common io)
+find_package(OpenSSL REQUIRED)  # SHA-256 fingerprints (core/sha256.h)
 find_package(TBB REQUIRED)
 
 # Absolute path of the shared KITTI samples, used by tests (they skip when absent).

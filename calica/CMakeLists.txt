@@ -18,7 +18,6 @@ if(NOT CALICA_BUILD_NET)
 endif()
 
 find_package(Torch REQUIRED)
-find_package(OpenSSL REQUIRED)  # SHA-256 of model files in RESULT.json
 
 add_library(calica_net
   config.cc
@@ -35,7 +34,7 @@ add_library(calica_net
 target_include_directories(calica_net PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(calica_net
   PUBLIC calica_core calica_tracker yaml-cpp nlohmann_json::nlohmann_json
-  PRIVATE ${TORCH_LIBRARIES} opencv_core opencv_imgproc opencv_features2d opencv_imgcodecs OpenSSL::Crypto
+  PRIVATE ${TORCH_LIBRARIES} opencv_core opencv_imgproc opencv_features2d opencv_imgcodecs
 )
 target_compile_definitions(calica_net PUBLIC CALICA_HAVE_NET=1
   PRIVATE CALICA_NET_DEFAULT_CONFIG="${CALICA_ASSETS_DIR}/models/calica-s.yaml")

@@ -1,6 +1,5 @@
 #include "calica/predictor.h"
 
-#include <openssl/evp.h>
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -12,6 +11,7 @@
 #include "calica/weights.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/sha256.h"
 
 namespace calica {
 using namespace calica::net;
@@ -20,19 +20,6 @@ namespace {
 
 // Frames handed over in memory have no file; errors name them so.
 constexpr const char* kInMemory = "in-memory frame";
-
-std::string Sha256Hex(const std::string& bytes) {
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int n = 0;
-  EVP_Digest(bytes.data(), bytes.size(), md, &n, EVP_sha256(), nullptr);
-  std::string hex;
-  char b[3];
-  for (unsigned int i = 0; i < n; ++i) {
-    std::snprintf(b, sizeof b, "%02x", md[i]);
-    hex += b;
-  }
-  return hex;
-}
 
 void CheckTheta(const Calibration& theta, const cv::Mat& image, const char* what) {
   if (std::string e = theta.Validate(); !e.empty()) throw InputError(kInMemory, "", std::string(what) + " theta: " + e);

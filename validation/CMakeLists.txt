@@ -31,9 +31,8 @@ calica_embed_file(kReportPageCss "${CMAKE_CURRENT_SOURCE_DIR}/report_page.css")
 # Suites, scoring, report.json and the gate: torch-free, so their bad-input
 # tests also run in the sanitizer tree (CALICA_BUILD_NET=OFF); the tracker's
 # options are checked by the torch-free calica_tracker.
-find_package(OpenSSL REQUIRED)  # SHA-256 of the suite in report.json
 target_sources(calica_validation PRIVATE suite.cc scoring.cc report.cc)
-target_link_libraries(calica_validation PUBLIC calica_scenes calica_tracker PRIVATE yaml-cpp OpenSSL::Crypto)
+target_link_libraries(calica_validation PUBLIC calica_scenes calica_tracker PRIVATE yaml-cpp)
 # The simulation-in-the-loop runner needs the predictor and tracker (calica_net).
 if(CALICA_BUILD_NET)
   target_sources(calica_validation PRIVATE runner.cc)

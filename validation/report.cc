@@ -1,6 +1,5 @@
 #include "validation/report.h"
 
-#include <openssl/evp.h>
 
 #include <cmath>
 #include <cstdio>
@@ -183,17 +182,5 @@ std::string PaperTable(const nlohmann::ordered_json& report) {
   return out.str();
 }
 
-std::string Sha256Hex(const std::string& bytes) {
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int n = 0;
-  EVP_Digest(bytes.data(), bytes.size(), md, &n, EVP_sha256(), nullptr);
-  std::string hex;
-  char b[3];
-  for (unsigned int i = 0; i < n; ++i) {
-    std::snprintf(b, sizeof b, "%02x", md[i]);
-    hex += b;
-  }
-  return hex;
-}
 
 }  // namespace calica

@@ -17,6 +17,8 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+
+#include "core/sha256.h"  // Sha256Hex: report "suite.sha256"
 #include <vector>
 
 #include "validation/suite.h"
@@ -60,7 +62,5 @@ std::string WriteReportJson(const std::string& dir, const nlohmann::ordered_json
 // paper's single-pass numbers; "" when the report has no KITTI scenario.
 std::string PaperTable(const nlohmann::ordered_json& report);
 
-// Lower-case hex SHA-256 of bytes (report "suite.sha256").
-std::string Sha256Hex(const std::string& bytes);
 
 }  // namespace calica

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <opencv2/imgproc.hpp>
 
 #include "calica/data.h"
@@ -14,6 +15,7 @@
 #include "core/image_io.h"
 #include "core/point_cloud_io.h"
 #include "core/random.h"
+#include "tests/core/temp_dir.h"
 
 namespace calica::net {
 namespace {
@@ -242,12 +244,13 @@ TEST(LabelData, KittiGatesAndSplit) {
 // binary (skipped when this build has no `calica sim`).
 TEST(LabelData, SyntheticDepthMatchesExr) {
   std::string seq_path;
+  std::unique_ptr<testing_util::TempDir> tmp;  // only when this test renders its own sequence
   if (const char* env = std::getenv("CALICA_TEST_SEQUENCE")) {
     seq_path = env;
   } else {
     const std::string calica = std::string(CALICA_BINARY_DIR) + "/app/calica";
-    seq_path = (fs::temp_directory_path() / "calica_labels_exr_seq").string();
-    fs::remove_all(seq_path);
+    tmp = std::make_unique<testing_util::TempDir>("calica_labels_exr_seq_");
+    seq_path = (tmp->path() / "seq").string();
     const std::string cmd = calica + " sim --scene city --frames 1 --seed 5 --quiet --out " + seq_path + " > /dev/null 2>&1";
     if (!fs::exists(calica) || std::system(cmd.c_str()) != 0)
       GTEST_SKIP() << "no `calica sim` in this build (and CALICA_TEST_SEQUENCE unset)";

@@ -4,11 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <memory>
 
 #include "calica/predictor.h"
 #include "calica/weights.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "tests/core/temp_dir.h"
 
 namespace calica::net {
 namespace {
@@ -17,14 +19,14 @@ namespace fs = std::filesystem;
 class PredictorBadInput : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / "calica_predictor_badinput";
-    fs::create_directories(dir_);
+    tmp_ = std::make_unique<testing_util::TempDir>("calica_predictor_badinput_");
+    dir_ = tmp_->path();
     CalicaNet model(ParseNetConfig("model: {input_width: 64, input_height: 32}\n", "test"));
     bytes_ = EncodeSafeTensors(ModelToSafeTensors(model));
     good_ = (dir_ / "good.safetensors").string();
     WriteFileAtomically(good_, bytes_);
   }
-  void TearDown() override { fs::remove_all(dir_); }
+  std::unique_ptr<testing_util::TempDir> tmp_;  // per process and test: ctest runs tests in parallel
   fs::path dir_;
   std::string bytes_, good_;
 };

@@ -7,12 +7,14 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <memory>
 
 #include "calica/data.h"
 #include "calica/predictor.h"
 #include "calica/weights.h"
 #include "core/image_io.h"
 #include "core/point_cloud_io.h"
+#include "tests/core/temp_dir.h"
 
 namespace calica::net {
 namespace {
@@ -69,7 +71,8 @@ class PredictorTest : public ::testing::Test {
  protected:
   void SetUp() override {
     if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
-    dir_ = fs::temp_directory_path() / "calica_predictor_test";
+    tmp_ = std::make_unique<testing_util::TempDir>("calica_predictor_test_");
+    dir_ = tmp_->path();
     model_path_ = SaveTestModel(dir_);
     const Dataset ds = OpenDataset(KittiObjectTraining());
     for (const DatasetFrame& f : ds.frames)
@@ -79,9 +82,7 @@ class PredictorTest : public ::testing::Test {
     image_ = ReadImage(frame_.image_path);
     cloud_ = ReadVelodyneBin(frame_.cloud_path);
   }
-  void TearDown() override {
-    if (!dir_.empty()) fs::remove_all(dir_);
-  }
+  std::unique_ptr<testing_util::TempDir> tmp_;  // per process and test: ctest runs tests in parallel
   fs::path dir_;
   std::string model_path_;
   DatasetFrame frame_;

@@ -9,6 +9,7 @@
 #include "calica/train.h"
 #include "calica/weights.h"
 #include "core/random.h"
+#include "tests/core/temp_dir.h"
 
 namespace calica::net {
 namespace {
@@ -106,9 +107,8 @@ TEST(Train, PaperConfigRunsOneStep) {
 // BatchNorm statistics are in the checkpoint).
 TEST(Train, ResumeContinuesExactly) {
   if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
-  const fs::path dir = fs::temp_directory_path() / "calica_resume_test";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const testing_util::TempDir tmp("calica_resume_test_");
+  const fs::path dir = tmp.path();
   const std::string cfg = (dir / "c.yaml").string();
   std::ofstream(cfg) << "model: {width: 0.25, input_width: 96, input_height: 48}\n"
                         "labels: {labels_per_frame: 2}\n"
@@ -134,7 +134,6 @@ TEST(Train, ResumeContinuesExactly) {
   int rows = 0;
   while (std::getline(csv, line)) ++rows;
   EXPECT_GE(rows, 2);  // header + at least one epoch row
-  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 
 #include "calica/weights.h"
 #include "core/atomic_file.h"
+#include "tests/core/temp_dir.h"
 
 namespace calica::net {
 namespace {
@@ -27,8 +28,8 @@ TEST(WeightsBadInput, TruncatedModelExits2) {
   ASSERT_TRUE(fs::exists(calica)) << calica;
   CalicaNet model(ParseNetConfig("model: {input_width: 64, input_height: 32}\n", "test"));
   const std::string bytes = EncodeSafeTensors(ModelToSafeTensors(model));
-  const fs::path dir = fs::temp_directory_path() / "calica_badinput";
-  fs::create_directories(dir);
+  const testing_util::TempDir tmp("calica_badinput_");
+  const fs::path dir = tmp.path();
   const std::string good = (dir / "good.safetensors").string(), bad = (dir / "truncated.safetensors").string();
   WriteFileAtomically(good, bytes);
   for (size_t n : {size_t(3), bytes.size() / 3, bytes.size() - 7}) {

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <unistd.h>
 
 #include "calica/weights.h"
 #include "core/atomic_file.h"
@@ -17,7 +18,10 @@ NetConfig SmallConfig(double width = 0.25) {
   return c;
 }
 
-std::string TempPath(const std::string& name) { return (fs::temp_directory_path() / ("calica_weights_" + name)).string(); }
+// Per process: ctest runs the tests of this file in parallel.
+std::string TempPath(const std::string& name) {
+  return (fs::temp_directory_path() / ("calica_weights_" + std::to_string(::getpid()) + "_" + name)).string();
+}
 
 std::pair<torch::Tensor, torch::Tensor> Inputs() {
   torch::manual_seed(5);

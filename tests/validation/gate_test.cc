@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "validation/report.h"
 #include "validation/suite.h"
+#include "tests/core/temp_dir.h"
 
 namespace calica {
 namespace {
@@ -132,8 +133,8 @@ TEST(Gate, EveryThresholdKeyIsAGateMetric) {
 }
 
 TEST(GateBadInput, BaselineFileErrorsNameTheFile) {
-  const std::string dir = (std::filesystem::temp_directory_path() / "calica_gate_test").string();
-  std::filesystem::create_directories(dir);
+  const testing_util::TempDir tmp("calica_gate_test_");
+  const std::string dir = tmp.path().string();
   const std::string bad = dir + "/bad.json", other = dir + "/other.json";
   std::ofstream(bad) << "{\"scenarios\": [";
   std::ofstream(other) << "{\"frames\": []}";
@@ -149,12 +150,12 @@ TEST(GateBadInput, BaselineFileErrorsNameTheFile) {
 }
 
 TEST(Report, WrittenAtomicallyAndReadBack) {
-  const std::string dir = (std::filesystem::temp_directory_path() / "calica_report_test" / "out").string();
+  const testing_util::TempDir tmp("calica_report_test_");
+  const std::string dir = (tmp.path() / "out").string();
   Json r = Report(Scenario("shock", 0.2, 1, 0), Scenario("static", 0.1, 0, 0));
   const std::string path = WriteReportJson(dir, r);
   EXPECT_EQ(ReadReportJson(path).dump(), nlohmann::json::parse(r.dump()).dump());
   for (const auto& e : std::filesystem::directory_iterator(dir)) EXPECT_EQ(e.path().filename(), "report.json");
-  std::filesystem::remove_all(std::filesystem::path(dir).parent_path());
 }
 
 TEST(Report, PaperTableShowsKittiBesideThePaper) {
