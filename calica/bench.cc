@@ -71,9 +71,10 @@ NetBenchResult RunNetBench(const NetBenchOptions& o) {
   // is measured separately from the trainer's).
   {
     torch::set_num_threads(1);
-    MakeSample(base, DrawDeviation(config, base.theta0, 0), config);  // warm-up
+    MakeSample(base, DrawDeviation(config, base.theta0, 0), config, DrawRigRotation(config, 0));  // warm-up
     const auto t = std::chrono::steady_clock::now();
-    for (int i = 0; i < o.label_samples; ++i) MakeSample(base, DrawDeviation(config, base.theta0, i + 1), config);
+    for (int i = 0; i < o.label_samples; ++i)
+      MakeSample(base, DrawDeviation(config, base.theta0, i + 1), config, DrawRigRotation(config, i + 1));
     r.label_samples_per_s = o.label_samples / Seconds(t);
     torch::set_num_threads(o.threads);
   }
@@ -81,7 +82,7 @@ NetBenchResult RunNetBench(const NetBenchOptions& o) {
   std::vector<Correction> labels;
   std::vector<Calibration> believed;
   for (int i = 0; i < config.train.batch_size; ++i) {
-    Sample s = MakeSample(base, DrawDeviation(config, base.theta0, 100 + i), config);
+    Sample s = MakeSample(base, DrawDeviation(config, base.theta0, 100 + i), config, DrawRigRotation(config, 100 + i));
     rgb.push_back(s.rgb);
     depth.push_back(s.depth);
     labels.push_back(s.label);

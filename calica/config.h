@@ -45,6 +45,15 @@ struct NetLabelConfig {
   // Unit of the net's scale output: ln(g_true / g_believed), g = f / (1 + xi)
   // the centre magnification (see net.h, "Intrinsics").
   double scale_range = 0.25;
+  // Per label, the whole rig is turned by a random camera rotation (Euler
+  // angles uniform in +-rig_rot_deg): the image is re-sampled through the
+  // rotation (exact for any depth) and believed and true extrinsics turn with
+  // it. Without it every label of a data set starts from the one recorded
+  // mounting, and the depth image's place in the frame alone gives the
+  // deviation away: the net then never learns to compare it with the image and
+  // misses real camera motion (a shock moves the image, not the believed
+  // depth). 0 = off.
+  double rig_rot_deg = 0.0;
 };
 
 struct NetGateConfig {

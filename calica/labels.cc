@@ -5,6 +5,8 @@
 
 #include "calica/net.h"
 #include "core/error.h"
+#include "core/calibration.h"
+#include "core/random.h"
 
 namespace calica::net {
 namespace {
@@ -86,11 +88,15 @@ std::pair<torch::Tensor, torch::Tensor> PixelRays(const Calibration& theta, torc
 }
 
 std::pair<torch::Tensor, torch::Tensor> ResampleImage(const torch::Tensor& image, const Calibration& source,
-                                                      const Calibration& target) {
+                                                      const Calibration& target,
+                                                      const Eigen::Quaterniond& source_from_target) {
   CALICA_CHECK(image.dim() == 3 && image.size(1) == source.height && image.size(2) == source.width);
   auto [rays, ray_valid] = PixelRays(target, image.device());
   const int64_t h = target.height, w = target.width;
-  auto [uv, valid] = ProjectUsm(rays.reshape({h * w, 3}), source);
+  torch::Tensor source_rays = rays.reshape({h * w, 3});
+  if (!source_from_target.isApprox(Eigen::Quaterniond::Identity(), 0.0))
+    source_rays = TransformPoints(source_rays, Rigid3d(source_from_target, Eigen::Vector3d::Zero()));
+  auto [uv, valid] = ProjectUsm(source_rays, source);
   const torch::Tensor u = uv.select(1, 0), v = uv.select(1, 1);
   valid = valid & ray_valid.reshape({h * w}) & (u >= 0) & (u <= source.width - 1) & (v >= 0) & (v <= source.height - 1);
   const torch::Tensor gx = torch::where(valid, 2.0 * u / (source.width - 1) - 1.0, torch::full_like(u, -2.0));
@@ -216,13 +222,14 @@ Correction DrawDeviation(const NetConfig& config, const Calibration& theta0, uin
 namespace {
 
 // s.label, s.believed and s.truth set; believed_cam_from_recorded_cam moves
-// base.points_in_cam into the believed camera.
+// base.points_in_cam into the believed camera; the image is seen from the
+// recorded camera turned by rig_rotation (turned_from_recorded).
 void RenderSample(const BaseFrame& base, const Rigid3d& believed_cam_from_recorded_cam, const NetConfig& config,
-                  Sample* s) {
+                  const Eigen::Quaterniond& rig_rotation, Sample* s) {
   const int w = config.model.input_width, h = config.model.input_height;
   const Calibration truth_n = ScaleCalibration(s->truth, w, h);
   const Calibration believed_n = ScaleCalibration(s->believed, w, h);
-  auto [img, valid] = ResampleImage(base.image, base.image_theta, truth_n);
+  auto [img, valid] = ResampleImage(base.image, base.image_theta, truth_n, rig_rotation.conjugate());
   s->valid = valid;
   s->rgb = (img - kRgbMean) / kRgbStd * valid;
   const torch::Tensor moved = TransformPoints(base.points_in_cam, believed_cam_from_recorded_cam);
@@ -231,14 +238,37 @@ void RenderSample(const BaseFrame& base, const Rigid3d& believed_cam_from_record
 
 }  // namespace
 
-Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& config) {
+Eigen::Quaterniond DrawRigRotation(const NetConfig& config, uint64_t key) {
+  const double r = config.labels.rig_rot_deg;
+  if (r == 0) return Eigen::Quaterniond::Identity();
+  RandomStream rs(key, 0, 0, "rig-rotation");
+  Eigen::Vector3d euler;
+  for (int i = 0; i < 3; ++i) euler[i] = rs.Uniform(-r, r) * (M_PI / 180.0);
+  return QuaternionFromEulerXYZ(euler);
+}
+
+Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& config,
+                  const Eigen::Quaterniond& rig_rotation) {
   Sample s;
-  s.label = c;
+  if (rig_rotation.isApprox(Eigen::Quaterniond::Identity(), 0.0)) {
+    s.label = c;
+    s.believed = base.theta0;
+    s.truth = ApplyCorrection(base.theta0, c);
+    // c.delta itself rather than the round trip through cam_from_lidar, so
+    // training samples stay bit-identical.
+    RenderSample(base, c.delta.Inverse(), config, rig_rotation, &s);
+    return s;
+  }
+  const Rigid3d turn(rig_rotation, Eigen::Vector3d::Zero());
   s.believed = base.theta0;
+  s.believed.cam_from_lidar = turn * base.theta0.cam_from_lidar;
   s.truth = ApplyCorrection(base.theta0, c);
-  // c.delta itself rather than the round trip through cam_from_lidar, so
-  // training samples stay bit-identical.
-  RenderSample(base, c.delta.Inverse(), config, &s);
+  s.truth.cam_from_lidar = turn * s.truth.cam_from_lidar;
+  s.label = CorrectionBetween(s.believed, s.truth);
+  // The image shows the turned true camera; a recorded-camera point p is
+  // turn * p there, and the Lidar is re-labelled so that truth's extrinsics
+  // hold (as MakeSampleBetween).
+  RenderSample(base, s.believed.cam_from_lidar * s.truth.cam_from_lidar.Inverse() * turn, config, rig_rotation, &s);
   return s;
 }
 
@@ -248,7 +278,7 @@ Sample MakeSampleBetween(const BaseFrame& base, const Calibration& truth, const 
   s.label = CorrectionBetween(believed, truth);
   s.believed = believed;
   s.truth = truth;
-  RenderSample(base, believed.cam_from_lidar * truth.cam_from_lidar.Inverse(), config, &s);
+  RenderSample(base, believed.cam_from_lidar * truth.cam_from_lidar.Inverse(), config, Eigen::Quaterniond::Identity(), &s);
   return s;
 }
 

@@ -103,8 +103,12 @@ std::pair<torch::Tensor, torch::Tensor> PixelRays(const Calibration& theta, torc
 // with `target` (same pose): for every target pixel, unproject with target,
 // project with source, bilinear sample. Returns the image [C, H, W] and the
 // valid mask [1, H, W] (1 where the source pixel existed).
+// With source_from_target, the target camera is also turned: the target
+// rays are rotated into the source camera before projecting (a pure
+// rotation needs no depth).
 std::pair<torch::Tensor, torch::Tensor> ResampleImage(const torch::Tensor& image, const Calibration& source,
-                                                      const Calibration& target);
+                                                      const Calibration& target,
+                                                      const Eigen::Quaterniond& source_from_target = Eigen::Quaterniond::Identity());
 
 // b_from_a applied to points [N, 3].
 torch::Tensor TransformPoints(const torch::Tensor& points, const Rigid3d& b_from_a);
@@ -148,7 +152,17 @@ Correction DrawDeviation(const NetConfig& config, const Calibration& theta0, uin
 // The network input for `believed` of a frame whose true theta is theta0 + c:
 // the image re-sampled to the true intrinsics, the cloud misaligned by the
 // true extrinsics and projected with the believed theta0.
-Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& config);
+//
+// With rig_rotation R (labels.rig_rot_deg), the whole rig is turned: the image
+// is re-sampled as seen from the camera turned by R (R = turned_from_recorded),
+// believed and truth get cam_from_lidar premultiplied by R, and the label is
+// CorrectionBetween of those (the deviation conjugated by R: same angle and
+// translation length).
+Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& config,
+                  const Eigen::Quaterniond& rig_rotation = Eigen::Quaterniond::Identity());
+// The rig rotation of label `key`: Euler XYZ angles uniform in
+// +-labels.rig_rot_deg (identity when that is 0).
+Eigen::Quaterniond DrawRigRotation(const NetConfig& config, uint64_t key);
 // Inference: build the BaseFrame with theta0 = the believed theta and call
 // MakeSample with a zero correction (the image is then only scaled).
 

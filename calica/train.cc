@@ -45,7 +45,7 @@ Batch MakeBatch(const std::vector<BaseFrame>& frames, const std::vector<std::pai
   std::vector<torch::Tensor> rgb, depth;
   for (const auto& [fi, key] : items) {
     const BaseFrame& base = frames[fi];
-    Sample s = MakeSample(base, DrawDeviation(config, base.theta0, key), config);
+    Sample s = MakeSample(base, DrawDeviation(config, base.theta0, key), config, DrawRigRotation(config, key));
     if (augment && config.train.photometric_jitter > 0) JitterPhotometric(&s, config.train.photometric_jitter, key);
     rgb.push_back(s.rgb);
     depth.push_back(s.depth);

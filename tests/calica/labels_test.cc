@@ -87,6 +87,121 @@ TEST(LabelGeometry, PixelRaysMatchCore) {
   }
 }
 
+// ResampleImage through a camera rotation against core's model in double:
+// the source image is a smooth function of the source pixel, so the target
+// pixel p must read I(ImgFromCam(R^-1 CamFromImg(p))). The bilinear
+// interpolation error of I = 128 + 100 sin(u/15) cos(v/11) is at most
+// (1/8)(|I_uu| + |I_vv|) <= 0.16 grey levels; 0.3 leaves room for float32.
+TEST(LabelGeometry, RotatedResampleMatchesCore) {
+  const Calibration src = Camera(320, 120, 190.0, 0.3);
+  const Calibration tgt = Camera(320, 120, 200.0, 0.35);
+  auto value = [](double u, double v) { return 128.0 + 100.0 * std::sin(u / 15.0) * std::cos(v / 11.0); };
+  torch::Tensor img = torch::empty({1, src.height, src.width});
+  auto a = img.accessor<float, 3>();
+  for (int v = 0; v < src.height; ++v)
+    for (int u = 0; u < src.width; ++u) a[0][v][u] = static_cast<float>(value(u, v));
+  const Eigen::Quaterniond src_from_tgt = QuaternionFromEulerXYZ(Eigen::Vector3d(1.5, -2.0, 1.0) * (M_PI / 180.0));
+  auto [out, valid] = ResampleImage(img, src, tgt, src_from_tgt);
+  const auto ps = src.UsmParams(), pt = tgt.UsmParams();
+  int checked = 0;
+  for (int v = 0; v < tgt.height; v += 3)
+    for (int u = 0; u < tgt.width; u += 3) {
+      const auto ray = CamFromImg(CameraModelId::kUsm, pt.data(), Eigen::Vector2d(u, v));
+      ASSERT_TRUE(ray.has_value());
+      const auto uv = ImgFromCam(CameraModelId::kUsm, ps.data(), Eigen::Vector3d(src_from_tgt * *ray));
+      const bool inside = uv && uv->x() >= 0 && uv->x() <= src.width - 1 && uv->y() >= 0 && uv->y() <= src.height - 1;
+      // Pixels within 1e-3 px of the border may round either way.
+      if (uv && (std::abs(uv->x()) < 1e-3 || std::abs(uv->y()) < 1e-3 || std::abs(uv->x() - (src.width - 1)) < 1e-3 ||
+                 std::abs(uv->y() - (src.height - 1)) < 1e-3))
+        continue;
+      ASSERT_EQ(valid[0][v][u].item<float>() > 0.5f, inside) << u << "," << v;
+      if (!inside) continue;
+      EXPECT_NEAR(out[0][v][u].item<float>(), value(uv->x(), uv->y()), 0.3) << u << "," << v;
+      ++checked;
+    }
+  EXPECT_GT(checked, 2000);
+}
+
+// MakeSample with a rig rotation R: with no deviation the label is zero and
+// both thetas are R * theta0's extrinsics; the depth image is the recorded
+// points turned by R, projected with the believed intrinsics. With a
+// deviation, the label is the deviation seen from the turned rig: the same
+// f, xi, rotation angle and translation length (conjugation by R keeps
+// them), and applying it to the believed theta gives the truth.
+TEST(LabelRigRotation, TurnsTheWholeRig) {
+  NetConfig config = ParseNetConfig("model: {input_width: 160, input_height: 48}\nlabels: {rig_rot_deg: 2.0}\n", "test");
+  Calibration theta0 = Camera(640, 192, 380.0, 0.2);
+  // A "Lidar" frame close to the camera's, so the random points are in view.
+  theta0.cam_from_lidar = Rigid3d(QuaternionFromEulerXYZ(Eigen::Vector3d(0.5, -1.0, 0.3) * (M_PI / 180.0)),
+                                  Eigen::Vector3d(0.0, -0.08, -0.27));
+  const torch::Tensor cloud = RandomPoints(30000, 3);
+  cv::Mat image(theta0.height, theta0.width, CV_8UC3, cv::Scalar(90, 120, 150));
+  config.gates.enabled = false;
+  const BaseFrame base = MakeBaseFrame(image, cloud, theta0, config);
+  const Eigen::Quaterniond r = DrawRigRotation(config, 4);
+  EXPECT_GT(RotationAngle(r), 0.1 * M_PI / 180.0);  // key 4: 0.22 deg, a real turn
+  EXPECT_TRUE(DrawRigRotation(config, 4).isApprox(r, 0.0));  // a function of the key
+
+  const Sample z = MakeSample(base, Correction{}, config, r);
+  EXPECT_LT(RotationAngle(z.label.delta.rotation), 1e-9);
+  EXPECT_LT(z.label.delta.translation.norm(), 1e-9);
+  EXPECT_LT(RotationAngle(z.believed.cam_from_lidar.rotation.conjugate() * r * theta0.cam_from_lidar.rotation), 1e-12);
+  const Calibration believed_n = ScaleCalibration(z.believed, 160, 48);
+  const torch::Tensor expect = (RenderDepth(TransformPoints(base.points_in_cam, Rigid3d(r, Eigen::Vector3d::Zero())),
+                                            believed_n) / config.labels.max_depth_m).clamp(0.0, 1.0);
+  // float32 round-off of two equivalent transforms: a point within ~1e-5 px
+  // of a pixel border may land in the neighbour (<= 0.5 % of the pixels).
+  EXPECT_LE((z.depth - expect).abs().gt(1e-5).sum().item<int64_t>(), expect.gt(0).sum().item<int64_t>() / 200);
+  EXPECT_GT(expect.gt(0).sum().item<int64_t>(), 1000);
+
+  for (uint64_t key = 0; key < 5; ++key) {
+    const Correction c = DrawDeviation(config, theta0, key);
+    const Sample s = MakeSample(base, c, config, DrawRigRotation(config, key));
+    EXPECT_NEAR(s.label.df, c.df, 1e-9);
+    EXPECT_NEAR(s.label.dxi, c.dxi, 1e-12);
+    EXPECT_NEAR(RotationAngle(s.label.delta.rotation), RotationAngle(c.delta.rotation), 1e-9);
+    EXPECT_NEAR(s.label.delta.translation.norm(), c.delta.translation.norm(), 1e-9);
+    const Calibration t = ApplyCorrection(s.believed, s.label);
+    EXPECT_LT(RotationAngle(t.cam_from_lidar.rotation.conjugate() * s.truth.cam_from_lidar.rotation), 1e-12);
+    EXPECT_LT((t.cam_from_lidar.translation - s.truth.cam_from_lidar.translation).norm(), 1e-12);
+  }
+}
+
+// The turned image and the believed depth image of a turned rig stay aligned
+// (no deviation: believed = truth): an image painted with a bright blob at
+// every point's theta0 projection must be bright under >= 90 % of the depth
+// image's points; set against the unturned image the same depth image is
+// not (a 3 deg turn moves it by ~5 net pixels, more than the ~2 px blobs),
+// which shows the check would see a turn the wrong way.
+TEST(LabelRigRotation, ImageAndDepthTurnTogether) {
+  NetConfig config = ParseNetConfig("model: {input_width: 160, input_height: 48}\nlabels: {rig_rot_deg: 3.0}\n", "test");
+  config.gates.enabled = false;
+  Calibration theta0 = Camera(640, 192, 380.0, 0.2);
+  RandomStream rs(9, 0, 0, "blobs");
+  torch::Tensor cloud = torch::empty({300, 3});
+  cv::Mat image(theta0.height, theta0.width, CV_8UC3, cv::Scalar(0, 0, 0));
+  const auto params = theta0.UsmParams();
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector3d x(rs.Uniform(-15, 15), rs.Uniform(-4, 4), rs.Uniform(10, 50));
+    for (int k = 0; k < 3; ++k) cloud[i][k] = static_cast<float>(x[k]);
+    if (const auto uv = ImgFromCam(CameraModelId::kUsm, params.data(), x))
+      cv::circle(image, cv::Point(static_cast<int>(std::lround(uv->x())), static_cast<int>(std::lround(uv->y()))), 5,
+                 cv::Scalar(255, 255, 255), cv::FILLED);
+  }
+  const BaseFrame base = MakeBaseFrame(image, cloud, theta0, config);
+  const Eigen::Quaterniond r = QuaternionFromEulerXYZ(Eigen::Vector3d(3.0, -3.0, 0.0) * (M_PI / 180.0));
+  const Sample turned = MakeSample(base, Correction{}, config, r), plain = MakeSample(base, Correction{}, config);
+  auto bright_fraction = [](const Sample& img, const Sample& dep) {
+    const torch::Tensor occupied = dep.depth[0] > 0;
+    const torch::Tensor bright = img.rgb.mean(0) > 0;  // normalised: black is < 0
+    return (occupied & bright).sum().item<double>() / occupied.sum().item<double>();
+  };
+  EXPECT_GT(turned.depth.gt(0).sum().item<int64_t>(), 150);
+  EXPECT_GE(bright_fraction(turned, turned), 0.9);
+  EXPECT_GE(bright_fraction(plain, plain), 0.9);
+  EXPECT_LE(bright_fraction(plain, turned), 0.5);
+}
+
 // Deviation then inverse on the image: re-sample to the deviated intrinsics
 // and back. A smooth test image I = 128 + 100 sin(u/15) cos(v/11) has
 // |I_uu| + |I_vv| <= 100 (1/225 + 1/121) = 1.27 grey levels / px^2, so one
