@@ -170,6 +170,12 @@ std::vector<std::vector<Eigen::Vector2d>> DetectCheckerboards(const std::string&
                                                               int max_boards) {
   const cv::Mat bgr = cv::imread(image_path, cv::IMREAD_COLOR);
   if (bgr.empty()) throw InputError(image_path, "", "not a readable image");
+  return DetectCheckerboards(bgr, board, max_boards);
+}
+
+std::vector<std::vector<Eigen::Vector2d>> DetectCheckerboards(const cv::Mat& bgr, const BoardGeometry& board,
+                                                              int max_boards) {
+  CALICA_CHECK(bgr.type() == CV_8UC3);
   cv::Mat image;
   cv::cvtColor(bgr, image, cv::COLOR_BGR2GRAY);
   const cv::Mat original = image.clone();  // refinement on unmasked pixels

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -35,6 +36,9 @@ struct BoardGeometry {
 // mirrored relative to the board frame; every detection gets its own pose
 // in the calibration (a planar grid fits either way), so that is harmless.
 std::vector<std::vector<Eigen::Vector2d>> DetectCheckerboards(const std::string& image_path, const BoardGeometry& board,
+                                                              int max_boards = 8);
+// The same on an image in memory (8-bit BGR, as cv::imread gives).
+std::vector<std::vector<Eigen::Vector2d>> DetectCheckerboards(const cv::Mat& bgr, const BoardGeometry& board,
                                                               int max_boards = 8);
 
 struct CheckerboardOptions {

@@ -1,6 +1,6 @@
 #include "validation/runner.h"
 
-#include <unistd.h>
+#include <unistd.h>  // isatty
 
 #include <algorithm>
 #include <chrono>
@@ -194,16 +194,7 @@ int MeshObjectId(const Scene& scene, const std::string& mesh_name) {
 struct BoardViews {
   BoardGeometry board;
   std::vector<std::vector<std::vector<Eigen::Vector2d>>> per_frame;  // frame -> views -> corners
-  std::string scratch_png;  // DetectCheckerboards reads a file (see DetectInMemory)
 };
-
-// DetectCheckerboards takes an image path; a lossless PNG round trip keeps
-// the pixels identical, so detections equal those of `calica checkerboard`
-// on a written sequence.
-std::vector<std::vector<Eigen::Vector2d>> DetectInMemory(const cv::Mat& bgr, BoardViews* views) {
-  if (!cv::imwrite(views->scratch_png, bgr)) throw InputError(views->scratch_png, "", "cannot write a scratch image");
-  return DetectCheckerboards(views->scratch_png, views->board);
-}
 
 // Pooled RMSE over frames: sqrt(sum n_i rmse_i^2 / sum n_i).
 std::optional<double> PooledReprojection(const BoardViews& views, const std::vector<Rigid3d>& poses,
@@ -265,7 +256,6 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
     boards->board.rows = d.checkerboard.squares_y - 1;
     boards->board.cols = d.checkerboard.squares_x - 1;
     boards->board.square_m = d.checkerboard.square_m;
-    boards->scratch_png = (fs::temp_directory_path() / ("calica-validate-" + std::to_string(getpid()) + ".png")).string();
   }
 
   CheckTracker(suite, s);
@@ -292,7 +282,7 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
     if (wall_id >= 0) r.wall_fraction = ObjectFraction(image, wall_id);
     if (boards) {
       const auto td = Clock::now();
-      boards->per_frame.push_back(DetectInMemory(bgr, &*boards));
+      boards->per_frame.push_back(DetectCheckerboards(bgr, boards->board));
       detect_ms += MsSince(td);
     }
     sim_ms += r.sim_ms, prep_ms += r.prep_ms, net_ms += r.net_ms;
@@ -301,7 +291,6 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
     if (i + 1 == s.frames) last_bgr = bgr, last_cloud = cloud;
     progress->Step(s.name);
   }
-  if (boards) std::filesystem::remove(boards->scratch_png);
 
   const SequenceScore score = ScoreSequence(records, nominal, ShockFrames(s.drift, s.frames),
                                             FlagThresholds::FromTracker(s.tracker, predicts_intrinsics), s.scoring);
@@ -341,6 +330,14 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
       const CalibrationErrors be = ComputeErrors(base.intrinsics, nominal);
       cb["baseline_f_err_px"] = be.f_err_px;
       cb["baseline_xi_err"] = be.xi_err;
+      // The independent cross-check (cv::omnidir::calibrate on the same
+      // detections), reported beside the Ceres baseline.
+      if (base.converged) {
+        const OmnidirCrossCheck cv_check = CrossCheckWithOmnidir(boards->board, all, nominal, base);
+        cb["opencv_omnidir"] = {{"ok", cv_check.ok}, {"message", cv_check.message}, {"f", cv_check.f},
+                                {"xi", cv_check.xi}, {"rms_px", cv_check.rms_px}, {"views_used", cv_check.views_used},
+                                {"max_relative_difference", cv_check.max_relative_difference}};
+      }
       if (!std::isfinite(base.rmse_px) || !base.converged) errors.push_back("checkerboard baseline: " + base.BriefReport());
     }
     j["checkerboard"] = cb;
