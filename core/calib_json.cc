@@ -71,11 +71,18 @@ std::string Trim(const std::string& s) {
 
 }  // namespace
 
+nlohmann::ordered_json RigidToJson(const Rigid3d& b_from_a) {
+  const Eigen::Quaterniond& q = b_from_a.rotation;
+  const Eigen::Vector3d& t = b_from_a.translation;
+  nlohmann::ordered_json j;
+  j["q"] = {q.w(), q.x(), q.y(), q.z()};
+  j["t"] = {t.x(), t.y(), t.z()};
+  return j;
+}
+
 nlohmann::ordered_json CalibrationToJson(const Calibration& theta) {
   const std::string reason = theta.Validate();
   if (!reason.empty()) throw ConfigError("cannot write calibration as JSON: " + reason);
-  const Eigen::Quaterniond& q = theta.cam_from_lidar.rotation;
-  const Eigen::Vector3d& t = theta.cam_from_lidar.translation;
   nlohmann::ordered_json j;
   j["camera"] = theta.camera;
   j["width"] = theta.width;
@@ -85,8 +92,7 @@ nlohmann::ordered_json CalibrationToJson(const Calibration& theta) {
   j["cx"] = theta.cx;
   j["cy"] = theta.cy;
   j["k"] = {theta.k[0], theta.k[1], theta.k[2], theta.k[3]};
-  j["cam_from_lidar"]["q"] = {q.w(), q.x(), q.y(), q.z()};
-  j["cam_from_lidar"]["t"] = {t.x(), t.y(), t.z()};
+  j["cam_from_lidar"] = RigidToJson(theta.cam_from_lidar);
   return j;
 }
 

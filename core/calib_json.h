@@ -21,6 +21,8 @@ namespace calica {
 // Keys in DESIGN.md order. `theta` must be valid (Calibration::Validate);
 // throws ConfigError otherwise (JSON cannot hold NaN).
 nlohmann::ordered_json CalibrationToJson(const Calibration& theta);
+// A rigid transform as {"q": [w, x, y, z], "t": [x, y, z]} (cam_from_lidar's form).
+nlohmann::ordered_json RigidToJson(const Rigid3d& b_from_a);
 // `path` and `where` (a key prefix such as "frames[3].believed") only name
 // the place in error messages. "k" is optional (default 0); the quaternion
 // must have unit norm to 1e-6 and is then normalised.

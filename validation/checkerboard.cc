@@ -447,6 +447,22 @@ std::string CheckerboardResult::BriefReport() const {
 
 namespace calica {
 
+nlohmann::ordered_json OmnidirCrossCheckJson(const OmnidirCrossCheck& cv) {
+  nlohmann::ordered_json o;
+  o["ok"] = cv.ok;
+  o["f"] = cv.f;
+  o["fx"] = cv.fx;
+  o["fy"] = cv.fy;
+  o["xi"] = cv.xi;
+  o["cx"] = cv.cx;
+  o["cy"] = cv.cy;
+  o["rms_px"] = cv.rms_px;
+  o["views"] = cv.views_used;
+  o["max_relative_difference"] = cv.max_relative_difference;
+  if (!cv.message.empty()) o["message"] = cv.message;
+  return o;
+}
+
 CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& options) {
   if (const std::string e = options.calibration.Check(); !e.empty()) throw ConfigError("checkerboard: " + e);
   const Dataset dataset = OpenDataset(options.data);
@@ -486,27 +502,10 @@ CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& op
   j["converged"] = result.converged;
   j["board"] = {{"rows", board.rows}, {"cols", board.cols}, {"square_m", board.square_m}};
   nlohmann::ordered_json poses = nlohmann::ordered_json::array();
-  for (const Rigid3d& p : result.cam_from_board)
-    poses.push_back({{"q", {p.rotation.w(), p.rotation.x(), p.rotation.y(), p.rotation.z()}},
-                     {"t", {p.translation.x(), p.translation.y(), p.translation.z()}}});
+  for (const Rigid3d& p : result.cam_from_board) poses.push_back(RigidToJson(p));
   j["cam_from_board"] = poses;
   j["solver"] = result.solver_report;
-  if (result.opencv) {
-    const OmnidirCrossCheck& cv = *result.opencv;
-    nlohmann::ordered_json o;
-    o["ok"] = cv.ok;
-    o["f"] = cv.f;
-    o["fx"] = cv.fx;
-    o["fy"] = cv.fy;
-    o["xi"] = cv.xi;
-    o["cx"] = cv.cx;
-    o["cy"] = cv.cy;
-    o["rms_px"] = cv.rms_px;
-    o["views"] = cv.views_used;
-    o["max_relative_difference"] = cv.max_relative_difference;
-    if (!cv.message.empty()) o["message"] = cv.message;
-    j["opencv_omnidir"] = o;
-  }
+  if (result.opencv) j["opencv_omnidir"] = OmnidirCrossCheckJson(*result.opencv);
   if (!std::isfinite(result.rmse_px)) throw InputError(options.data, "", "checkerboard calibration failed: " + result.BriefReport());
   WriteFileAtomically(options.out, j.dump(2) + "\n");
   return result;

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <string>
@@ -64,6 +65,9 @@ struct OmnidirCrossCheck {
   // f, xi, cx, cy (|a - b| / |b|, b = OpenCV); the issue asks for <= 1e-3.
   double max_relative_difference = 0;
 };
+
+// The cross-check as JSON (CALIB.json's and report.json's "opencv_omnidir").
+nlohmann::ordered_json OmnidirCrossCheckJson(const OmnidirCrossCheck& check);
 
 struct CheckerboardResult {
   Calibration intrinsics;                // f, xi, cx, cy (k); cam_from_lidar untouched

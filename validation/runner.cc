@@ -332,12 +332,7 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
       cb["baseline_xi_err"] = be.xi_err;
       // The independent cross-check (cv::omnidir::calibrate on the same
       // detections), reported beside the Ceres baseline.
-      if (base.converged) {
-        const OmnidirCrossCheck cv_check = CrossCheckWithOmnidir(boards->board, all, nominal, base);
-        cb["opencv_omnidir"] = {{"ok", cv_check.ok}, {"message", cv_check.message}, {"f", cv_check.f},
-                                {"xi", cv_check.xi}, {"rms_px", cv_check.rms_px}, {"views_used", cv_check.views_used},
-                                {"max_relative_difference", cv_check.max_relative_difference}};
-      }
+      if (base.converged) cb["opencv_omnidir"] = OmnidirCrossCheckJson(CrossCheckWithOmnidir(boards->board, all, nominal, base));
       if (!std::isfinite(base.rmse_px) || !base.converged) errors.push_back("checkerboard baseline: " + base.BriefReport());
     }
     j["checkerboard"] = cb;
