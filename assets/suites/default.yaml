@@ -11,6 +11,8 @@
 # without drift, and tracked errors under the tracker's own flag thresholds
 # (0.25 deg, 0.10 m, 10 px, 0.05: an error the tracker would flag as a
 # miscalibration is a failed tracking).
+# Scenario seeds 211-216: never used for training data (make-train-data.sh:
+# 11-43, 100-159) or for the model card's held-out set (91-96).
 name: default
 seed: 1
 defaults:
@@ -34,7 +36,7 @@ scenarios:
   # A pothole: a 1.5 deg / 5 cm step of the extrinsics in the city.
   - name: city-shock
     scene: city
-    seed: 11
+    seed: 211
     frames: 150
     drift:
       components:
@@ -56,7 +58,7 @@ scenarios:
   # frame at 10 Hz; the thermal part adds < 0.3 px and 0.002 deg per frame).
   - name: residential-drift
     scene: residential
-    seed: 12
+    seed: 212
     frames: 250
     drift: random-walk+thermal
     tracker: &walk {process_f_px: 1.3, process_xi: 0.0013, process_rot_deg: 0.025, process_trans_m: 0.002}
@@ -73,7 +75,7 @@ scenarios:
   # it has too little to go on (robustness.unreported_starved_frames).
   - name: highway
     scene: highway
-    seed: 13
+    seed: 213
     frames: 150
     drift: random-walk
     tracker: *walk
@@ -87,7 +89,7 @@ scenarios:
   # belief while the wall is in view is the painting dragging it.
   - name: tunnel-wall
     scene: tunnel-wall
-    seed: 14
+    seed: 214
     frames: 100
     drift: none
     thresholds:
@@ -100,7 +102,7 @@ scenarios:
   # ~300 px from the centre by ~3 px).
   - name: checkerboard
     scene: checkerboard
-    seed: 15
+    seed: 215
     frames: 40
     drift: none
     thresholds:
@@ -112,7 +114,7 @@ scenarios:
   # No drift for 200 frames: zero false alarms, a belief that stays put.
   - name: city-static
     scene: city
-    seed: 16
+    seed: 216
     frames: 200
     drift: none
     thresholds:
