@@ -79,6 +79,8 @@ std::string NetConfig::Check() const {
   if (!(labels.max_depth_m > 0)) return "labels.max_depth_m: must be > 0";
   if (!(labels.scale_range > 0)) return "labels.scale_range: must be > 0";
   if (!(labels.rig_rot_deg >= 0 && labels.rig_rot_deg <= 10)) return "labels.rig_rot_deg: must be in [0, 10]";
+  if (labels.image_margin_px < 0 || 2 * labels.image_margin_px >= std::min(model.input_width, model.input_height))
+    return "labels.image_margin_px: must be >= 0 and leave part of the image";
   if (labels.labels_per_frame < 1) return "labels.labels_per_frame: must be >= 1";
   if (gates.sift_min_keypoints < 0) return "gates.sift_min_keypoints: must be >= 0";
   if (!(gates.iou_min >= 0 && gates.iou_min <= 1)) return "gates.iou_min: must be in [0, 1]";
@@ -149,6 +151,7 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
     l.Get("labels_per_frame", &x.labels_per_frame);
     l.Get("scale_range", &x.scale_range);
     l.Get("rig_rot_deg", &x.rig_rot_deg);
+    l.Get("image_margin_px", &x.image_margin_px);
     l.RejectUnknown();
   }
   {

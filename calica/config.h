@@ -54,6 +54,14 @@ struct NetLabelConfig {
   // misses real camera motion (a shock moves the image, not the believed
   // depth). 0 = off.
   double rig_rot_deg = 0.0;
+  // The outer margin (net input pixels) of the image blanked in every sample,
+  // training and inference alike: the re-sampling through a rig rotation
+  // leaves black wedges at the borders whose shape is the rotation itself,
+  // and a net that sees them reads the rotation off the frame instead of
+  // comparing image and depth. A turn of r degrees moves the border by about
+  // g * r * pi / 180 (g = f / (1 + xi) at net resolution, ~190 px for the
+  // training rigs at 320 wide: ~5 px for 1.5 deg). 0 = off.
+  int image_margin_px = 0;
 };
 
 struct NetGateConfig {

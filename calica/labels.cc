@@ -230,6 +230,12 @@ void RenderSample(const BaseFrame& base, const Rigid3d& believed_cam_from_record
   const Calibration truth_n = ScaleCalibration(s->truth, w, h);
   const Calibration believed_n = ScaleCalibration(s->believed, w, h);
   auto [img, valid] = ResampleImage(base.image, base.image_theta, truth_n, rig_rotation.conjugate());
+  if (const int m = config.labels.image_margin_px; m > 0) {
+    using torch::indexing::Slice;
+    torch::Tensor inner = torch::zeros_like(valid);
+    inner.index_put_({Slice(), Slice(m, h - m), Slice(m, w - m)}, 1.0);
+    valid = valid * inner;
+  }
   s->valid = valid;
   s->rgb = (img - kRgbMean) / kRgbStd * valid;
   const torch::Tensor moved = TransformPoints(base.points_in_cam, believed_cam_from_recorded_cam);

@@ -202,6 +202,30 @@ TEST(LabelRigRotation, ImageAndDepthTurnTogether) {
   EXPECT_LE(bright_fraction(plain, turned), 0.5);
 }
 
+// labels.image_margin_px blanks exactly that border of the image (valid 0,
+// rgb 0) and leaves the inside as without it; the depth image is untouched.
+TEST(LabelRigRotation, MarginHidesTheBorders) {
+  NetConfig plain_cfg = ParseNetConfig("model: {input_width: 160, input_height: 48}\nlabels: {rig_rot_deg: 2.0}\n", "test");
+  NetConfig margin_cfg =
+      ParseNetConfig("model: {input_width: 160, input_height: 48}\nlabels: {rig_rot_deg: 2.0, image_margin_px: 5}\n", "test");
+  plain_cfg.gates.enabled = margin_cfg.gates.enabled = false;
+  const Calibration theta0 = Camera(640, 192, 380.0, 0.2);
+  cv::Mat image(theta0.height, theta0.width, CV_8UC3, cv::Scalar(200, 180, 160));
+  const BaseFrame base = MakeBaseFrame(image, RandomPoints(20000, 4), theta0, plain_cfg);
+  const Correction c = DrawDeviation(plain_cfg, theta0, 3);
+  const Eigen::Quaterniond r = DrawRigRotation(plain_cfg, 3);
+  const Sample a = MakeSample(base, c, plain_cfg, r), b = MakeSample(base, c, margin_cfg, r);
+  using torch::indexing::Slice;
+  EXPECT_TRUE(torch::equal(b.valid.index({Slice(), Slice(5, 43), Slice(5, 155)}),
+                           a.valid.index({Slice(), Slice(5, 43), Slice(5, 155)})));
+  EXPECT_TRUE(torch::equal(b.rgb.index({Slice(), Slice(5, 43), Slice(5, 155)}),
+                           a.rgb.index({Slice(), Slice(5, 43), Slice(5, 155)})));
+  EXPECT_EQ(b.valid.sum().item<double>(), b.valid.index({Slice(), Slice(5, 43), Slice(5, 155)}).sum().item<double>());
+  EXPECT_EQ(b.rgb.index({Slice(), Slice(0, 5), Slice()}).abs().sum().item<double>(), 0.0);
+  EXPECT_EQ(b.rgb.index({Slice(), Slice(), Slice(155, 160)}).abs().sum().item<double>(), 0.0);
+  EXPECT_TRUE(torch::equal(a.depth, b.depth));
+}
+
 // Deviation then inverse on the image: re-sample to the deviated intrinsics
 // and back. A smooth test image I = 128 + 100 sin(u/15) cos(v/11) has
 // |I_uu| + |I_vv| <= 100 (1/225 + 1/121) = 1.27 grey levels / px^2, so one
