@@ -9,7 +9,6 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <opencv2/ccalib/omnidir.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -19,6 +18,7 @@
 #include "sim/embree_scene.h"
 #include "sim/sequence_writer.h"
 #include "tests/core/temp_dir.h"
+#include "tests/validation/omnidir_in_pixels.h"
 #include "validation/checkerboard.h"
 
 namespace calica {
@@ -175,24 +175,9 @@ TEST(CheckerboardRender, CrossCheckKeepsViewsOpenCvDropsInPixels) {
     const Rigid3d lidar_from_world = scene.trajectory.At(frame * scene.frame_period_s).Inverse();
     for (const CheckerboardTarget& t : scene.checkerboards) views.push_back(ProjectedCorners(t, theta, lidar_from_world));
   }
-  std::vector<cv::Mat> object_points, image_points;
-  const auto corners = board.CornersInBoard();
-  for (const auto& v : views) {
-    cv::Mat obj(1, static_cast<int>(v.size()), CV_64FC3), img(1, static_cast<int>(v.size()), CV_64FC2);
-    for (size_t i = 0; i < v.size(); ++i) {
-      obj.at<cv::Vec3d>(0, static_cast<int>(i)) = cv::Vec3d(corners[i].x(), corners[i].y(), 0.0);
-      img.at<cv::Vec2d>(0, static_cast<int>(i)) = cv::Vec2d(v[i].x(), v[i].y());
-    }
-    object_points.push_back(obj);
-    image_points.push_back(img);
-  }
-  cv::Mat K, D, xi, idx;
-  std::vector<cv::Mat> rvecs, tvecs;
-  const int flags = cv::omnidir::CALIB_FIX_SKEW | cv::omnidir::CALIB_FIX_K1 | cv::omnidir::CALIB_FIX_K2 |
-                    cv::omnidir::CALIB_FIX_P1 | cv::omnidir::CALIB_FIX_P2;
-  cv::omnidir::calibrate(object_points, image_points, cv::Size(theta.width, theta.height), K, xi, D, rvecs, tvecs, flags,
-                         cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-12), idx);
-  EXPECT_LT(idx.total(), views.size()) << "OpenCV kept every view in pixels: the change of units may be unneeded";
+  const testing_util::OmnidirInPixels plain =
+      testing_util::CalibrateOmnidirInPixels(board, views, cv::Size(theta.width, theta.height));
+  EXPECT_LT(plain.idx.total(), views.size()) << "OpenCV kept every view in pixels: the change of units may be unneeded";
 
   const CheckerboardResult ours = CalibrateCheckerboard(board, views, theta, CheckerboardOptions{});
   ASSERT_TRUE(ours.converged);

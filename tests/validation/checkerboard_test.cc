@@ -4,9 +4,9 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/ccalib/omnidir.hpp>
 
 #include "core/random.h"
+#include "tests/validation/omnidir_in_pixels.h"
 
 namespace calica {
 namespace {
@@ -126,27 +126,13 @@ TEST(Checkerboard, AgreesWithOmnidirCalibrate) {
   const CheckerboardResult ours = CalibrateCheckerboard(board, det, start, CheckerboardOptions{});
   ASSERT_TRUE(ours.converged);
 
-  std::vector<cv::Mat> object_points, image_points;
-  for (const auto& view : det) {
-    cv::Mat obj(1, static_cast<int>(view.size()), CV_64FC3), img(1, static_cast<int>(view.size()), CV_64FC2);
-    const auto corners = board.CornersInBoard();
-    for (size_t i = 0; i < view.size(); ++i) {
-      obj.at<cv::Vec3d>(0, static_cast<int>(i)) = cv::Vec3d(corners[i].x(), corners[i].y(), corners[i].z());
-      img.at<cv::Vec2d>(0, static_cast<int>(i)) = cv::Vec2d(view[i].x(), view[i].y());
-    }
-    object_points.push_back(obj);
-    image_points.push_back(img);
-  }
-  cv::Mat K, D, xi, idx;
-  std::vector<cv::Mat> rvecs, tvecs;
-  const int flags = cv::omnidir::CALIB_FIX_SKEW | cv::omnidir::CALIB_FIX_K1 | cv::omnidir::CALIB_FIX_K2 |
-                    cv::omnidir::CALIB_FIX_P1 | cv::omnidir::CALIB_FIX_P2;
-  const double rms = cv::omnidir::calibrate(object_points, image_points, cv::Size(truth.width, truth.height), K, xi, D,
-                                            rvecs, tvecs, flags,
-                                            cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-12), idx);
-  ASSERT_EQ(idx.total(), det.size()) << "omnidir dropped views";
+  const testing_util::OmnidirInPixels plain =
+      testing_util::CalibrateOmnidirInPixels(board, det, cv::Size(truth.width, truth.height));
+  const cv::Mat& K = plain.K;
+  const double rms = plain.rms;
+  ASSERT_EQ(plain.idx.total(), det.size()) << "omnidir dropped views";
   const double f_cv = 0.5 * (K.at<double>(0, 0) + K.at<double>(1, 1));
-  const double xi_cv = xi.at<double>(0);
+  const double xi_cv = plain.xi.at<double>(0);
   // The agreement bound: 1e-3 relative.
   EXPECT_NEAR(ours.intrinsics.f / f_cv, 1.0, 1e-3) << "omnidir f=" << f_cv << " rms=" << rms;
   EXPECT_NEAR(ours.intrinsics.xi, xi_cv, 1e-3 * std::max(1.0, xi_cv));
