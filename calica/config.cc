@@ -152,6 +152,7 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
     l.Get("scale_range", &x.scale_range);
     l.Get("rig_rot_deg", &x.rig_rot_deg);
     l.Get("image_margin_px", &x.image_margin_px);
+    l.Get("fov_mask", &x.fov_mask);
     l.RejectUnknown();
   }
   {

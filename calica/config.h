@@ -62,6 +62,16 @@ struct NetLabelConfig {
   // g * r * pi / 180 (g = f / (1 + xi) at net resolution, ~190 px for the
   // training rigs at 320 wide: ~5 px for 1.5 deg). 0 = off.
   int image_margin_px = 0;
+  // The image is blanked outside the pixels that stay inside the recorded
+  // camera's view for EVERY truth within the label ranges (f, xi, and the rig
+  // rotation; net.h CommonFovMask), a mask that depends on the believed camera
+  // only. Without it, the re-sampling to a wider true camera (f smaller or xi
+  // larger) leaves black borders and corners whose size is df and dxi
+  // themselves, and a net learns to read them instead of comparing image and
+  // depth: at zero deviation (no border at all) the shipped calica-s predicts
+  // the mean deviation of the border-free labels, dxi = -0.32 on an xi = 0.48
+  // lens. false = off.
+  bool fov_mask = false;
 };
 
 struct NetGateConfig {

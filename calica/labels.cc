@@ -203,6 +203,7 @@ BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_
   const torch::Tensor keep = valid & (u > -mu) & (u < theta0.width + mu) & (v > -mv) & (v < theta0.height + mv);
   b.points_in_cam = cam.index({keep}).contiguous();
 
+  if (config.labels.fov_mask) b.fov_mask = CommonFovMask(b, theta0, config);
   if (config.gates.enabled) {
     b.sift_keypoints = CountSiftKeypoints(image_bgr);
     const Calibration net = ScaleCalibration(theta0, config.model.input_width, config.model.input_height);
@@ -211,6 +212,29 @@ BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_
     b.iou = CoverageIou(depth, vmask);
   }
   return b;
+}
+
+torch::Tensor CommonFovMask(const BaseFrame& base, const Calibration& believed, const NetConfig& config) {
+  const int w = config.model.input_width, h = config.model.input_height;
+  const auto& r = config.labels.ranges;
+  const double xi_lo = std::max(0.0, believed.xi - r.xi), xi_hi = believed.xi + r.xi;
+  std::vector<Eigen::Quaterniond> turns = {Eigen::Quaterniond::Identity()};
+  if (const double a = config.labels.rig_rot_deg * (M_PI / 180.0); a > 0)
+    for (int k = 0; k < 8; ++k)
+      turns.push_back(QuaternionFromEulerXYZ(Eigen::Vector3d(k & 1 ? a : -a, k & 2 ? a : -a, k & 4 ? a : -a)));
+  const torch::Tensor ones = torch::ones({1, base.image.size(1), base.image.size(2)}, base.image.options());
+  torch::Tensor mask = torch::ones({1, h, w}, base.image.options());
+  for (const double df : {-r.f_px, r.f_px})
+    for (const double xi : {xi_lo, xi_hi}) {
+      Calibration truth = believed;
+      truth.f = believed.f + df;
+      truth.xi = xi;
+      const Calibration truth_n = ScaleCalibration(truth, w, h);
+      // MakeSample's re-sampling source_from_target is the turn's inverse.
+      for (const Eigen::Quaterniond& turn : turns)
+        mask = mask * ResampleImage(ones, base.image_theta, truth_n, turn.conjugate()).second;
+    }
+  return mask;
 }
 
 Correction DrawDeviation(const NetConfig& config, const Calibration& theta0, uint64_t key) {
@@ -235,6 +259,12 @@ void RenderSample(const BaseFrame& base, const Rigid3d& believed_cam_from_record
     torch::Tensor inner = torch::zeros_like(valid);
     inner.index_put_({Slice(), Slice(m, h - m), Slice(m, w - m)}, 1.0);
     valid = valid * inner;
+  }
+  if (config.labels.fov_mask) {
+    const bool recorded_intrinsics = s->believed.f == base.theta0.f && s->believed.xi == base.theta0.xi &&
+                                     s->believed.cx == base.theta0.cx && s->believed.cy == base.theta0.cy &&
+                                     s->believed.k == base.theta0.k && base.fov_mask.defined();
+    valid = valid * (recorded_intrinsics ? base.fov_mask : CommonFovMask(base, s->believed, config));
   }
   s->valid = valid;
   s->rgb = (img - kRgbMean) / kRgbStd * valid;

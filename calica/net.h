@@ -131,6 +131,9 @@ struct BaseFrame {
   torch::Tensor points_in_cam; // [N, 3]: theta0.cam_from_lidar * cloud (points that can reach the image)
   int sift_keypoints = 0;
   double iou = 0;
+  // With labels.fov_mask: CommonFovMask of theta0 ([1, H, W] at the net's
+  // resolution), the mask of every sample whose believed intrinsics are theta0's.
+  torch::Tensor fov_mask;
 };
 
 // image: 8-bit BGR (OpenCV) at theta0's resolution; cloud: [N, 3] Lidar frame.
@@ -144,6 +147,15 @@ struct Sample {
   Correction label;     // believed (theta0) -> true (deviated)
   Calibration believed, truth;  // full resolution
 };
+
+// The pixels of the net-resolution believed camera that every truth within
+// the label ranges sees inside the base frame's image ([1, H, W], 1 / 0): the
+// AND of the re-sampling's valid masks over the corners of the ranges (f
+// +-f_px; xi from max(0, xi - xi_range) to xi + xi_range, as DrawDeviation
+// reflects it) combined with the identity and the 8 corners of the rig
+// rotation (labels.rig_rot_deg). Depends on the believed intrinsics only, so
+// training and inference blank the same pixels, whatever the label.
+torch::Tensor CommonFovMask(const BaseFrame& base, const Calibration& believed, const NetConfig& config);
 
 // The deviation of label `key`: SampleDeviation within the ranges, with dxi
 // reflected (dxi -> -dxi) where theta0.xi + dxi would be negative, so the

@@ -226,6 +226,52 @@ TEST(LabelRigRotation, MarginHidesTheBorders) {
   EXPECT_TRUE(torch::equal(a.depth, b.depth));
 }
 
+// labels.fov_mask: every sample of a base frame, whatever its label, has the
+// same valid area (the believed camera's CommonFovMask), and no pixel of it
+// is one the re-sampling left black for that label. Without the mask the
+// valid area differs between labels (the shortcut it removes).
+TEST(LabelFovMask, TheValidAreaDoesNotDependOnTheLabel) {
+  NetConfig raw_cfg = ParseNetConfig("model: {input_width: 160, input_height: 48}\nlabels: {rig_rot_deg: 2.0}\n", "test");
+  NetConfig cfg = ParseNetConfig("model: {input_width: 160, input_height: 48}\nlabels: {rig_rot_deg: 2.0, fov_mask: true}\n", "test");
+  raw_cfg.gates.enabled = cfg.gates.enabled = false;
+  const Calibration theta0 = Camera(640, 192, 380.0, 0.2);
+  cv::Mat image(theta0.height, theta0.width, CV_8UC3, cv::Scalar(200, 180, 160));
+  const BaseFrame base = MakeBaseFrame(image, RandomPoints(20000, 4), theta0, cfg);
+  ASSERT_TRUE(base.fov_mask.defined());
+  const double kept = base.fov_mask.mean().item<double>();
+  // f -100 px and xi +0.48 at once widen the true view the most: 18% of this
+  // 380 px camera is kept (at 320 x 96: 22% of a KITTI camera, 33% of the
+  // f 1068 px, xi 0.48 one).
+  EXPECT_GT(kept, 0.1);
+  EXPECT_LT(kept, 0.9);
+  int raw_areas_differ = 0;
+  torch::Tensor first_raw;
+  for (uint64_t key = 0; key < 40; ++key) {
+    const Correction c = DrawDeviation(cfg, theta0, key);
+    const Eigen::Quaterniond r = DrawRigRotation(cfg, key);
+    const Sample s = MakeSample(base, c, cfg, r), raw = MakeSample(base, c, raw_cfg, r);
+    EXPECT_TRUE(torch::equal(s.valid, base.fov_mask)) << key;
+    EXPECT_TRUE((raw.valid >= base.fov_mask).all().item<bool>()) << key;  // nothing black inside the mask
+    if (!first_raw.defined()) first_raw = raw.valid;
+    raw_areas_differ += !torch::equal(raw.valid, first_raw);
+  }
+  EXPECT_GT(raw_areas_differ, 30);
+  // Inference: zero deviation from the believed camera, same mask.
+  EXPECT_TRUE(torch::equal(MakeSample(base, Correction{}, cfg).valid, base.fov_mask));
+  // A believed camera other than the recorded one gets its own mask, again
+  // the same for any truth.
+  Calibration believed = theta0;
+  believed.f += 30.0;
+  believed.xi += 0.1;
+  Calibration truth_a = believed, truth_b = believed;
+  truth_a.f -= 80.0;
+  truth_b.xi += 0.4;
+  const torch::Tensor own = CommonFovMask(base, believed, cfg);
+  EXPECT_FALSE(torch::equal(own, base.fov_mask));
+  EXPECT_TRUE(torch::equal(MakeSampleBetween(base, truth_a, believed, cfg).valid, own));
+  EXPECT_TRUE(torch::equal(MakeSampleBetween(base, truth_b, believed, cfg).valid, own));
+}
+
 // Deviation then inverse on the image: re-sample to the deviated intrinsics
 // and back. A smooth test image I = 128 + 100 sin(u/15) cos(v/11) has
 // |I_uu| + |I_vv| <= 100 (1/225 + 1/121) = 1.27 grey levels / px^2, so one
