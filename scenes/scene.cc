@@ -45,55 +45,13 @@ float ValueNoise(uint64_t seed, float x, float y) {
   return (a * (1 - sx) + b * sx) * (1 - sy) + (c * (1 - sx) + d * sx) * sy;
 }
 
-// The gain of one value-noise octave under a pixel's box filter of side r
-// cells: the mean correlation, over the box, between the noise at its centre
-// and elsewhere (per axis, then squared for the 2D box). The correlation of
-// lattice noise interpolated between its cells is, to the precision needed
-// here, the cubic B-spline 1 - 1.5 d^2 + 0.75 |d|^3 (|d| <= 1), (2 - |d|)^3 / 4
-// (|d| <= 2), 0 beyond; the gain is its average over |d| <= h = r / 2 in
-// closed form. Scaling the octave's deviation from its mean by it is the
-// least-squares estimate of the box average from the one point sample.
-float BoxGain(float r) {
-  const float h = 0.5f * r;
-  float g;
-  if (h <= 1.0f) {
-    g = 1.0f - 0.5f * h * h + 0.1875f * h * h * h;
-  } else if (h <= 2.0f) {
-    const float e = 2.0f - h;
-    g = (0.6875f + 0.0625f * (1.0f - e * e * e * e)) / h;
-  } else {
-    g = 0.75f / h;
-  }
-  return g * g;
-}
-
-// Fractal sum of `octaves` value noises, the first on the unit lattice of
-// (x, y), each next one 2.03 times finer. `footprint` is the side of the
-// surface patch a pixel (or sample) sees, in cells of the first octave.
-// Point-sampled, octaves finer than that patch are aliasing noise rather
-// than texture: each octave's deviation from its mean (0.5) is scaled by its
-// BoxGain, and once that falls below 0.4 (a box of about two cells) the
-// octave and all finer ones are left at their mean. That saves 18% of the
-// noise evaluations of a city frame, and the error against the box average
-// stays within 6% of the uncut filter's (tests/scenes/generate_test.cc).
-// footprint 0 gives the point sample.
-float Fbm(uint64_t seed, float x, float y, int octaves, float footprint) {
+float Fbm(uint64_t seed, float x, float y, int octaves) {
   float sum = 0, amp = 0.5f, norm = 0;
   for (int o = 0; o < octaves; ++o) {
-    const float gain = BoxGain(footprint);
-    if (gain < 0.4f) {  // this octave and all finer ones are at their mean
-      for (; o < octaves; ++o, amp *= 0.5f) {
-        sum += amp * 0.5f;
-        norm += amp;
-      }
-      break;
-    }
-    const float n = ValueNoise(seed + o, x, y);
-    sum += amp * (0.5f + gain * (n - 0.5f));
+    sum += amp * ValueNoise(seed + o, x, y);
     norm += amp;
     x *= 2.03f;
     y *= 2.03f;
-    footprint *= 2.03f;
     amp *= 0.5f;
   }
   return sum / norm;
@@ -115,10 +73,9 @@ Eigen::Vector3f Brick(const Eigen::Vector3f& brick, const Eigen::Vector3f& morta
   return brick * (1.0f + contrast * (0.4f * n - 0.2f));
 }
 
-// u, v and footprint in units of the texture's feature size.
 Eigen::Vector3f Concrete(const Eigen::Vector3f& base, const Eigen::Vector3f& seam_colour, uint64_t seed, float contrast,
-                         float u, float v, float footprint) {
-  const float n = Fbm(seed, u * 2, v * 2, 3, footprint * 2);
+                         float u, float v) {
+  const float n = Fbm(seed, u * 2, v * 2, 3);
   const bool seam = std::fmod(std::abs(u), 3.0f) < 0.03f || std::fmod(std::abs(v), 3.0f) < 0.03f;
   return seam ? seam_colour : Eigen::Vector3f(base * (1.0f + contrast * (0.3f * n - 0.15f)));
 }
@@ -126,7 +83,7 @@ Eigen::Vector3f Concrete(const Eigen::Vector3f& base, const Eigen::Vector3f& sea
 // A building front in metres: floors of height `floor_h`, bays as wide as a
 // floor is high. Colours: wall (m.albedo over m.wall_texture), glass
 // (m.albedo2, varied per window), frames and doors (m.albedo3).
-Eigen::Vector3f Facade(const Material& m, float u, float v, float footprint_m) {
+Eigen::Vector3f Facade(const Material& m, float u, float v) {
   const float floor_h = m.scale > 0 ? m.scale : 3.0f;
   const float fu = u / floor_h, fv = v / floor_h;
   const int64_t bay = static_cast<int64_t>(std::floor(fu)), level = static_cast<int64_t>(std::floor(fv));
@@ -135,11 +92,8 @@ Eigen::Vector3f Facade(const Material& m, float u, float v, float footprint_m) {
     const float ws = m.wall_scale > 0 ? m.wall_scale : 0.08f;
     switch (m.wall_texture) {
       case TextureKind::kBrick: return Brick(m.albedo, m.albedo * 0.55f + Eigen::Vector3f::Constant(0.3f), m.seed, m.contrast, u / ws * 0.5f, v / ws);
-      case TextureKind::kConcrete:
-        return Concrete(m.albedo, m.albedo * 0.6f, m.seed, m.contrast, u / ws, v / ws, footprint_m / ws);
-      default:
-        return Eigen::Vector3f(m.albedo *
-                               (0.9f + 0.2f * m.contrast * Fbm(m.seed, u * 0.7f, v * 0.7f, 3, footprint_m * 0.7f)));
+      case TextureKind::kConcrete: return Concrete(m.albedo, m.albedo * 0.6f, m.seed, m.contrast, u / ws, v / ws);
+      default: return Eigen::Vector3f(m.albedo * (0.9f + 0.2f * m.contrast * Fbm(m.seed, u * 0.7f, v * 0.7f, 3)));
     }
   };
   // A cornice band at every floor line.
@@ -174,24 +128,24 @@ Eigen::Vector3f Facade(const Material& m, float u, float v, float footprint_m) {
 
 }  // namespace
 
-Eigen::Vector3f Material::Albedo(const Eigen::Vector2f& uv, float footprint_m) const {
+Eigen::Vector3f Material::Albedo(const Eigen::Vector2f& uv) const {
   const float s = scale > 0 ? scale : 1.0f;
-  const float u = uv.x() / s, v = uv.y() / s, footprint = footprint_m / s;
+  const float u = uv.x() / s, v = uv.y() / s;
   switch (texture) {
     case TextureKind::kFlat:
     case TextureKind::kCarPaint:
     case TextureKind::kLanePaint:
       return albedo;
     case TextureKind::kAsphalt: {
-      const float n = Fbm(seed, u * 4, v * 4, 4, footprint * 4);
+      const float n = Fbm(seed, u * 4, v * 4, 4);
       return albedo * (1.0f + contrast * (0.6f * n - 0.3f));
     }
     case TextureKind::kVegetation: {
-      const float n = Fbm(seed, u * 3, v * 3, 5, footprint * 3);
+      const float n = Fbm(seed, u * 3, v * 3, 5);
       return albedo * (1.0f + contrast * (1.2f * n - 0.6f));
     }
     case TextureKind::kConcrete:
-      return Concrete(albedo, albedo2, seed, contrast, u, v, footprint);
+      return Concrete(albedo, albedo2, seed, contrast, u, v);
     case TextureKind::kBrick:
       return Brick(albedo, albedo2, seed, contrast, u, v);
     case TextureKind::kWindows: {
@@ -205,7 +159,7 @@ Eigen::Vector3f Material::Albedo(const Eigen::Vector2f& uv, float footprint_m) c
       return ((a + b) & 1) ? albedo2 : albedo;
     }
     case TextureKind::kFacade:
-      return Facade(*this, uv.x(), uv.y(), footprint_m);
+      return Facade(*this, uv.x(), uv.y());
     case TextureKind::kImage: {
       if (!image || image->width <= 0 || image->height <= 0) return albedo;
       const float x = std::clamp(uv.x(), 0.0f, 1.0f) * (image->width - 1);

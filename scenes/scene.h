@@ -55,10 +55,7 @@ struct Material {
 
   // Camera albedo at a surface point: `uv` are the surface coordinates of the
   // hit (metres along the surface for procedural kinds, [0,1]^2 for kImage).
-  // footprint_m: the size [m] of the surface patch one pixel (or one sample)
-  // sees; noise detail finer than that is replaced by its mean (the pixel's
-  // box filter, scene.cc Fbm). 0: all detail (a point sample).
-  Eigen::Vector3f Albedo(const Eigen::Vector2f& uv, float footprint_m = 0.0f) const;
+  Eigen::Vector3f Albedo(const Eigen::Vector2f& uv) const;
 };
 
 // A triangle mesh with one material. `uvs` (per vertex) may be empty, then

@@ -80,9 +80,6 @@ struct FrameContext {
   Eigen::Vector3f origin_f;        // the float origin the rays start from
   Eigen::Vector3d origin_error;    // origin_f - origin_in_world
   Eigen::Vector3f to_sun;  // unit, world frame
-  // The angle [rad] one sample covers: the USM's central pixel angle
-  // (1 + xi) / f, divided by sqrt(spp) when a pixel is supersampled.
-  double sample_angle_rad;
   std::array<double, UsmModel::kNumParams> params;
   int tiles_x;
   std::vector<GeomInfo> geoms;  // by Embree geometry ID (triangle meshes)
@@ -180,14 +177,7 @@ void TraceAndShade(const FrameContext& ctx, const Eigen::Vector3d* dir_in_world,
                                                rh.hit.u[i], rh.hit.v[i], ng, rh.ray.tfar[i], shade);
       if (!shade) continue;
       const SurfaceHit& s = out->surface[i];
-      // The texture is filtered over the surface patch the sample sees:
-      // distance * angle across the ray, stretched by 1 / cos(incidence)
-      // along it; the geometric mean of the two (an isotropic filter that
-      // neither blurs a road at a grazing angle across the view nor leaves
-      // most of its aliasing along it).
-      const double cos_inc = std::max(std::abs(static_cast<double>(s.normal_in_world.cast<double>().dot(dir_in_world[i]))), 0.05);
-      const float footprint = static_cast<float>(s.distance_m * ctx.sample_angle_rad / std::sqrt(cos_inc));
-      albedo[i] = scene.materials[s.material].Albedo(s.uv, footprint);
+      albedo[i] = scene.materials[s.material].Albedo(s.uv);
       n_dot_sun[i] = s.normal_in_world.dot(ctx.to_sun);
       if (ctx.options->shadows && n_dot_sun[i] > 0.0f) {
         // Offset along the normal, relative to the hit distance (float
@@ -416,37 +406,13 @@ int CameraRenderer::NumTiles(const Calibration& theta) {
   return ((theta.width + kTileSize - 1) / kTileSize) * ((theta.height + kTileSize - 1) / kTileSize);
 }
 
-namespace {
-
-// The frame's buffers, uninitialised: RenderTiles clears each tile it
-// renders, inside the parallel loop. Clearing them here, on one thread, was
-// ~10% of a 2-thread 1-spp frame (3.7 MB of fresh pages faulted in and
-// zeroed serially while the ceiling it is compared with runs on both cores).
-CameraFrame AllocateUninitialised(const Calibration& theta, const CameraRenderOptions& options) {
-  CameraFrame f;
-  f.rgb.create(theta.height, theta.width, CV_8UC3);
-  f.valid.create(theta.height, theta.width, CV_8UC1);
-  f.depth.create(theta.height, theta.width, CV_32FC1);
-  if (options.normals) f.normal.create(theta.height, theta.width, CV_32FC3);
-  if (options.object_ids) f.object_id.create(theta.height, theta.width, CV_32SC1);
-  return f;
-}
-
-// The "nothing rendered" values of the pixels [x0, x1) x [y0, y1).
-void ClearRect(CameraFrame* f, int x0, int x1, int y0, int y1) {
-  const cv::Rect rect(x0, y0, x1 - x0, y1 - y0);
-  f->rgb(rect).setTo(cv::Scalar::all(0));
-  f->valid(rect).setTo(cv::Scalar::all(0));
-  f->depth(rect).setTo(cv::Scalar::all(0));
-  if (!f->normal.empty()) f->normal(rect).setTo(cv::Scalar::all(0));
-  if (!f->object_id.empty()) f->object_id(rect).setTo(cv::Scalar::all(-1));
-}
-
-}  // namespace
-
 CameraFrame CameraRenderer::Allocate(const Calibration& theta, const CameraRenderOptions& options) {
-  CameraFrame f = AllocateUninitialised(theta, options);
-  ClearRect(&f, 0, theta.width, 0, theta.height);
+  CameraFrame f;
+  f.rgb = cv::Mat(theta.height, theta.width, CV_8UC3, cv::Scalar::all(0));
+  f.valid = cv::Mat(theta.height, theta.width, CV_8UC1, cv::Scalar::all(0));
+  f.depth = cv::Mat(theta.height, theta.width, CV_32FC1, cv::Scalar::all(0));
+  if (options.normals) f.normal = cv::Mat(theta.height, theta.width, CV_32FC3, cv::Scalar::all(0));
+  if (options.object_ids) f.object_id = cv::Mat(theta.height, theta.width, CV_32SC1, cv::Scalar::all(-1));
   return f;
 }
 
@@ -456,7 +422,7 @@ CameraFrame CameraRenderer::Render(int frame, const Calibration& theta, const Ca
 
 CameraFrame CameraRenderer::RenderAt(double time_s, int frame, const Calibration& theta,
                                      const CameraRenderOptions& options) const {
-  CameraFrame out = AllocateUninitialised(theta, options);
+  CameraFrame out = Allocate(theta, options);
   std::vector<int> tiles(NumTiles(theta));
   for (size_t i = 0; i < tiles.size(); ++i) tiles[i] = static_cast<int>(i);
   RenderTiles(time_s, frame, theta, options, tiles, &out);
@@ -487,7 +453,6 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
   ctx.origin_error = ctx.origin_f.cast<double>() - ctx.origin_in_world;
   ctx.geoms = BuildGeomTable(scene);
   ctx.to_sun = scene.sun.direction_to_sun.normalized();
-  ctx.sample_angle_rad = (1.0 + theta.xi) / theta.f / std::sqrt(static_cast<double>(options.samples_per_pixel));
   ctx.params = theta.UsmParams();
   ctx.tiles_x = (theta.width + kTileSize - 1) / kTileSize;
   const int spp = options.samples_per_pixel;
@@ -505,7 +470,6 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
 
   auto render_tile = [&](int tile) {
     const int x0 = (tile % ctx.tiles_x) * kTileSize, y0 = (tile / ctx.tiles_x) * kTileSize;
-    ClearRect(out, x0, std::min(x0 + kTileSize, theta.width), y0, std::min(y0 + kTileSize, theta.height));
     PacketResult result;
     for (int by = y0; by < std::min(y0 + kTileSize, theta.height); by += kBlock) {
       for (int bx = x0; bx < std::min(x0 + kTileSize, theta.width); bx += kBlock) {

@@ -72,9 +72,6 @@ class CameraRenderer {
 
   // Tile-level access (tests of order independence, distributed rendering):
   // tiles are numbered row-major over ceil(width / 32) x ceil(height / 32).
-  // RenderTiles overwrites every pixel of each listed tile (the ones it does
-  // not reach get Allocate's "nothing rendered" values) and leaves the other
-  // tiles as they were.
   static int NumTiles(const Calibration& theta);
   static CameraFrame Allocate(const Calibration& theta, const CameraRenderOptions& options);
   void RenderTiles(double time_s, int frame, const Calibration& theta, const CameraRenderOptions& options,

@@ -2,11 +2,6 @@
 // from the seed, with what makes it that kind.
 #include <gtest/gtest.h>
 
-#include <cmath>
-#include <cstdio>
-#include <utility>
-
-#include "core/random.h"
 #include "scenes/generate.h"
 #include "scenes/mesh_builder.h"
 
@@ -123,50 +118,6 @@ TEST(MeshBuilder, CylinderWindsOutwards) {
     const Eigen::Vector3f centre = (a + b + c) / 3;
     if (std::abs(n.z()) < 1e-6f) EXPECT_GT(n.dot(Eigen::Vector3f(centre.x(), centre.y(), 0)), 0.0f);
     else EXPECT_GT(n.z(), 0.0f);
-  }
-}
-
-// Material::Albedo's footprint is the pixel's box filter over the noise
-// octaves: compared with the mean of the unfiltered texture over the
-// footprint (a dense box average, the independent reference), the filtered
-// value must be closer than a point sample is; a footprint far below the
-// finest octave changes nothing; one above the coarsest leaves the mean.
-TEST(MaterialAlbedo, FootprintFiltersTheNoiseLikeABoxAverage) {
-  // Footprints inside each kind's range of octave cells: asphalt 25 - 3 cm,
-  // vegetation 33 - 2 cm, concrete 50 - 12 cm (scene.cc).
-  const std::pair<TextureKind, float> cases[] = {
-      {TextureKind::kAsphalt, 0.08f}, {TextureKind::kVegetation, 0.08f}, {TextureKind::kConcrete, 0.25f}};
-  for (const auto& [kind, footprint] : cases) {
-    Material m;
-    m.texture = kind;
-    m.albedo = Eigen::Vector3f(0.4f, 0.4f, 0.4f);
-    m.albedo2 = Eigen::Vector3f(0.4f, 0.4f, 0.4f);  // concrete seams: the same grey, so only the noise is compared
-    m.seed = 7;
-    RandomStream rs(3, 0, 0, "footprint-test");
-    double point_err2 = 0, filtered_err2 = 0;
-    const int n = 300, k = 24;
-    for (int i = 0; i < n; ++i) {
-      const Eigen::Vector2f uv(static_cast<float>(rs.Uniform(0, 100)), static_cast<float>(rs.Uniform(0, 100)));
-      double box = 0;
-      for (int a = 0; a < k; ++a)
-        for (int b = 0; b < k; ++b)
-          box += m.Albedo(uv + footprint * Eigen::Vector2f((a + 0.5f) / k - 0.5f, (b + 0.5f) / k - 0.5f)).x();
-      box /= k * k;
-      point_err2 += std::pow(m.Albedo(uv).x() - box, 2);
-      filtered_err2 += std::pow(m.Albedo(uv, footprint).x() - box, 2);
-      // Far finer than the finest octave: a point sample (to float rounding).
-      EXPECT_NEAR(m.Albedo(uv, 1e-4f).x(), m.Albedo(uv).x(), 1e-5f);
-      // Coarser than the coarsest octave: every octave at its mean.
-      EXPECT_NEAR(m.Albedo(uv, 50.0f).x(), 0.4f, 1e-5f);
-    }
-    const double point_rms = std::sqrt(point_err2 / n), filtered_rms = std::sqrt(filtered_err2 / n);
-    // 0.75: the filter removes over 40% of the point sample's squared error
-    // against the box average (measured: asphalt 0.50, vegetation 0.53,
-    // concrete 0.70 of the rms; a gain that ignored the footprint's units or
-    // the noise's correlation measured 1.0 - 1.7).
-    EXPECT_LT(filtered_rms, 0.75 * point_rms) << static_cast<int>(kind) << ": point " << point_rms << " filtered " << filtered_rms;
-    std::printf("texture kind %d, footprint %.2f m: rms vs box average, point sample %.5f, filtered %.5f\n",
-                static_cast<int>(kind), footprint, point_rms, filtered_rms);
   }
 }
 
