@@ -70,7 +70,11 @@ struct NetLabelConfig {
   // themselves, and a net learns to read them instead of comparing image and
   // depth: at zero deviation (no border at all) the shipped calica-s predicts
   // the mean deviation of the border-free labels, dxi = -0.32 on an xi = 0.48
-  // lens. false = off.
+  // lens. false = off. Measured (train-runs/calica-s6, MODEL_CARD.md): the
+  // mask keeps 22-33 % of a 320 x 96 input for the paper's ranges, and after
+  // 4 epochs validation xi and f were no better than no correction (0.32,
+  // 86 px) and rotation 0.385 deg against 0.205 deg without it; so it is not
+  // used by the shipped model.
   bool fov_mask = false;
 };
 
