@@ -261,9 +261,8 @@ void RenderSample(const BaseFrame& base, const Rigid3d& believed_cam_from_record
     valid = valid * inner;
   }
   if (config.labels.fov_mask) {
-    const bool recorded_intrinsics = s->believed.f == base.theta0.f && s->believed.xi == base.theta0.xi &&
-                                     s->believed.cx == base.theta0.cx && s->believed.cy == base.theta0.cy &&
-                                     s->believed.k == base.theta0.k && base.fov_mask.defined();
+    // The base frame's mask holds for every believed lens equal to theta0's.
+    const bool recorded_intrinsics = base.fov_mask.defined() && s->believed.UsmParams() == base.theta0.UsmParams();
     valid = valid * (recorded_intrinsics ? base.fov_mask : CommonFovMask(base, s->believed, config));
   }
   s->valid = valid;
