@@ -96,6 +96,9 @@ std::string NetConfig::Check() const {
     return "train.schedule: must be cosine, step or constant";
   if (t.warmup_steps < 0 || t.val_labels < 0 || t.threads < 1 || t.checkpoint_every < 1)
     return "train.warmup_steps/val_labels/threads/checkpoint_every: out of range";
+  if (!std::isfinite(t.believed_f_offset_px) || !std::isfinite(t.believed_xi_offset) ||
+      std::abs(t.believed_f_offset_px) > 1000 || std::abs(t.believed_xi_offset) > 2)
+    return "train.believed_lens_offset: f_px must be within +-1000 and xi within +-2";
   return "";
 }
 
@@ -195,6 +198,12 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
     t.Get("threads", &x.threads);
     t.Get("checkpoint_every", &x.checkpoint_every);
     t.Get("seed", &x.seed);
+    if (const YAML::Node o = t.Child("believed_lens_offset"); o && !o.IsNull()) {
+      Reader orr(o, "train.believed_lens_offset.", where);
+      orr.Get("f_px", &x.believed_f_offset_px);
+      orr.Get("xi", &x.believed_xi_offset);
+      orr.RejectUnknown();
+    }
     t.RejectUnknown();
   }
   r.RejectUnknown();

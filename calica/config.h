@@ -107,6 +107,17 @@ struct NetTrainConfig {
   int threads = 2;
   int checkpoint_every = 200;  // steps
   uint64_t seed = 1;
+  // The believed lens of a training frame is its recorded (true) lens plus
+  // this offset (xi clamped at 0); the image is re-sampled from the recorded
+  // lens. For data rendered wider than the nominal rig (make-train-data.sh
+  // WIDE=1: f - 125 px, xi + 0.48), {f_px: 125, xi: -0.48} believes the
+  // nominal lens, and every truth within the label ranges (f +-100 px,
+  // xi +-0.48, a rig turn of 2 deg) lies inside the rendered view: no sample
+  // has a black border whose size tells df and dxi (the flaw of MODEL_CARD.md
+  // "Known flaw"). 0 / 0 = the recorded lens is believed (frames rendered with
+  // the believed lens; KITTI).
+  double believed_f_offset_px = 0.0;
+  double believed_xi_offset = 0.0;
 };
 
 struct NetConfig {

@@ -101,6 +101,30 @@ BaseFrame LoadBaseFrame(const DatasetFrame& frame, const Calibration& theta0, co
   return b;
 }
 
+Calibration BelievedLens(const Calibration& recorded, const NetTrainConfig& train) {
+  Calibration believed = recorded;
+  believed.f = recorded.f + train.believed_f_offset_px;
+  believed.xi = std::max(0.0, recorded.xi + train.believed_xi_offset);
+  return believed;
+}
+
+namespace {
+
+// A training frame: the truth recorded the image; labels start from
+// BelievedLens(truth) (the truth itself without train.believed_lens_offset).
+BaseFrame LoadTrainingFrame(const DatasetFrame& frame, const NetConfig& config) {
+  const Calibration& recorded = *frame.truth;
+  const Calibration believed = BelievedLens(recorded, config.train);
+  if (!(believed.f > 0))
+    throw InputError(frame.image_path, "", "train.believed_lens_offset gives a focal length <= 0 for this frame");
+  BaseFrame b = MakeBaseFrame(ReadFrameImage(frame, recorded), CloudTensor(ReadVelodyneBin(frame.cloud_path)), believed,
+                              recorded, config);
+  b.id = frame.id;
+  return b;
+}
+
+}  // namespace
+
 TrainData BuildTrainData(const NetConfig& config, const std::string& base_dir, bool verbose) {
   TrainData data;
   DataReport& r = data.report;
@@ -142,7 +166,7 @@ TrainData BuildTrainData(const NetConfig& config, const std::string& base_dir, b
     for (size_t i = next++; i < jobs.size(); i = next++) {
       try {
         const Job& j = jobs[i];
-        BaseFrame b = LoadBaseFrame(j.frame, *j.frame.truth, config);
+        BaseFrame b = LoadTrainingFrame(j.frame, config);
         b.group = FrameGroup(datasets[j.dataset], j.frame);
         loaded[i] = std::move(b);
       } catch (...) {

@@ -48,6 +48,9 @@ torch::Tensor CloudTensor(const LidarCloud& cloud);
 // Reads image and cloud and prepares the base frame with theta0 (InputError
 // for unreadable files or an image whose size differs from theta0's).
 BaseFrame LoadBaseFrame(const DatasetFrame& frame, const Calibration& theta0, const NetConfig& config);
+// The believed lens of a training frame recorded with `recorded`: f and xi
+// moved by train.believed_lens_offset (xi clamped at 0), extrinsics as recorded.
+Calibration BelievedLens(const Calibration& recorded, const NetTrainConfig& train);
 
 // All sources of config.train (relative paths resolved against base_dir),
 // gated (when config.gates.enabled) and split.

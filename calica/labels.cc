@@ -170,10 +170,19 @@ int CountSiftKeypoints(const cv::Mat& image_bgr) {
 
 BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_lidar, const Calibration& theta0,
                         const NetConfig& config) {
-  CALICA_CHECK(image_bgr.type() == CV_8UC3 && image_bgr.cols == theta0.width && image_bgr.rows == theta0.height);
+  return MakeBaseFrame(image_bgr, cloud_in_lidar, theta0, theta0, config);
+}
+
+BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_lidar, const Calibration& theta0,
+                        const Calibration& recorded, const NetConfig& config) {
+  CALICA_CHECK(image_bgr.type() == CV_8UC3 && image_bgr.cols == recorded.width && image_bgr.rows == recorded.height);
+  CALICA_CHECK(recorded.width == theta0.width && recorded.height == theta0.height);
   BaseFrame b;
   b.theta0 = theta0;
-  const double s = static_cast<double>(config.model.input_width) / theta0.width;
+  // Scale of the recorded image that gives the net's resolution at the
+  // believed lens's centre (1 when recorded == theta0's lens).
+  const double g_ratio = (theta0.f / (1.0 + theta0.xi)) / (recorded.f / (1.0 + recorded.xi));
+  const double s = static_cast<double>(config.model.input_width) / recorded.width * std::max(1.0, g_ratio);
   const double s2 = std::min(1.0, 2.0 * s);
   cv::Mat rgb;
   cv::cvtColor(image_bgr, rgb, cv::COLOR_BGR2RGB);
@@ -182,25 +191,30 @@ BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_
   // store at twice that resolution so the per-label bilinear re-sampling
   // neither aliases nor blurs much.
   if (s < 1.0) cv::GaussianBlur(rgb, rgb, cv::Size(0, 0), 0.5 / s);
-  const int ws = static_cast<int>(std::lround(theta0.width * s2)), hs = static_cast<int>(std::lround(theta0.height * s2));
+  const int ws = static_cast<int>(std::lround(recorded.width * s2)), hs = static_cast<int>(std::lround(recorded.height * s2));
   cv::Mat small;
   const cv::Matx23d a(s2, 0, 0.5 * s2 - 0.5, 0, s2, 0.5 * s2 - 0.5);
   cv::warpAffine(rgb, small, a, cv::Size(ws, hs), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
   b.image = torch::from_blob(small.data, {hs, ws, 3}, torch::kFloat).permute({2, 0, 1}).clone();
-  b.image_theta = theta0;
+  b.image_theta = recorded;
+  b.image_theta.cam_from_lidar = theta0.cam_from_lidar;
   b.image_theta.width = ws;
   b.image_theta.height = hs;
-  b.image_theta.f = theta0.f * s2;
-  b.image_theta.cx = (theta0.cx + 0.5) * s2 - 0.5;
-  b.image_theta.cy = (theta0.cy + 0.5) * s2 - 0.5;
+  b.image_theta.f = recorded.f * s2;
+  b.image_theta.cx = (recorded.cx + 0.5) * s2 - 0.5;
+  b.image_theta.cy = (recorded.cy + 0.5) * s2 - 0.5;
 
   // Keep the points that can reach the image under any label deviation:
-  // projectable with theta0 and within a 25 % margin around the image.
+  // projectable with the wider of theta0 and the recorded lens and within a
+  // 25 % margin around the image.
   torch::Tensor cam = TransformPoints(cloud_in_lidar.to(torch::kFloat), theta0.cam_from_lidar);
-  auto [uv, valid] = ProjectUsm(cam, theta0);
-  const double mu = 0.25 * theta0.width, mv = 0.25 * theta0.height;
-  const torch::Tensor u = uv.select(1, 0), v = uv.select(1, 1);
-  const torch::Tensor keep = valid & (u > -mu) & (u < theta0.width + mu) & (v > -mv) & (v < theta0.height + mv);
+  torch::Tensor keep = torch::zeros({cam.size(0)}, torch::kBool);
+  for (const Calibration* lens : {&theta0, &recorded}) {
+    auto [uv, valid] = ProjectUsm(cam, *lens);
+    const double mu = 0.25 * lens->width, mv = 0.25 * lens->height;
+    const torch::Tensor u = uv.select(1, 0), v = uv.select(1, 1);
+    keep = keep | (valid & (u > -mu) & (u < lens->width + mu) & (v > -mv) & (v < lens->height + mv));
+  }
   b.points_in_cam = cam.index({keep}).contiguous();
 
   if (config.labels.fov_mask) b.fov_mask = CommonFovMask(b, theta0, config);

@@ -127,7 +127,7 @@ struct BaseFrame {
   std::string id;              // frame id
   Calibration theta0;          // true theta of the frame at full resolution
   torch::Tensor image;         // [3, Hs, Ws] float [0, 1], band-limited for the net resolution
-  Calibration image_theta;     // theta0 scaled to the stored image
+  Calibration image_theta;     // the recorded lens (theta0's by default) scaled to the stored image
   torch::Tensor points_in_cam; // [N, 3]: theta0.cam_from_lidar * cloud (points that can reach the image)
   int sift_keypoints = 0;
   double iou = 0;
@@ -139,6 +139,15 @@ struct BaseFrame {
 // image: 8-bit BGR (OpenCV) at theta0's resolution; cloud: [N, 3] Lidar frame.
 BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_lidar, const Calibration& theta0,
                         const NetConfig& config);
+// A frame whose image was taken with `recorded` (same size and extrinsics as
+// theta0; other f, xi, cx, cy, k) while labels start from theta0: every
+// sample re-samples the image from the recorded lens (image_theta), so a
+// recorded lens wider than every truth of the label ranges leaves no black
+// border in any sample (train.believed_lens_offset). The stored image keeps
+// at least the net's resolution at the believed lens's centre magnification
+// f / (1 + xi).
+BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_lidar, const Calibration& theta0,
+                        const Calibration& recorded, const NetConfig& config);
 
 struct Sample {
   torch::Tensor rgb;    // [3, H, W] normalised

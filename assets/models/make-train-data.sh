@@ -3,11 +3,19 @@
 # seeds and camera rigs (KITTI pinhole f 721.5 xi 0 at 1242x375 and USM
 # lenses up to xi 1.0), written by `calica sim` into data-train/ (gitignored).
 # Usage: assets/models/make-train-data.sh CALICA_BINARY [FRAMES]
+#
+# WIDE=1 renders every rig wider than its nominal lens, f - 125 px and
+# xi + 0.48, into data-train-wide/; a config with
+# `train.believed_lens_offset: {f_px: 125, xi: -0.48}` then believes the
+# nominal lens, and no label within the ranges (f +-100 px, xi +-0.48, the rig
+# turn) re-samples from outside the rendered image (calica/config.h).
 set -euo pipefail
 calica=${1:?path to the calica binary}
 frames=${2:-40}
 root=$(cd "$(dirname "$0")/../.." && pwd)
+wide=${WIDE:-0}
 out=$root/data-train
+[ "$wide" = 1 ] && out=$root/data-train-wide
 mkdir -p "$out/scenes"
 # rig name, f, xi (cx, cy stay at the scene's values; KITTI uses its own)
 rigs=("kitti 721.5377 0.0" "usm025 900.0 0.25" "usm048 1067.9 0.48" "usm075 1262.0 0.75" "usm100 1443.0 1.0")
@@ -34,6 +42,10 @@ for job in "${jobs[@]}"; do
   read -r scene seed ri nframes <<<"$job"
   nframes=${nframes:-$frames}
   read -r rig f xi <<<"${rigs[$ri]}"
+  if [ "$wide" = 1 ]; then
+    f=$(awk -v f="$f" 'BEGIN { printf "%.4f", f - 125 }')
+    xi=$(awk -v xi="$xi" 'BEGIN { printf "%.2f", xi + 0.48 }')
+  fi
   name=${scene}-s${seed}-${rig}
   [ -f "$out/$name/calibration_truth.csv" ] && continue
   yaml=$out/scenes/$name.yaml
