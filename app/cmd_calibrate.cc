@@ -19,6 +19,10 @@ void RegisterCalibrate(CLI::App& app, Runner& runner) {
   sub->add_option("--camera", opts->camera, "KITTI camera 02 or 03");
   sub->add_option("--inject-seed", opts->inject_seed,
                   "Inject a deviation within the label ranges per frame (paper's KITTI protocol); ignores --believed");
+  sub->add_option("--inject-into", opts->inject_into,
+                  "With --inject-seed: 'image' (default; the image re-distorted to the deviated truth) or 'believed' "
+                  "(believed = truth + deviation, image as recorded)")
+      ->check(CLI::IsMember({"image", "believed"}));
   sub->add_option("--threads", opts->threads, "Inference threads (default 2)");
   sub->callback([&runner, opts] { runner = [opts] { return RunCalibrate(*opts); }; });
 }

@@ -31,6 +31,7 @@ std::string CalibrateOptions::Check() const {
   if (data_path.empty()) return "--data: required";
   if (out_path.empty()) return "--out: required";
   if (threads < 1) return "--threads: must be >= 1";
+  if (inject_into != "image" && inject_into != "believed") return "--inject-into: must be image or believed";
   return "";
 }
 
@@ -59,12 +60,17 @@ int RunCalibrate(const CalibrateOptions& o) {
       if (!f.truth) throw InputError(f.image_path, "", "--inject-seed needs the frame's true calibration");
       const Correction dev =
           DrawDeviation(predictor.config(), *f.truth, HashKey(o.inject_seed, f.index, 0, HashPurpose("inject")));
-      believed = *f.truth;
-      truth = ApplyCorrection(*f.truth, dev);
-      const cv::Mat image = ReadFrameImage(f, believed);
+      const cv::Mat image = ReadFrameImage(f, *f.truth);
       const LidarCloud cloud = ReadVelodyneBin(f.cloud_path);
       prep_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      p = predictor.PredictSimulated(image, cloud, *f.truth, *truth, believed);
+      if (o.inject_into == "believed") {
+        believed = ApplyCorrection(*f.truth, dev);
+        p = predictor.Predict(image, cloud, believed);
+      } else {
+        believed = *f.truth;
+        truth = ApplyCorrection(*f.truth, dev);
+        p = predictor.PredictSimulated(image, cloud, *f.truth, *truth, believed);
+      }
     } else {
       if (std::string e = believed.Validate(); !e.empty()) throw InputError(o.believed_path, "", "believed theta: " + e);
       if (believed.width != f.nominal.width || believed.height != f.nominal.height)
@@ -109,7 +115,10 @@ int RunCalibrate(const CalibrateOptions& o) {
   summary["ms_per_frame"] = net_ms / frames.size();
   summary["prep_ms_per_frame"] = prep_ms / frames.size();
   summary["threads"] = o.threads;
-  if (o.inject_seed >= 0) summary["inject_seed"] = o.inject_seed;
+  if (o.inject_seed >= 0) {
+    summary["inject_seed"] = o.inject_seed;
+    summary["inject_into"] = o.inject_into;
+  }
   result["summary"] = summary;
   WriteFileAtomically(o.out_path, result.dump(2) + "\n");
   std::fprintf(stderr, "calica calibrate: %zu frames, %.1f ms/frame (net), result %s\n", frames.size(), net_ms / frames.size(),

@@ -20,6 +20,11 @@ struct CalibrateOptions {
   // generation (image re-distorted, cloud misaligned); truth = the deviated
   // theta, believed = the frame's calibration. Ignores --believed.
   int64_t inject_seed = -1;
+  // Where --inject-seed puts the deviation: "image" (above, the paper's
+  // protocol; a truth wider than the recorded lens leaves black borders) or
+  // "believed": believed = the frame's truth moved by the deviation, image
+  // and cloud as recorded, as in the loop and on a real car.
+  std::string inject_into = "image";
   int threads = 2;
   std::string Check() const;
 };

@@ -82,6 +82,9 @@ std::string NetConfig::Check() const {
   if (labels.image_margin_px < 0 || 2 * labels.image_margin_px >= std::min(model.input_width, model.input_height))
     return "labels.image_margin_px: must be >= 0 and leave part of the image";
   if (labels.labels_per_frame < 1) return "labels.labels_per_frame: must be >= 1";
+  if (!(labels.believed_jitter_f_px >= 0 && labels.believed_jitter_f_px <= 500) ||
+      !(labels.believed_jitter_xi >= 0 && labels.believed_jitter_xi <= 1))
+    return "labels.believed_jitter: f_px must be in [0, 500] and xi in [0, 1]";
   if (gates.sift_min_keypoints < 0) return "gates.sift_min_keypoints: must be >= 0";
   if (!(gates.iou_min >= 0 && gates.iou_min <= 1)) return "gates.iou_min: must be in [0, 1]";
   const auto& t = train;
@@ -156,6 +159,12 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
     l.Get("rig_rot_deg", &x.rig_rot_deg);
     l.Get("image_margin_px", &x.image_margin_px);
     l.Get("fov_mask", &x.fov_mask);
+    if (const YAML::Node j = l.Child("believed_jitter"); j && !j.IsNull()) {
+      Reader jr(j, "labels.believed_jitter.", where);
+      jr.Get("f_px", &x.believed_jitter_f_px);
+      jr.Get("xi", &x.believed_jitter_xi);
+      jr.RejectUnknown();
+    }
     l.RejectUnknown();
   }
   {

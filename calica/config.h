@@ -76,6 +76,17 @@ struct NetLabelConfig {
   // 86 px) and rotation 0.385 deg against 0.205 deg without it; so it is not
   // used by the shipped model.
   bool fov_mask = false;
+  // Per label, the believed lens is the frame's believed lens moved by f
+  // uniform in +-believed_jitter_f_px and xi uniform in +-believed_jitter_xi
+  // (xi clamped at 0) before the deviation is drawn around it
+  // (DrawBelievedLens). Without it each training sequence has one believed
+  // lens, and a net can learn that lens from the scene instead of reading it
+  // off the depth image: train-runs/calica-s7 (no jitter) reached validation
+  // xi 0.10 after one epoch and 0.22 after two while its training xi loss
+  // kept falling. Needs frames rendered wider by the jitter too
+  // (make-train-data.sh WIDE=1, train.believed_lens_offset). 0 = off.
+  double believed_jitter_f_px = 0.0;
+  double believed_jitter_xi = 0.0;
 };
 
 struct NetGateConfig {
@@ -110,9 +121,10 @@ struct NetTrainConfig {
   // The believed lens of a training frame is its recorded (true) lens plus
   // this offset (xi clamped at 0); the image is re-sampled from the recorded
   // lens. For data rendered wider than the nominal rig (make-train-data.sh
-  // WIDE=1: f - 125 px, xi + 0.48), {f_px: 125, xi: -0.48} believes the
+  // WIDE=1: f - 175 px, xi + 0.60), {f_px: 175, xi: -0.60} believes the
   // nominal lens, and every truth within the label ranges (f +-100 px,
-  // xi +-0.48, a rig turn of 2 deg) lies inside the rendered view: no sample
+  // xi +-0.48, a rig turn of 2 deg, labels.believed_jitter of +-50 px and
+  // +-0.12) lies inside the rendered view: no sample
   // has a black border whose size tells df and dxi (the flaw of MODEL_CARD.md
   // "Known flaw"). 0 / 0 = the recorded lens is believed (frames rendered with
   // the believed lens; KITTI).

@@ -287,6 +287,16 @@ void RenderSample(const BaseFrame& base, const Rigid3d& believed_cam_from_record
 
 }  // namespace
 
+Calibration DrawBelievedLens(const NetConfig& config, const Calibration& theta0, uint64_t key) {
+  const double jf = config.labels.believed_jitter_f_px, jxi = config.labels.believed_jitter_xi;
+  if (jf == 0 && jxi == 0) return theta0;
+  RandomStream rs(key, 0, 0, "believed-lens");
+  Calibration b = theta0;
+  b.f = theta0.f + rs.Uniform(-jf, jf);
+  b.xi = std::max(0.0, theta0.xi + rs.Uniform(-jxi, jxi));
+  return b;
+}
+
 Eigen::Quaterniond DrawRigRotation(const NetConfig& config, uint64_t key) {
   const double r = config.labels.rig_rot_deg;
   if (r == 0) return Eigen::Quaterniond::Identity();

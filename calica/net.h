@@ -181,6 +181,10 @@ Correction DrawDeviation(const NetConfig& config, const Calibration& theta0, uin
 // translation length).
 Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& config,
                   const Eigen::Quaterniond& rig_rotation = Eigen::Quaterniond::Identity());
+// The believed lens of label `key` (labels.believed_jitter): theta0 with f
+// and xi moved by uniform draws within the jitter (xi clamped at 0); theta0
+// itself when the jitter is 0.
+Calibration DrawBelievedLens(const NetConfig& config, const Calibration& theta0, uint64_t key);
 // The rig rotation of label `key`: Euler XYZ angles uniform in
 // +-labels.rig_rot_deg (identity when that is 0).
 Eigen::Quaterniond DrawRigRotation(const NetConfig& config, uint64_t key);

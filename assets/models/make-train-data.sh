@@ -4,11 +4,12 @@
 # lenses up to xi 1.0), written by `calica sim` into data-train/ (gitignored).
 # Usage: assets/models/make-train-data.sh CALICA_BINARY [FRAMES]
 #
-# WIDE=1 renders every rig wider than its nominal lens, f - 125 px and
-# xi + 0.48, into data-train-wide/; a config with
-# `train.believed_lens_offset: {f_px: 125, xi: -0.48}` then believes the
+# WIDE=1 renders every rig wider than its nominal lens, f - WIDE_F_PX (175)
+# and xi + WIDE_XI (0.60), into data-train-wide/; a config with
+# `train.believed_lens_offset: {f_px: 175, xi: -0.60}` then believes the
 # nominal lens, and no label within the ranges (f +-100 px, xi +-0.48, the rig
-# turn) re-samples from outside the rendered image (calica/config.h).
+# turn of 2 deg, `labels.believed_jitter` of f +-50 px and xi +-0.12)
+# re-samples from outside the rendered image (calica/config.h).
 set -euo pipefail
 calica=${1:?path to the calica binary}
 frames=${2:-40}
@@ -43,8 +44,8 @@ for job in "${jobs[@]}"; do
   nframes=${nframes:-$frames}
   read -r rig f xi <<<"${rigs[$ri]}"
   if [ "$wide" = 1 ]; then
-    f=$(awk -v f="$f" 'BEGIN { printf "%.4f", f - 125 }')
-    xi=$(awk -v xi="$xi" 'BEGIN { printf "%.2f", xi + 0.48 }')
+    f=$(awk -v f="$f" -v d="${WIDE_F_PX:-175}" 'BEGIN { printf "%.4f", f - d }')
+    xi=$(awk -v xi="$xi" -v d="${WIDE_XI:-0.60}" 'BEGIN { printf "%.2f", xi + d }')
   fi
   name=${scene}-s${seed}-${rig}
   [ -f "$out/$name/calibration_truth.csv" ] && continue

@@ -273,51 +273,60 @@ TEST(LabelFovMask, TheValidAreaDoesNotDependOnTheLabel) {
 }
 
 // train.believed_lens_offset: a frame rendered wider than the believed lens
-// (f - 125 px, xi + 0.48, as make-train-data.sh WIDE=1 does) re-samples every
-// label within the paper's ranges and a 2 deg rig turn from inside the
-// rendered view, so no sample has a black border beyond the blanked margin;
-// the same labels from a frame rendered with the believed lens have borders
-// (the cue the shipped calica-s learnt, MODEL_CARD.md "Known flaw").
+// (f - 175 px, xi + 0.60, as make-train-data.sh WIDE=1 does) re-samples every
+// label within the paper's ranges, a 2 deg rig turn and the believed-lens
+// jitter (f +-50 px, xi +-0.12) from inside the rendered view, so no sample
+// has a black border beyond the blanked margin; the same labels from a frame
+// rendered with the believed lens have borders (the cue the shipped calica-s
+// learnt, MODEL_CARD.md "Known flaw").
 TEST(LabelWideSource, NoLabelResamplesFromOutsideTheImage) {
   NetConfig cfg = ParseNetConfig(
-      "model: {input_width: 320, input_height: 96}\nlabels: {rig_rot_deg: 2.0, image_margin_px: 6}\n"
-      "train: {believed_lens_offset: {f_px: 125, xi: -0.48}}\n",
+      "model: {input_width: 320, input_height: 96}\n"
+      "labels: {rig_rot_deg: 2.0, image_margin_px: 6, believed_jitter: {f_px: 50, xi: 0.12}}\n"
+      "train: {believed_lens_offset: {f_px: 175, xi: -0.60}}\n",
       "test");
   cfg.gates.enabled = false;
-  EXPECT_DOUBLE_EQ(cfg.train.believed_f_offset_px, 125.0);
+  NetConfig plain_cfg = cfg;
+  plain_cfg.labels.believed_jitter_f_px = plain_cfg.labels.believed_jitter_xi = 0;
   const int w = cfg.model.input_width, h = cfg.model.input_height, m = cfg.labels.image_margin_px;
   const double inner = static_cast<double>((w - 2 * m) * (h - 2 * m));
   // The KITTI camera, the xi 0.48 rig and the widest of the training rigs.
   for (const auto& [f, xi] : {std::pair{721.5377, 0.0}, std::pair{1067.9, 0.48}, std::pair{1558.4, 1.0}}) {
-    const Calibration believed = Camera(1242, 375, f, xi);
-    Calibration recorded = believed;
-    recorded.f = f - 125.0;
-    recorded.xi = xi + 0.48;
+    const Calibration nominal = Camera(1242, 375, f, xi);
+    Calibration recorded = nominal;
+    recorded.f = f - 175.0;
+    recorded.xi = xi + 0.60;
     const Calibration back = BelievedLens(recorded, cfg.train);
-    EXPECT_NEAR(back.f, believed.f, 1e-9);
-    EXPECT_NEAR(back.xi, believed.xi, 1e-9);
-    cv::Mat image(believed.height, believed.width, CV_8UC3, cv::Scalar(200, 180, 160));
+    EXPECT_NEAR(back.f, nominal.f, 1e-9);
+    EXPECT_NEAR(back.xi, nominal.xi, 1e-9);
+    cv::Mat image(nominal.height, nominal.width, CV_8UC3, cv::Scalar(200, 180, 160));
     const torch::Tensor cloud = RandomPoints(2000, 5);
-    const BaseFrame wide = MakeBaseFrame(image, cloud, believed, recorded, cfg);
-    const BaseFrame plain = MakeBaseFrame(image, cloud, believed, cfg);
+    const BaseFrame wide = MakeBaseFrame(image, cloud, nominal, recorded, cfg);
+    const BaseFrame plain = MakeBaseFrame(image, cloud, nominal, plain_cfg);
     // The stored image keeps the net's resolution at the believed lens's centre.
     const double g_stored = wide.image_theta.f / (1.0 + wide.image_theta.xi);
-    const double g_net = believed.f / (1.0 + believed.xi) * w / believed.width;
+    const double g_net = nominal.f / (1.0 + nominal.xi) * w / nominal.width;
     EXPECT_GE(g_stored, g_net * 0.999) << f;
-    double worst_wide = 1.0;
+    double worst_wide = 1.0, f_lo = 1e9, f_hi = 0;
     int plain_with_border = 0;
     for (uint64_t key = 0; key < 60; ++key) {
-      const Correction c = DrawDeviation(cfg, believed, key);
+      BaseFrame jittered = wide;  // as calica/train.cc MakeBatch
+      jittered.theta0 = DrawBelievedLens(cfg, wide.theta0, key);
+      f_lo = std::min(f_lo, jittered.theta0.f);
+      f_hi = std::max(f_hi, jittered.theta0.f);
+      EXPECT_LE(std::abs(jittered.theta0.f - f), 50.0);
+      const Correction c = DrawDeviation(cfg, jittered.theta0, key);
       const Eigen::Quaterniond r = DrawRigRotation(cfg, key);
-      const Sample sw = MakeSample(wide, c, cfg, r), sp = MakeSample(plain, c, cfg, r);
-      EXPECT_NEAR(sw.truth.f, sp.truth.f, 1e-9);
-      EXPECT_TRUE(torch::equal(sw.depth, sp.depth)) << f << " " << key;  // the Lidar side is the same
+      const Sample sw = MakeSample(jittered, c, cfg, r);
+      EXPECT_DOUBLE_EQ(sw.believed.f, jittered.theta0.f);
       worst_wide = std::min(worst_wide, sw.valid.sum().item<double>() / inner);
+      const Sample sp = MakeSample(plain, DrawDeviation(plain_cfg, nominal, key), plain_cfg, r);
       plain_with_border += sp.valid.sum().item<double>() < inner - 0.5;
     }
     // Measured: every pixel inside the margin is valid for all 60 labels.
     EXPECT_EQ(worst_wide, 1.0) << "f " << f << " xi " << xi;
     EXPECT_GT(plain_with_border, 15) << "f " << f << " xi " << xi;
+    EXPECT_GT(f_hi - f_lo, 80.0);  // the jitter spreads the believed lens
   }
 }
 

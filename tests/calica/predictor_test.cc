@@ -7,13 +7,18 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <memory>
 
+#include <nlohmann/json.hpp>
+
+#include "calica/calibrate.h"
 #include "calica/data.h"
 #include "calica/predictor.h"
 #include "calica/weights.h"
 #include "core/image_io.h"
 #include "core/point_cloud_io.h"
+#include "core/random.h"
 #include "tests/core/temp_dir.h"
 
 namespace calica::net {
@@ -156,7 +161,41 @@ TEST_F(PredictorTest, SimulatedMatchesInjectedLabel) {
   ExpectSameTheta(p.believed, recorded);
 }
 
-// MakeSampleBetween with a believed theta other than the recorded one: the
+// `calica calibrate --inject-seed S --inject-into believed`: the deviation
+// goes into the believed theta, the image and cloud stay as recorded, so each
+// frame's prediction is Predict(image, cloud, truth + deviation) and its
+// truth is the frame's own.
+TEST_F(PredictorTest, InjectIntoBelievedKeepsTheRecordedFrame) {
+  const Predictor predictor(model_path_, 2);
+  CalibrateOptions o;
+  o.model_path = model_path_;
+  o.data_path = KittiObjectTraining();
+  o.frames = "1:2";
+  o.inject_seed = 7;
+  o.inject_into = "believed";
+  o.threads = 2;
+  o.out_path = (dir_ / "result.json").string();
+  ASSERT_EQ(RunCalibrate(o), 0);
+  std::ifstream in(o.out_path);
+  const nlohmann::json r = nlohmann::json::parse(in);
+  ASSERT_EQ(r["frames"].size(), 1u);
+  const nlohmann::json& fr = r["frames"][0];
+  ASSERT_EQ(fr["id"], frame_.id);
+  const Calibration& truth = *frame_.truth;
+  const Correction dev = DrawDeviation(predictor.config(), truth, HashKey(7, 1, 0, HashPurpose("inject")));
+  const Calibration believed = ApplyCorrection(truth, dev);
+  EXPECT_NEAR(fr["believed"]["f"].get<double>(), believed.f, 1e-6);
+  EXPECT_NEAR(fr["believed"]["xi"].get<double>(), believed.xi, 1e-9);
+  EXPECT_NEAR(fr["truth"]["f"].get<double>(), truth.f, 1e-6);
+  EXPECT_NEAR(fr["truth"]["xi"].get<double>(), truth.xi, 1e-9);
+  EXPECT_GT(std::abs(believed.f - truth.f) + std::abs(believed.xi - truth.xi), 1e-3);
+  const Prediction p = predictor.Predict(image_, cloud_, believed);
+  EXPECT_NEAR(fr["predicted"]["f"].get<double>(), p.predicted.f, 1e-6);
+  EXPECT_NEAR(fr["predicted"]["xi"].get<double>(), p.predicted.xi, 1e-9);
+  EXPECT_EQ(r["summary"]["inject_into"], "believed");
+}
+
+
 // depth image equals the cloud moved by the single transform
 // believed.cam_from_lidar * truth^-1 * recorded (composed in double here)
 // and projected with believed. The two float32 paths differ by ~1e-6 m per
