@@ -85,6 +85,10 @@ struct NetLabelConfig {
   // xi 0.10 after one epoch and 0.22 after two while its training xi loss
   // kept falling. Needs frames rendered wider by the jitter too
   // (make-train-data.sh WIDE=1, train.believed_lens_offset). 0 = off.
+  // Measured with both (train-runs/calica-s8, MODEL_CARD.md "Known flaw"):
+  // the zero-deviation xi bias falls from 0.24-0.43 to 0.09-0.18 on xi > 0
+  // lenses, but rotation in the loop is worse, so the shipped model does not
+  // use them yet.
   double believed_jitter_f_px = 0.0;
   double believed_jitter_xi = 0.0;
 };
