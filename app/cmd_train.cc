@@ -1,4 +1,4 @@
-// calica train --config FILE.yaml --out MODEL.safetensors [--resume] [--run-dir DIR] [--max-steps N]
+// calica train --config FILE.yaml --out MODEL.safetensors [--resume] [--run-dir DIR] [--max-steps N] [--init MODEL]
 #include "app/command.h"
 
 #ifdef CALICA_HAVE_NET
@@ -15,6 +15,7 @@ void RegisterTrain(CLI::App& app, Runner& runner) {
   sub->add_option("--out", opts->out_path, "Output weights (.safetensors), rewritten at each epoch end")->required();
   sub->add_option("--run-dir", opts->run_dir, "Checkpoints and metrics.csv (default: OUT.run)");
   sub->add_flag("--resume", opts->resume, "Continue from RUN_DIR/checkpoint.pt");
+  sub->add_option("--init", opts->init_path, "Start from these weights (same architecture; fine-tuning)");
   sub->add_option("--max-steps", opts->max_steps, "Stop after this many steps (overrides train.max_steps)");
   sub->callback([&runner, opts] { runner = [opts] { return RunTrain(*opts); }; });
 }

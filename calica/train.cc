@@ -223,6 +223,10 @@ int RunTrain(const TrainOptions& options) {
     step = LoadCheckpoint(ckpt, model, opt, config.yaml);
     std::fprintf(stderr, "calica train: resumed from %s at step %lld\n", ckpt.c_str(), static_cast<long long>(step));
   } else {
+    if (!options.init_path.empty()) {
+      LoadTensorsInto(model, ReadSafeTensors(options.init_path), options.init_path);
+      std::fprintf(stderr, "calica train: weights initialised from %s\n", options.init_path.c_str());
+    }
     std::ofstream(csv) << "epoch,step,lr,train_loss,train_lf,train_lxi,train_lq,train_lt,train_nll,val_loss,"
                           "val_rot_axis_mean_deg,val_trans_axis_mean_m,val_f_err_px,val_xi_err,elapsed_s,samples_per_s\n";
   }

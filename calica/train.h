@@ -18,6 +18,10 @@ struct TrainOptions {
   std::string run_dir;    // empty: out_path + ".run"
   bool resume = false;
   int max_steps = 0;      // > 0 overrides train.max_steps
+  // A .safetensors model of the same architecture whose weights start a new
+  // run (fine-tuning; fresh Adam state and schedule). Ignored by a run that
+  // resumes from its checkpoint.
+  std::string init_path;
   std::string Check() const;
 };
 

@@ -136,5 +136,45 @@ TEST(Train, ResumeContinuesExactly) {
   EXPECT_GE(rows, 2);  // header + at least one epoch row
 }
 
+// --init starts a run from given weights: with a learning rate of 1e-9 one
+// step moves no parameter by more than ~1e-9 (Adam's step is about lr), so the
+// result equals the init model's parameters to 1e-6, while a run without
+// --init starts from the seeded random init, 0.5 away from them.
+TEST(Train, InitStartsFromTheGivenWeights) {
+  if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
+  const testing_util::TempDir tmp("calica_init_test_");
+  const fs::path dir = tmp.path();
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "model: {width: 0.25, input_width: 96, input_height: 48}\n"
+                        "labels: {labels_per_frame: 1}\n"
+                        "train: {sources: ['" << KittiObjectTraining() << "'], val_fraction: 0.2, val_labels: 2, batch_size: 2,"
+                        " epochs: 1, lr: 1.0e-9, schedule: constant, warmup_steps: 0, checkpoint_every: 1000}\n";
+  CalicaNet init(LoadNetConfig(cfg));
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : init->parameters()) p.add_(0.5);
+  }
+  const std::string init_path = (dir / "init.safetensors").string();
+  SaveModel(init_path, init);
+  auto max_param_diff = [&](const std::string& path) {
+    CalicaNet m = LoadModel(path);
+    const auto a = init->named_parameters(), b = m->named_parameters();
+    double d = 0;
+    for (const auto& kv : a) d = std::max(d, (kv.value() - b[kv.key()]).abs().max().item<double>());
+    return d;
+  };
+  TrainOptions o;
+  o.config_path = cfg;
+  o.out_path = (dir / "with-init.safetensors").string();
+  o.max_steps = 1;
+  o.init_path = init_path;
+  ASSERT_EQ(RunTrain(o), 0);
+  EXPECT_LT(max_param_diff(o.out_path), 1e-6);
+  o.out_path = (dir / "without-init.safetensors").string();
+  o.init_path.clear();
+  ASSERT_EQ(RunTrain(o), 0);
+  EXPECT_GT(max_param_diff(o.out_path), 0.4);
+}
+
 }  // namespace
 }  // namespace calica::net
