@@ -159,8 +159,8 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
     l.Get("rig_rot_deg", &x.rig_rot_deg);
     l.Get("image_margin_px", &x.image_margin_px);
     l.Get("fov_mask", &x.fov_mask);
-    if (const YAML::Node j = l.Child("believed_jitter"); j && !j.IsNull()) {
-      Reader jr(j, "labels.believed_jitter.", where);
+    {
+      Reader jr(l.Child("believed_jitter"), "labels.believed_jitter.", where);
       jr.Get("f_px", &x.believed_jitter_f_px);
       jr.Get("xi", &x.believed_jitter_xi);
       jr.RejectUnknown();
@@ -207,8 +207,8 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
     t.Get("threads", &x.threads);
     t.Get("checkpoint_every", &x.checkpoint_every);
     t.Get("seed", &x.seed);
-    if (const YAML::Node o = t.Child("believed_lens_offset"); o && !o.IsNull()) {
-      Reader orr(o, "train.believed_lens_offset.", where);
+    {
+      Reader orr(t.Child("believed_lens_offset"), "train.believed_lens_offset.", where);
       orr.Get("f_px", &x.believed_f_offset_px);
       orr.Get("xi", &x.believed_xi_offset);
       orr.RejectUnknown();

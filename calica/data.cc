@@ -102,10 +102,7 @@ BaseFrame LoadBaseFrame(const DatasetFrame& frame, const Calibration& theta0, co
 }
 
 Calibration BelievedLens(const Calibration& recorded, const NetTrainConfig& train) {
-  Calibration believed = recorded;
-  believed.f = recorded.f + train.believed_f_offset_px;
-  believed.xi = std::max(0.0, recorded.xi + train.believed_xi_offset);
-  return believed;
+  return ShiftLens(recorded, train.believed_f_offset_px, train.believed_xi_offset);
 }
 
 namespace {

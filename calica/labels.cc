@@ -1,5 +1,7 @@
 // Label generation in libtorch (see net.h): re-distortion by grid sampling,
 // depth images by scatter-min. Everything here is float32 and device-agnostic.
+#include <vector>
+
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -209,7 +211,9 @@ BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_
   // 25 % margin around the image.
   torch::Tensor cam = TransformPoints(cloud_in_lidar.to(torch::kFloat), theta0.cam_from_lidar);
   torch::Tensor keep = torch::zeros({cam.size(0)}, torch::kBool);
-  for (const Calibration* lens : {&theta0, &recorded}) {
+  std::vector<const Calibration*> lenses = {&theta0};
+  if (!(recorded.UsmParams() == theta0.UsmParams())) lenses.push_back(&recorded);
+  for (const Calibration* lens : lenses) {
     auto [uv, valid] = ProjectUsm(cam, *lens);
     const double mu = 0.25 * lens->width, mv = 0.25 * lens->height;
     const torch::Tensor u = uv.select(1, 0), v = uv.select(1, 1);
@@ -287,14 +291,26 @@ void RenderSample(const BaseFrame& base, const Rigid3d& believed_cam_from_record
 
 }  // namespace
 
+Calibration ShiftLens(const Calibration& theta, double df, double dxi) {
+  Calibration out = theta;
+  out.f = theta.f + df;
+  out.xi = std::max(0.0, theta.xi + dxi);
+  return out;
+}
+
 Calibration DrawBelievedLens(const NetConfig& config, const Calibration& theta0, uint64_t key) {
   const double jf = config.labels.believed_jitter_f_px, jxi = config.labels.believed_jitter_xi;
   if (jf == 0 && jxi == 0) return theta0;
   RandomStream rs(key, 0, 0, "believed-lens");
-  Calibration b = theta0;
-  b.f = theta0.f + rs.Uniform(-jf, jf);
-  b.xi = std::max(0.0, theta0.xi + rs.Uniform(-jxi, jxi));
-  return b;
+  const double df = rs.Uniform(-jf, jf);
+  return ShiftLens(theta0, df, rs.Uniform(-jxi, jxi));
+}
+
+BaseFrame WithBelievedLens(const BaseFrame& base, const Calibration& lens) {
+  BaseFrame out = base;
+  out.theta0 = lens;
+  if (!(lens.UsmParams() == base.theta0.UsmParams())) out.fov_mask = torch::Tensor();
+  return out;
 }
 
 Eigen::Quaterniond DrawRigRotation(const NetConfig& config, uint64_t key) {

@@ -181,10 +181,16 @@ Correction DrawDeviation(const NetConfig& config, const Calibration& theta0, uin
 // translation length).
 Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& config,
                   const Eigen::Quaterniond& rig_rotation = Eigen::Quaterniond::Identity());
-// The believed lens of label `key` (labels.believed_jitter): theta0 with f
-// and xi moved by uniform draws within the jitter (xi clamped at 0); theta0
-// itself when the jitter is 0.
+// theta with f moved by df and xi by dxi, xi clamped at 0 (the believed lens
+// of train.believed_lens_offset and of labels.believed_jitter).
+Calibration ShiftLens(const Calibration& theta, double df, double dxi);
+// The believed lens of label `key` (labels.believed_jitter): theta0 shifted
+// by uniform draws within the jitter; theta0 itself when the jitter is 0.
 Calibration DrawBelievedLens(const NetConfig& config, const Calibration& theta0, uint64_t key);
+// `base` with its labels starting from `lens` instead of base.theta0: shares
+// base's tensors, and drops the fov_mask cache (made for base.theta0's lens)
+// when the lens differs.
+BaseFrame WithBelievedLens(const BaseFrame& base, const Calibration& lens);
 // The rig rotation of label `key`: Euler XYZ angles uniform in
 // +-labels.rig_rot_deg (identity when that is 0).
 Eigen::Quaterniond DrawRigRotation(const NetConfig& config, uint64_t key);

@@ -44,11 +44,8 @@ Batch MakeBatch(const std::vector<BaseFrame>& frames, const std::vector<std::pai
   Batch b;
   std::vector<torch::Tensor> rgb, depth;
   for (const auto& [fi, key] : items) {
-    // The label's believed lens (labels.believed_jitter): a copy of the
-    // frame that shares its tensors, with theta0's lens moved.
-    BaseFrame base = frames[fi];
-    base.theta0 = DrawBelievedLens(config, base.theta0, key);
-    if (!(base.theta0.UsmParams() == frames[fi].theta0.UsmParams())) base.fov_mask = torch::Tensor();  // not this lens's
+    // The label's believed lens (labels.believed_jitter).
+    const BaseFrame base = WithBelievedLens(frames[fi], DrawBelievedLens(config, frames[fi].theta0, key));
     Sample s = MakeSample(base, DrawDeviation(config, base.theta0, key), config, DrawRigRotation(config, key));
     if (augment && config.train.photometric_jitter > 0) JitterPhotometric(&s, config.train.photometric_jitter, key);
     rgb.push_back(s.rgb);

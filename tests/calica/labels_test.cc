@@ -310,8 +310,7 @@ TEST(LabelWideSource, NoLabelResamplesFromOutsideTheImage) {
     double worst_wide = 1.0, f_lo = 1e9, f_hi = 0;
     int plain_with_border = 0;
     for (uint64_t key = 0; key < 60; ++key) {
-      BaseFrame jittered = wide;  // as calica/train.cc MakeBatch
-      jittered.theta0 = DrawBelievedLens(cfg, wide.theta0, key);
+      const BaseFrame jittered = WithBelievedLens(wide, DrawBelievedLens(cfg, wide.theta0, key));  // as calica/train.cc MakeBatch
       f_lo = std::min(f_lo, jittered.theta0.f);
       f_hi = std::max(f_hi, jittered.theta0.f);
       EXPECT_LE(std::abs(jittered.theta0.f - f), 50.0);
