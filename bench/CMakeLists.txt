@@ -4,5 +4,5 @@
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
   add_executable(bench_sim sim_kernels_benchmark.cc)
-  target_link_libraries(bench_sim PRIVATE calica_sim benchmark::benchmark benchmark::benchmark_main)
+  target_link_libraries(bench_sim PRIVATE calica_sim calica_scenes benchmark::benchmark benchmark::benchmark_main)
 endif()

@@ -1,7 +1,12 @@
 // Per-kernel Google Benchmark timings of sim/ on an analytic street (a
 // ground plane and a row of boxes both sides); `calica bench sim` measures
-// the default city with its Embree ceiling.
+// the default city with its Embree ceiling; BM_CityCameraFrame renders that
+// city frame alone and BM_CityLidarSweep its sweep, for profiling each
+// without the bench's other parts.
 #include <benchmark/benchmark.h>
+
+#include "scenes/description.h"
+#include "scenes/generate.h"
 
 #include "sim/camera_renderer.h"
 #include "sim/embree_scene.h"
@@ -77,6 +82,30 @@ void BM_CameraFrame(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(camera.Render(1, KittiTheta(), options).rgb.data);
 }
 BENCHMARK(BM_CameraFrame)->Arg(1)->Arg(4)->Unit(benchmark::kMillisecond);
+
+// The frame `calica bench sim` times (default city, seed 0, frame 0, its rig).
+void BM_CityCameraFrame(benchmark::State& state) {
+  const SceneDescription description = LoadSceneDescription("city");
+  const Scene scene = GenerateScene(description, 0);
+  const EmbreeScene embree(scene);
+  const CameraRenderer camera(embree);
+  CameraRenderOptions options;
+  options.samples_per_pixel = static_cast<int>(state.range(0));
+  for (auto _ : state) benchmark::DoNotOptimize(camera.Render(0, description.rig.theta0, options).rgb.data);
+}
+BENCHMARK(BM_CityCameraFrame)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_CityLidarSweep(benchmark::State& state) {
+  const Scene scene = GenerateScene(LoadSceneDescription("city"), 0);
+  const EmbreeScene embree(scene);
+  const LidarSimulator lidar(embree, LidarModelByName("hdl64e"));
+  LidarSweep sweep;  // reused, as `calica bench sim` and the sequence writer do
+  for (auto _ : state) {
+    lidar.SimulateAt(0.0, 0, LidarOptions(), &sweep);
+    benchmark::DoNotOptimize(sweep.points.data());
+  }
+}
+BENCHMARK(BM_CityLidarSweep)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace calica

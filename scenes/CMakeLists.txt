@@ -1,6 +1,7 @@
 # calica_scenes: procedural scene generators, scene descriptions, drift profiles.
 add_library(calica_scenes
   scene.cc
+  noise.cc
   mesh_builder.cc
   description.cc
   street_kit.cc

@@ -3,64 +3,15 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/random.h"
+#include "scenes/noise.h"
 
 namespace calica {
 
 namespace {
 
-// A lattice point's hash: one multiply-xorshift finaliser (Wang/"lowbias32"
-// constants) over the two coordinates folded into a per-texture key. The
-// texture lookups are ~35% of a camera frame, and HashKey + SplitMix64 (five
-// 64-bit mixing rounds per lattice point) dominated them; this is one round,
-// still deterministic and well mixed enough for visual texture.
-inline uint32_t LatticeHash(uint32_t key, int64_t i, int64_t j) {
-  uint32_t h = key ^ (static_cast<uint32_t>(i) * 0x9E3779B1u) ^ (static_cast<uint32_t>(j) * 0x85EBCA77u);
-  h ^= h >> 16;
-  h *= 0x7FEB352Du;
-  h ^= h >> 15;
-  h *= 0x846CA68Bu;
-  h ^= h >> 16;
-  return h;
-}
-
-// The per-texture key of LatticeHash: one full SplitMix64 of (seed, purpose).
-inline uint32_t LatticeKey(uint64_t seed, uint64_t purpose) {
-  return static_cast<uint32_t>(SplitMix64(seed ^ (purpose * 0x9E3779B97F4A7C15ull)) >> 32);
-}
-
-inline float LatticeValue(uint32_t key, int64_t i, int64_t j) {
-  return static_cast<float>(LatticeHash(key, i, j) >> 8) * (1.0f / 16777216.0f);  // [0, 1), 24 bits
-}
-
-// Smooth value noise in [0, 1] on a unit lattice, hashed from (seed, cell).
-float ValueNoise(uint64_t seed, float x, float y) {
-  const float fx = std::floor(x), fy = std::floor(y);
-  const int64_t ix = static_cast<int64_t>(fx), iy = static_cast<int64_t>(fy);
-  const uint32_t key = LatticeKey(seed, 0);
-  const float tx = x - fx, ty = y - fy;
-  const float sx = tx * tx * (3 - 2 * tx), sy = ty * ty * (3 - 2 * ty);
-  const float a = LatticeValue(key, ix, iy), b = LatticeValue(key, ix + 1, iy);
-  const float c = LatticeValue(key, ix, iy + 1), d = LatticeValue(key, ix + 1, iy + 1);
-  return (a * (1 - sx) + b * sx) * (1 - sy) + (c * (1 - sx) + d * sx) * sy;
-}
-
-float Fbm(uint64_t seed, float x, float y, int octaves) {
-  float sum = 0, amp = 0.5f, norm = 0;
-  for (int o = 0; o < octaves; ++o) {
-    sum += amp * ValueNoise(seed + o, x, y);
-    norm += amp;
-    x *= 2.03f;
-    y *= 2.03f;
-    amp *= 0.5f;
-  }
-  return sum / norm;
-}
-
-// Hashed value in [0, 1) of an integer cell (per-brick, per-window variation).
-float CellHash(uint64_t seed, int64_t i, int64_t j, uint64_t purpose) {
-  return LatticeValue(LatticeKey(seed, purpose), i, j);
-}
+using noise::CellHash;
+using noise::Fbm;
+using noise::ValueNoise;
 
 Eigen::Vector3f Brick(const Eigen::Vector3f& brick, const Eigen::Vector3f& mortar, uint64_t seed, float contrast,
                       float u, float v) {
