@@ -172,6 +172,10 @@ void LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& op
     for (int c = range.begin(); c != range.end(); ++c) {
       const Rigid3d world_from_lidar = PoseAt(scene, time_s + column_time_offset_s_[c]);
       const Rigid3d lidar_ref_from_lidar = lidar_ref_from_world * world_from_lidar;
+      // Motion compensation as a matrix: one 3x3 product a point instead of
+      // the quaternion's two cross products (a tenth of the decode cost).
+      const Eigen::Matrix3d comp_rot = lidar_ref_from_lidar.rotation.toRotationMatrix();
+      const Eigen::Vector3d& comp_t = lidar_ref_from_lidar.translation;
       const Eigen::Matrix3d rot = world_from_lidar.rotation.toRotationMatrix();
       const Eigen::Vector3d& origin = world_from_lidar.translation;
       const Eigen::Vector3d origin_error = origin.cast<float>().cast<double>() - origin;
@@ -194,6 +198,21 @@ void LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& op
         }
         internal::ClearHit16(packet.hit);
         rtcIntersect16(valid, rtc, &context, &packet);
+        // The noise draws of the packet's rays in one loop of independent
+        // iterations (they depend on laser and column only), so the CPU
+        // overlaps the rational's divisions; per ray inside the decode
+        // below, each waited on its own. Unused for rays without a point.
+        double normal_draw[internal::kPacketSize], uniform_draw[internal::kPacketSize];
+        if (options.noise) {
+          for (int i = 0; i < lanes; ++i) {
+            const long r = p0 + i;
+            const RayNoise rng{SplitMix64(
+                SplitMix64(key_prefix ^ ((static_cast<uint64_t>(ray_laser_[r]) << 32) | static_cast<uint64_t>(c))) ^
+                kNoisePurpose)};
+            normal_draw[i] = rng.Normal();
+            uniform_draw[i] = rng.Uniform();
+          }
+        }
         for (int i = 0; i < lanes; ++i) {
           const long r = p0 + i;
           RayStatus& out = status[r];
@@ -257,17 +276,14 @@ void LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& op
           }
           double measured = range;
           if (options.noise) {
-            RayNoise rng{SplitMix64(
-                SplitMix64(key_prefix ^ ((static_cast<uint64_t>(ray_laser_[r]) << 32) | static_cast<uint64_t>(c))) ^
-                kNoisePurpose)};
-            measured = std::max(0.0, range + sigma * rng.Normal());
-            if (m.random_dropout > 0.0 && rng.Uniform() < m.random_dropout) {
+            measured = std::max(0.0, range + sigma * normal_draw[i]);
+            if (m.random_dropout > 0.0 && uniform_draw[i] < m.random_dropout) {
               out = RayStatus::kDropout;
               continue;
             }
           }
           const Eigen::Vector3d p_lidar = measured * dir_lidar;
-          const Eigen::Vector3d p = options.motion_compensation ? lidar_ref_from_lidar * p_lidar : p_lidar;
+          const Eigen::Vector3d p = options.motion_compensation ? Eigen::Vector3d(comp_rot * p_lidar + comp_t) : p_lidar;
           const double reflectance = std::clamp(rho_eff * cos_term * std::exp(-m.attenuation_per_m * range), 0.0, 1.0);
           sweep.points[r] = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()),
                       static_cast<float>(reflectance)};
