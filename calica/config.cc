@@ -85,6 +85,8 @@ std::string NetConfig::Check() const {
   if (!(labels.believed_jitter_f_px >= 0 && labels.believed_jitter_f_px <= 500) ||
       !(labels.believed_jitter_xi >= 0 && labels.believed_jitter_xi <= 1))
     return "labels.believed_jitter: f_px must be in [0, 500] and xi in [0, 1]";
+  if (!(labels.mirror_probability >= 0 && labels.mirror_probability <= 1))
+    return "labels.mirror_probability: must be in [0, 1]";
   if (gates.sift_min_keypoints < 0) return "gates.sift_min_keypoints: must be >= 0";
   if (!(gates.iou_min >= 0 && gates.iou_min <= 1)) return "gates.iou_min: must be in [0, 1]";
   const auto& t = train;
@@ -159,6 +161,7 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
     l.Get("rig_rot_deg", &x.rig_rot_deg);
     l.Get("image_margin_px", &x.image_margin_px);
     l.Get("fov_mask", &x.fov_mask);
+    l.Get("mirror_probability", &x.mirror_probability);
     {
       Reader jr(l.Child("believed_jitter"), "labels.believed_jitter.", where);
       jr.Get("f_px", &x.believed_jitter_f_px);

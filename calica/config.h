@@ -91,6 +91,15 @@ struct NetLabelConfig {
   // use them yet.
   double believed_jitter_f_px = 0.0;
   double believed_jitter_xi = 0.0;
+  // Share of training labels drawn from the base frame mirrored about its
+  // principal point's column (MirrorBaseFrame: image u -> 2 cx - u, points
+  // x_cam -> -x_cam; labels then follow as for any frame). A street scene
+  // and its mirror image (ego on the other side of the road) are equally
+  // plausible; without them a net can read yaw off the scene's layout:
+  // predicting from mirrored frames, the shipped calica-s is off by 1.2-2.1
+  // deg of yaw on the held-out sequences (0.07-0.24 deg unmirrored).
+  // Training only (validation labels are never mirrored). 0 = off.
+  double mirror_probability = 0.0;
 };
 
 struct NetGateConfig {

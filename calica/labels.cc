@@ -313,6 +313,27 @@ BaseFrame WithBelievedLens(const BaseFrame& base, const Calibration& lens) {
   return out;
 }
 
+BaseFrame MirrorBaseFrame(const BaseFrame& base) {
+  BaseFrame out = base;
+  out.id = base.id + "-mirrored";
+  // Column u of the mirror image is column 2 cx - u = k + a - u of the
+  // stored image (k integer, 0 <= a < 1): linear between columns k - u and
+  // k - u + 1, black where those leave the image.
+  const int64_t w = base.image.size(2);
+  const double two_cx = 2.0 * base.image_theta.cx;
+  const double k = std::floor(two_cx), a = two_cx - k;
+  const torch::Tensor u = torch::arange(w, torch::kLong);
+  const torch::Tensor i0 = static_cast<int64_t>(k) - u, i1 = i0 + 1;
+  auto column = [&](const torch::Tensor& i) {
+    const torch::Tensor inside = ((i >= 0) & (i < w)).to(base.image.dtype());
+    return base.image.index_select(2, i.clamp(0, w - 1)) * inside.view({1, 1, w});
+  };
+  out.image = column(i0) * (1.0 - a) + column(i1) * a;
+  out.points_in_cam = base.points_in_cam.clone();
+  out.points_in_cam.select(1, 0).neg_();
+  return out;
+}
+
 Eigen::Quaterniond DrawRigRotation(const NetConfig& config, uint64_t key) {
   const double r = config.labels.rig_rot_deg;
   if (r == 0) return Eigen::Quaterniond::Identity();

@@ -149,6 +149,14 @@ BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_
 BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_lidar, const Calibration& theta0,
                         const Calibration& recorded, const NetConfig& config);
 
+// The frame a camera mirrored about its principal point's column sees
+// (labels.mirror_probability): the stored image mirrored about
+// image_theta.cx (linear between columns, black beyond the image) and the
+// points mirrored in the camera frame (x -> -x). The lenses, the fov mask
+// (to the image's asymmetry about cx, inside the mask's border band) and
+// the gates' numbers are the frame's.
+BaseFrame MirrorBaseFrame(const BaseFrame& base);
+
 struct Sample {
   torch::Tensor rgb;    // [3, H, W] normalised
   torch::Tensor depth;  // [1, H, W] range / max_depth_m

@@ -45,7 +45,10 @@ Batch MakeBatch(const std::vector<BaseFrame>& frames, const std::vector<std::pai
   std::vector<torch::Tensor> rgb, depth;
   for (const auto& [fi, key] : items) {
     // The label's believed lens (labels.believed_jitter).
-    const BaseFrame base = WithBelievedLens(frames[fi], DrawBelievedLens(config, frames[fi].theta0, key));
+    const bool mirror = augment && config.labels.mirror_probability > 0 &&
+                        RandomStream(key, 0, 0, "mirror").Uniform() < config.labels.mirror_probability;
+    const BaseFrame base = WithBelievedLens(mirror ? MirrorBaseFrame(frames[fi]) : frames[fi],
+                                            DrawBelievedLens(config, frames[fi].theta0, key));
     Sample s = MakeSample(base, DrawDeviation(config, base.theta0, key), config, DrawRigRotation(config, key));
     if (augment && config.train.photometric_jitter > 0) JitterPhotometric(&s, config.train.photometric_jitter, key);
     rgb.push_back(s.rgb);

@@ -202,6 +202,51 @@ TEST(LabelRigRotation, ImageAndDepthTurnTogether) {
   EXPECT_LE(bright_fraction(plain, turned), 0.5);
 }
 
+// labels.mirror_probability: with the principal point on the centre column
+// (2 cx = W - 1) the mirror about cx is torch's flip, an independent
+// reference. A sample drawn from the mirrored frame with the mirrored
+// deviation (M R M, M v; M = diag(-1, 1, 1)) is the flip of the sample from
+// the frame itself: image, depth and the label's meaning all mirror
+// together. Tolerances: the depth image's scatter rounds the projected
+// column, which a float ulp can move across a pixel edge for a few points
+// (<= 1 % of pixels); the bilinear resampling of mirrored coordinates
+// differs from the flipped one by float rounding (1e-4 in normalised units).
+TEST(LabelMirror, MirroredFrameIsTheFlipWithTheMirroredLabel) {
+  NetConfig config = ParseNetConfig("model: {input_width: 160, input_height: 48}\n", "test");
+  config.gates.enabled = false;
+  Calibration theta0 = Camera(640, 192, 380.0, 0.2);
+  theta0.cx = 0.5 * (theta0.width - 1);
+  RandomStream rs(5, 0, 0, "mirror_image");
+  cv::Mat image(theta0.height, theta0.width, CV_8UC3);
+  cv::randu(image, cv::Scalar::all(0), cv::Scalar::all(255));
+  cv::GaussianBlur(image, image, cv::Size(0, 0), 3.0);
+  const BaseFrame base = MakeBaseFrame(image, RandomPoints(20000, 6), theta0, config);
+  const BaseFrame mirrored = MirrorBaseFrame(base);
+  EXPECT_TRUE(torch::equal(mirrored.image, base.image.flip({2})));
+  EXPECT_TRUE(torch::allclose(mirrored.points_in_cam.select(1, 0), -base.points_in_cam.select(1, 0)));
+
+  Correction c;
+  c.df = 25.0;
+  c.dxi = 0.1;
+  const Eigen::Vector3d w = Eigen::Vector3d(0.8, -1.1, 0.6) * (M_PI / 180.0), v(0.12, -0.05, 0.08);
+  c.delta = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(w.norm(), w.normalized())), v);
+  Correction c_mirrored = c;
+  const Eigen::Vector3d w_m(w.x(), -w.y(), -w.z()), v_m(-v.x(), v.y(), v.z());
+  c_mirrored.delta = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(w_m.norm(), w_m.normalized())), v_m);
+  for (const Correction& label : {Correction{}, c}) {
+    const Correction& label_m = label.df == 0 ? label : c_mirrored;
+    const Sample plain = MakeSample(base, label, config), flipped = MakeSample(mirrored, label_m, config);
+    const torch::Tensor ref_depth = plain.depth.flip({2}), occupied = (ref_depth > 0) | (flipped.depth > 0);
+    const double n_occupied = occupied.sum().item<double>();
+    ASSERT_GT(n_occupied, 1000);
+    const double depth_agree =
+        ((ref_depth - flipped.depth).abs() < 1e-4).logical_and(occupied).sum().item<double>() / n_occupied;
+    EXPECT_GE(depth_agree, 0.99) << "label df " << label.df;
+    const double rgb_agree = ((plain.rgb.flip({2}) - flipped.rgb).abs() < 1e-4).to(torch::kDouble).mean().item<double>();
+    EXPECT_GE(rgb_agree, 0.99) << "label df " << label.df;
+  }
+}
+
 // labels.image_margin_px blanks exactly that border of the image (valid 0,
 // rgb 0) and leaves the inside as without it; the depth image is untouched.
 TEST(LabelRigRotation, MarginHidesTheBorders) {
