@@ -95,10 +95,12 @@ struct NetLabelConfig {
   // principal point's column (MirrorBaseFrame: image u -> 2 cx - u, points
   // x_cam -> -x_cam; labels then follow as for any frame). A street scene
   // and its mirror image (ego on the other side of the road) are equally
-  // plausible; without them a net can read yaw off the scene's layout:
-  // predicting from mirrored frames, the shipped calica-s is off by 1.2-2.1
-  // deg of yaw on the held-out sequences (0.07-0.24 deg unmirrored).
-  // Training only (validation labels are never mirrored). 0 = off.
+  // plausible; without them a net can read yaw off the scene's layout: on
+  // the six held-out sequences mirrored this way (an experiment, not kept),
+  // the shipped calica-s's mean yaw error per sequence is 1.25-1.89 deg
+  // (0.01-0.24 deg unmirrored). Training only (validation labels are never
+  // mirrored). 0 = off. A fine-tune of calica-s with 0.5 (MODEL_CARD.md,
+  // calica-s10) did not lower the unmirrored biases, so it is not shipped.
   double mirror_probability = 0.0;
 };
 
