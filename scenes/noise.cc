@@ -77,7 +77,9 @@ CALICA_SSE41 inline __m128 ValueNoise4(__m128i key, __m128 x, __m128 y) {
 }
 
 bool HasLanes() {
-  static const bool has = __builtin_cpu_supports("sse4.1");
+  // __builtin_cpu_init: the CPU model may not be set up yet if the first
+  // texture lookup runs in a static initialiser.
+  static const bool has = (__builtin_cpu_init(), __builtin_cpu_supports("sse4.1"));
   return has;
 }
 
@@ -170,6 +172,14 @@ float Fbm(uint64_t seed, float x, float y, int octaves) {
   if (octaves <= 8 && HasLanes()) return FbmLanes(seed, x, y, octaves);
 #endif
   return FbmScalar(seed, x, y, octaves);
+}
+
+bool FbmUsesLanes() {
+#if defined(CALICA_NOISE_LANES)
+  return HasLanes();
+#else
+  return false;
+#endif
 }
 
 float CellHash(uint64_t seed, int64_t i, int64_t j, uint64_t purpose) {

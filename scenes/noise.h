@@ -20,6 +20,8 @@ float ValueNoise(uint64_t seed, float x, float y);
 // o < octaves.
 float Fbm(uint64_t seed, float x, float y, int octaves);
 float FbmScalar(uint64_t seed, float x, float y, int octaves);  // reference, one octave at a time
+// Whether Fbm takes the four-lane path on this CPU (else it is FbmScalar).
+bool FbmUsesLanes();
 
 // Hashed value in [0, 1) of an integer cell (per-brick, per-window variation).
 float CellHash(uint64_t seed, int64_t i, int64_t j, uint64_t purpose);

@@ -22,6 +22,7 @@ uint32_t Bits(float v) {
 }
 
 TEST(Noise, FourLaneFbmEqualsTheScalarReferenceBitForBit) {
+  if (!FbmUsesLanes()) GTEST_SKIP() << "this CPU has no SSE4.1: Fbm is the scalar reference itself";
   RandomStream rng(HashKey(1, 2, 3, HashPurpose("noise_test")));
   std::vector<std::pair<float, float>> points;
   for (int k = 0; k < 20000; ++k) {
