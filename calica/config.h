@@ -99,8 +99,9 @@ struct NetLabelConfig {
   // the six held-out sequences mirrored this way (an experiment, not kept),
   // the shipped calica-s's mean yaw error per sequence is 1.25-1.89 deg
   // (0.01-0.24 deg unmirrored). Training only (validation labels are never
-  // mirrored). 0 = off. A fine-tune of calica-s with 0.5 (MODEL_CARD.md,
-  // calica-s10) did not lower the unmirrored biases, so it is not shipped.
+  // mirrored). 0 = off. A fine-tune of calica-s with 0.5 and a training
+  // from scratch with 0.5 (MODEL_CARD.md, calica-s10, calica-s11) did not
+  // lower the unmirrored biases, so the shipped model does not use it.
   double mirror_probability = 0.0;
 };
 
