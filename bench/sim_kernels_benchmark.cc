@@ -83,25 +83,39 @@ void BM_CameraFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_CameraFrame)->Arg(1)->Arg(4)->Unit(benchmark::kMillisecond);
 
-// The frame `calica bench sim` times (default city, seed 0, frame 0, its rig).
+// What `calica bench sim` times by default: the city of seed 0, its rig, frame 10.
+constexpr int kCityFrame = 10;
+struct City {
+  SceneDescription description;
+  Scene scene;
+};
+const City& DefaultCity() {
+  static const City city = [] {
+    City c;
+    c.description = LoadSceneDescription("city");
+    c.scene = GenerateScene(c.description, 0);
+    return c;
+  }();
+  return city;
+}
+
 void BM_CityCameraFrame(benchmark::State& state) {
-  const SceneDescription description = LoadSceneDescription("city");
-  const Scene scene = GenerateScene(description, 0);
-  const EmbreeScene embree(scene);
+  const City& city = DefaultCity();
+  const EmbreeScene embree(city.scene);
   const CameraRenderer camera(embree);
   CameraRenderOptions options;
   options.samples_per_pixel = static_cast<int>(state.range(0));
-  for (auto _ : state) benchmark::DoNotOptimize(camera.Render(0, description.rig.theta0, options).rgb.data);
+  for (auto _ : state) benchmark::DoNotOptimize(camera.Render(kCityFrame, city.description.rig.theta0, options).rgb.data);
 }
 BENCHMARK(BM_CityCameraFrame)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_CityLidarSweep(benchmark::State& state) {
-  const Scene scene = GenerateScene(LoadSceneDescription("city"), 0);
-  const EmbreeScene embree(scene);
-  const LidarSimulator lidar(embree, LidarModelByName("hdl64e"));
+  const City& city = DefaultCity();
+  const EmbreeScene embree(city.scene);
+  const LidarSimulator lidar(embree, LidarModelByName(city.description.rig.lidar));
   LidarSweep sweep;  // reused, as `calica bench sim` and the sequence writer do
   for (auto _ : state) {
-    lidar.SimulateAt(0.0, 0, LidarOptions(), &sweep);
+    lidar.SimulateAt(kCityFrame * city.scene.frame_period_s, kCityFrame, LidarOptions(), &sweep);
     benchmark::DoNotOptimize(sweep.points.data());
   }
 }

@@ -44,7 +44,9 @@ Batch MakeBatch(const std::vector<BaseFrame>& frames, const std::vector<std::pai
   Batch b;
   std::vector<torch::Tensor> rgb, depth;
   for (const auto& [fi, key] : items) {
-    // The label's believed lens (labels.believed_jitter).
+    // The label's base frame, mirrored for a share of the labels
+    // (labels.mirror_probability, training only), and its believed lens
+    // (labels.believed_jitter).
     const bool mirror = augment && config.labels.mirror_probability > 0 &&
                         RandomStream(key, 0, 0, "mirror").Uniform() < config.labels.mirror_probability;
     const BaseFrame base = WithBelievedLens(mirror ? MirrorBaseFrame(frames[fi]) : frames[fi],
