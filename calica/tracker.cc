@@ -72,7 +72,9 @@ bool TooUncertain(const Prediction& p, const TrackerOptions& o, int g) {
   switch (g) {
     case kIntrinsics: return p.sigma_f_px > o.max_sigma_f_px || p.sigma_xi > o.max_sigma_xi;
     case kRotation: return p.sigma_rot_rad > o.max_sigma_rot_deg * kDeg;
-    default: return p.sigma_trans_m > o.max_sigma_trans_m;
+    default:
+      return p.sigma_trans_m > o.max_sigma_trans_m ||
+             (o.translation_needs_rotation && p.sigma_rot_rad > o.max_sigma_rot_deg * kDeg);
   }
 }
 

@@ -6,8 +6,9 @@
 //   1. applies the depth gates (SIFT count, IoU): a failing frame is rejected
 //      whole;
 //   2. per parameter group (intrinsics f+xi, rotation, translation) applies
-//      the predicted-uncertainty gate, then an outlier test, then a Kalman
-//      update; a rejected group is left alone, the others still update;
+//      the predicted-uncertainty gate (the translation's also fails with the
+//      rotation's: translation_needs_rotation), then an outlier test, then a
+//      Kalman update; a rejected group is left alone, the others still update;
 //   3. flags a miscalibration when the filtered correction relative to the
 //      nominal (initial) theta exceeds thresholds, and says when it has too
 //      little to go on ("starved").
@@ -73,12 +74,26 @@ struct TrackerOptions {
   double iou_min = -1.0;
 
   // --- Predicted-uncertainty gate, per group: reject the group when the
-  // predicted 1-sigma (before noise_scale and floors) exceeds. Defaults are
-  // about a third of the label ranges: a net that unsure has no information.
+  // predicted 1-sigma (before noise_scale and floors) exceeds. Intrinsics and
+  // translation: about a third of the label ranges, a net that unsure has no
+  // information. Rotation: just above the largest sigma the shipped model
+  // predicts on camera-friendly frames; on the six held-out city and
+  // residential sequences of the model card (240 frames, with and without a
+  // believed deviation within the label ranges) its sigma is 0.22-0.44 deg,
+  // while on frames it cannot read (a painted wall filling the view, an empty
+  // highway) it climbs to 0.5-0.9 deg (assets/models/MODEL_CARD.md).
   double max_sigma_f_px = 40.0;
   double max_sigma_xi = 0.15;
-  double max_sigma_rot_deg = 0.75;  // RMS geodesic angle
+  double max_sigma_rot_deg = 0.45;  // RMS geodesic angle
   double max_sigma_trans_m = 0.08;  // per axis
+  // Reject the translation too when the rotation fails its gate. Translation
+  // is seen only through the parallax left after the rotation is accounted
+  // for (a yaw of 0.2 deg and a lateral shift of 0.2 m move a point 57 m away
+  // alike), so a frame on which the net cannot fix the rotation does not fix
+  // the translation either, whatever sigma the translation head reports. On
+  // the painted tunnel wall the translation head grows more confident as the
+  // wall fills the view while the rotation head's sigma doubles.
+  bool translation_needs_rotation = true;
 
   // --- Measurement noise: predicted sigma * noise_scale, floored. The floors
   // keep an over-confident net from freezing the filter; they lie well below

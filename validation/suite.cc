@@ -45,6 +45,7 @@ void VisitTracker(V& v, TrackerOptions& o) {
   v.Field("max_sigma_xi", o.max_sigma_xi, 0.0, 10.0);
   v.Field("max_sigma_rot_deg", o.max_sigma_rot_deg, 0.0, 180.0);
   v.Field("max_sigma_trans_m", o.max_sigma_trans_m, 0.0, 100.0);
+  v.Field("translation_needs_rotation", o.translation_needs_rotation);
   v.Field("noise_scale", o.noise_scale, 0.0, 1e3);
   v.Field("noise_floor_f_px", o.noise_floor_f_px, 0.0, 1e4);
   v.Field("noise_floor_xi", o.noise_floor_xi, 0.0, 10.0);

@@ -30,13 +30,16 @@ jobs=("city 11 0" "city 12 2" "city 13 4" "residential 21 0" "residential 22 1" 
 # the net cannot learn what each scene's undistorted image looks like and has
 # to compare image and depth; rigs with xi spread over [0, 1] and a centre
 # magnification f / (1 + xi) within +-8 % of KITTI's 721.5 px.
+# EXTRA_SHORT=N adds N more of them (i = 60 .. 59 + N) with seeds 240 + i, so
+# that no seed meets the held-out set (91-96) or the validator's (211-216).
 if [ "${SHORT_SEQUENCES:-1}" = 1 ]; then
   scenes=(city residential city residential highway tunnel-wall)
-  for i in $(seq 0 59); do
+  for i in $(seq 0 $((59 + ${EXTRA_SHORT:-0}))); do
     xi=$(awk -v i="$i" 'BEGIN { printf "%.2f", (i * 37 % 11) / 10.0 }')
     f=$(awk -v i="$i" -v xi="$xi" 'BEGIN { printf "%.1f", 721.5377 * (1 + xi) * (0.92 + 0.16 * ((i * 0.618034) % 1)) }')
     rigs+=("r$i $f $xi")
-    jobs+=("${scenes[$((i % 6))]} $((100 + i)) $((${#rigs[@]} - 1)) 10")
+    seed=$((100 + i)); [ "$i" -ge 60 ] && seed=$((240 + i))
+    jobs+=("${scenes[$((i % 6))]} $seed $((${#rigs[@]} - 1)) 10")
   done
 fi
 for job in "${jobs[@]}"; do

@@ -262,14 +262,40 @@ TEST(Tracker, GatesReject) {
     EXPECT_EQ(tracker.Update(synth.Predict(truth, nominal)).rejected_by, "sift; iou");
   }
   {
+    // An unsure rotation takes the translation with it (translation_needs_rotation).
     Tracker tracker(nominal);
     Prediction p = synth.Predict(truth, nominal);
     p.sigma_rot_rad = 2 * tracker.options().max_sigma_rot_deg * kDeg;
+    ASSERT_LE(p.sigma_trans_m, tracker.options().max_sigma_trans_m);
+    const TrackerStep s = tracker.Update(p);
+    EXPECT_TRUE(s.rotation.uncertain && s.translation.uncertain);
+    EXPECT_FALSE(s.rotation.updated || s.translation.updated || s.accepted);
+    EXPECT_TRUE(s.intrinsics.updated);
+    EXPECT_EQ(s.rejected_by, "uncertainty: rotation; uncertainty: translation");
+    EXPECT_EQ(s.belief.cam_from_lidar.translation, nominal.cam_from_lidar.translation);
+  }
+  {
+    // Each group on its own gate.
+    TrackerOptions o;
+    o.translation_needs_rotation = false;
+    Tracker tracker(nominal, o);
+    Prediction p = synth.Predict(truth, nominal);
+    p.sigma_rot_rad = 2 * o.max_sigma_rot_deg * kDeg;
     const TrackerStep s = tracker.Update(p);
     EXPECT_TRUE(s.rotation.uncertain);
     EXPECT_FALSE(s.rotation.updated || s.accepted);
     EXPECT_TRUE(s.translation.updated && s.intrinsics.updated);
     EXPECT_EQ(s.rejected_by, "uncertainty: rotation");
+  }
+  {
+    // A sure rotation leaves the translation to its own gate.
+    Tracker tracker(nominal);
+    Prediction p = synth.Predict(truth, nominal);
+    p.sigma_trans_m = 2 * tracker.options().max_sigma_trans_m;
+    const TrackerStep s = tracker.Update(p);
+    EXPECT_TRUE(s.translation.uncertain);
+    EXPECT_TRUE(s.rotation.updated && s.intrinsics.updated);
+    EXPECT_EQ(s.rejected_by, "uncertainty: translation");
   }
 }
 
