@@ -74,7 +74,7 @@ bool TooUncertain(const Prediction& p, const TrackerOptions& o, int g) {
     case kRotation: return p.sigma_rot_rad > o.max_sigma_rot_deg * kDeg;
     default:
       return p.sigma_trans_m > o.max_sigma_trans_m ||
-             (o.translation_needs_rotation && p.sigma_rot_rad > o.max_sigma_rot_deg * kDeg);
+             (o.translation_needs_rotation && TooUncertain(p, o, kRotation));
   }
 }
 
