@@ -132,6 +132,7 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
     m.Get("pool_h", &x.pool_h);
     m.Get("pool_w", &x.pool_w);
     m.Get("share_weights", &x.share_weights);
+    m.Get("modality_bn", &x.modality_bn);
     m.Get("freeze_rgb", &x.freeze_rgb);
     m.Get("freeze_depth", &x.freeze_depth);
     m.Get("variant", &x.variant);

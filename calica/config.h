@@ -25,6 +25,15 @@ struct NetModelConfig {
   int fc_width = 256;
   int pool_h = 2, pool_w = 4;   // adaptive average pooling before the regressors
   bool share_weights = true;    // Siamese trunk (paper); false = two trunks
+  // With share_weights: the shared trunk keeps one set of BatchNorm
+  // statistics per modality (convolutions and PReLUs stay shared). Without
+  // it, training normalises the RGB and the depth features each with its own
+  // batch statistics while the running statistics that inference uses are a
+  // blend of both: the model in train mode and in eval mode are two
+  // different functions (held-out translation 0.041 m vs 0.164 m for
+  // train-runs/calica-s12, MODEL_CARD.md). LoadModel reads a file without
+  // depth BatchNorms (written before this switch) with false.
+  bool modality_bn = true;
   bool freeze_rgb = false;      // ablation: RGB branch not trained
   bool freeze_depth = false;    // ablation: depth branch not trained
   std::string variant = "full"; // full | intrinsic | extrinsic (isolated networks)

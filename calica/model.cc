@@ -10,49 +10,61 @@ namespace {
 
 int Channels(double width, int base) { return std::max(8, static_cast<int>(std::lround(base * width))); }
 
+// Conv, BatchNorm, PReLU. With two_bn (model.modality_bn) the block keeps a
+// second BatchNorm, "bn_depth", for the depth branch of the shared trunk:
+// the convolution weights are shared, the normalisation statistics are not.
 class ConvBnActImpl : public nn::Module {
  public:
-  ConvBnActImpl(int in, int out, int k, int stride, bool act = true) {
+  ConvBnActImpl(int in, int out, int k, int stride, bool act = true, bool two_bn = false) {
     conv_ = register_module("conv", nn::Conv2d(nn::Conv2dOptions(in, out, k).stride(stride).padding(k / 2).bias(false)));
     bn_ = register_module("bn", nn::BatchNorm2d(out));
     if (act) act_ = register_module("act", nn::PReLU(nn::PReLUOptions().num_parameters(out)));
+    if (two_bn) bn_depth_ = register_module("bn_depth", nn::BatchNorm2d(out));
   }
-  torch::Tensor forward(const torch::Tensor& x) {
-    torch::Tensor y = bn_->forward(conv_->forward(x));
+  torch::Tensor forward(const torch::Tensor& x, bool depth = false) {
+    nn::BatchNorm2d& bn = depth && bn_depth_ ? bn_depth_ : bn_;
+    torch::Tensor y = bn->forward(conv_->forward(x));
     return act_ ? act_->forward(y) : y;
   }
 
+ protected:
+  FORWARD_HAS_DEFAULT_ARGS({1, nn::AnyValue(false)})  // called with one argument inside nn::Sequential
+
  private:
   nn::Conv2d conv_{nullptr};
-  nn::BatchNorm2d bn_{nullptr};
+  nn::BatchNorm2d bn_{nullptr}, bn_depth_{nullptr};
   nn::PReLU act_{nullptr};
 };
 TORCH_MODULE(ConvBnAct);
 
 // ResNet basic (18/34) or bottleneck (50) block with PReLU activations.
+// forward(x, depth) picks the depth branch's BatchNorms (see ConvBnAct).
 class BlockImpl : public nn::Module {
  public:
-  BlockImpl(int in, int mid, int stride, bool bottleneck) {
+  BlockImpl(int in, int mid, int stride, bool bottleneck, bool two_bn) {
     const int out = bottleneck ? mid * 4 : mid;
     if (bottleneck) {
-      body_ = nn::Sequential(ConvBnAct(in, mid, 1, 1), ConvBnAct(mid, mid, 3, stride), ConvBnAct(mid, out, 1, 1, false));
+      body_ = nn::ModuleList(ConvBnAct(in, mid, 1, 1, true, two_bn), ConvBnAct(mid, mid, 3, stride, true, two_bn),
+                             ConvBnAct(mid, out, 1, 1, false, two_bn));
     } else {
-      body_ = nn::Sequential(ConvBnAct(in, mid, 3, stride), ConvBnAct(mid, out, 3, 1, false));
+      body_ = nn::ModuleList(ConvBnAct(in, mid, 3, stride, true, two_bn), ConvBnAct(mid, out, 3, 1, false, two_bn));
     }
     register_module("body", body_);
     if (stride != 1 || in != out) {
-      down_ = ConvBnAct(in, out, 1, stride, false);
+      down_ = ConvBnAct(in, out, 1, stride, false, two_bn);
       register_module("down", down_);
     }
     act_ = register_module("act", nn::PReLU(nn::PReLUOptions().num_parameters(out)));
   }
-  torch::Tensor forward(const torch::Tensor& x) {
-    torch::Tensor skip = down_ ? down_->forward(x) : x;
-    return act_->forward(body_->forward(x) + skip);
+  torch::Tensor forward(const torch::Tensor& x, bool depth = false) {
+    torch::Tensor skip = down_ ? down_->forward(x, depth) : x;
+    torch::Tensor y = x;
+    for (const auto& layer : *body_) y = layer->as<ConvBnActImpl>()->forward(y, depth);
+    return act_->forward(y + skip);
   }
 
  private:
-  nn::Sequential body_{nullptr};
+  nn::ModuleList body_{nullptr};
   ConvBnAct down_{nullptr};
   nn::PReLU act_{nullptr};
 };
@@ -64,20 +76,26 @@ nn::Sequential Stem(int in, int c0) {
   return s;
 }
 
-// Returns the trunk and its output channels.
-std::pair<nn::Sequential, int> Trunk(const NetModelConfig& m) {
+// Returns the trunk and its output channels. two_bn: a second set of
+// BatchNorms for the depth branch (model.modality_bn with share_weights).
+std::pair<nn::ModuleList, int> Trunk(const NetModelConfig& m, bool two_bn) {
   const bool bottleneck = m.resnet_depth == 50;
   const std::vector<int> blocks = m.resnet_depth == 18 ? std::vector<int>{2, 2, 2, 2} : std::vector<int>{3, 4, 6, 3};
-  nn::Sequential trunk;
+  nn::ModuleList trunk;
   int in = Channels(m.width, 64);
   for (int stage = 0; stage < m.trunk_stages; ++stage) {
     const int mid = Channels(m.width, 64 << stage);
     for (int b = 0; b < blocks[stage]; ++b) {
-      trunk->push_back(Block(in, mid, (b == 0 && stage > 0) ? 2 : 1, bottleneck));
+      trunk->push_back(Block(in, mid, (b == 0 && stage > 0) ? 2 : 1, bottleneck, two_bn));
       in = bottleneck ? mid * 4 : mid;
     }
   }
   return {trunk, in};
+}
+
+torch::Tensor RunTrunk(const nn::ModuleList& trunk, torch::Tensor x, bool depth) {
+  for (const auto& block : *trunk) x = block->as<BlockImpl>()->forward(x, depth);
+  return x;
 }
 
 }  // namespace
@@ -98,9 +116,9 @@ CalicaNetImpl::CalicaNetImpl(const NetConfig& config) : config_(config) {
   const int c0 = Channels(m.width, 64);
   rgb_stem_ = register_module("rgb_stem", Stem(3, c0));
   depth_stem_ = register_module("depth_stem", Stem(1, c0));
-  auto [trunk, c] = Trunk(m);
+  auto [trunk, c] = Trunk(m, m.share_weights && m.modality_bn);
   trunk_ = register_module("trunk", trunk);
-  if (!m.share_weights) depth_trunk_ = register_module("depth_trunk", Trunk(m).first);
+  if (!m.share_weights) depth_trunk_ = register_module("depth_trunk", Trunk(m, false).first);
   const int hc = m.head_channels;
   const int red = std::max(8, hc / 2);
   rgb_reduce_ = register_module("rgb_reduce", nn::Sequential(ConvBnAct(c, red, 1, 1)));
@@ -129,24 +147,29 @@ void CalicaNetImpl::ApplyFreezing() {
   auto freeze = [](nn::Module& mod) {
     for (auto& p : mod.parameters()) p.set_requires_grad(false);
   };
+  // The shared trunk's convolutions are still trained through the other
+  // branch; with modality_bn its BatchNorms of the frozen branch are frozen.
+  auto freeze_trunk_bn = [&](const std::string& bn) {
+    for (auto& p : trunk_->named_parameters())
+      if (p.key().find("." + bn + ".") != std::string::npos) p.value().set_requires_grad(false);
+  };
   if (m.freeze_rgb) {
     freeze(*rgb_stem_);
-    if (m.share_weights) {
-      // The shared trunk is still trained through the depth branch.
-    } else {
-      freeze(*trunk_);
-    }
+    if (!m.share_weights) freeze(*trunk_);
+    else if (m.modality_bn) freeze_trunk_bn("bn");
   }
   if (m.freeze_depth) {
     freeze(*depth_stem_);
     if (!m.share_weights) freeze(*depth_trunk_);
+    else if (m.modality_bn) freeze_trunk_bn("bn_depth");
   }
 }
 
 Outputs CalicaNetImpl::forward(const torch::Tensor& rgb, const torch::Tensor& depth) {
   const auto& m = config_.model;
-  torch::Tensor fr = trunk_->forward(rgb_stem_->forward(rgb));
-  torch::Tensor fd = (m.share_weights ? trunk_ : depth_trunk_)->forward(depth_stem_->forward(depth));
+  torch::Tensor fr = RunTrunk(trunk_, rgb_stem_->forward(rgb), false);
+  torch::Tensor fd = m.share_weights ? RunTrunk(trunk_, depth_stem_->forward(depth), true)
+                                     : RunTrunk(depth_trunk_, depth_stem_->forward(depth), false);
   torch::Tensor corr = corr_act_->forward(Correlation(fr, fd, m.corr_max_disp));
   torch::Tensor x = head_->forward(torch::cat({corr, rgb_reduce_->forward(fr), depth_reduce_->forward(fd)}, 1));
   Outputs o;

@@ -53,7 +53,7 @@ class CalicaNetImpl : public torch::nn::Module {
  private:
   NetConfig config_;
   torch::nn::Sequential rgb_stem_{nullptr}, depth_stem_{nullptr};
-  torch::nn::Sequential trunk_{nullptr}, depth_trunk_{nullptr};  // depth_trunk_ only without sharing
+  torch::nn::ModuleList trunk_{nullptr}, depth_trunk_{nullptr};  // depth_trunk_ only without sharing
   torch::nn::Sequential rgb_reduce_{nullptr}, depth_reduce_{nullptr};
   torch::nn::PReLU corr_act_{nullptr};
   torch::nn::Sequential head_{nullptr};

@@ -141,6 +141,27 @@ ValMetrics Validate(CalicaNet& model, const std::vector<BaseFrame>& val, const N
   return m;
 }
 
+// See TrainOptions::recalibrate_bn.
+void RecalibrateBatchNorm(CalicaNet& model, const std::vector<BaseFrame>& frames, const NetConfig& config, int batches) {
+  std::vector<torch::nn::BatchNorm2dImpl*> bns;
+  for (const auto& m : model->modules(/*include_self=*/false))
+    if (auto* bn = m->as<torch::nn::BatchNorm2dImpl>()) bns.push_back(bn);
+  const auto momentum = bns.empty() ? c10::optional<double>(0.1) : bns.front()->options.momentum();
+  for (auto* bn : bns) {
+    bn->reset_running_stats();
+    bn->options.momentum(c10::nullopt);  // cumulative average over the batches
+  }
+  torch::NoGradGuard ng;
+  model->train();
+  Schedule schedule(config, static_cast<int>(frames.size()));
+  for (int s = 0; s < batches; ++s) {
+    Batch b = MakeBatch(frames, schedule.Items(s), config, /*augment=*/true);
+    model->forward(b.rgb, b.depth);
+  }
+  for (auto* bn : bns) bn->options.momentum(momentum);
+  model->eval();
+}
+
 void SaveCheckpoint(const std::string& path, CalicaNet& model, torch::optim::Adam& opt, int64_t step,
                     const std::string& yaml) {
   torch::serialize::OutputArchive a;
@@ -190,6 +211,8 @@ std::string TrainOptions::Check() const {
   if (config_path.empty()) return "--config: required";
   if (out_path.empty()) return "--out: required";
   if (max_steps < 0) return "--max-steps: must be >= 0";
+  if (recalibrate_bn < 0) return "--recalibrate-bn: must be >= 0";
+  if (recalibrate_bn > 0 && init_path.empty()) return "--recalibrate-bn: needs --init MODEL";
   return "";
 }
 
@@ -213,6 +236,20 @@ int RunTrain(const TrainOptions& options) {
   if (data.train.empty()) throw InputError(options.config_path, "train.sources", "no training frames left after the gates");
 
   CalicaNet model(config);
+  if (options.recalibrate_bn > 0) {
+    LoadTensorsInto(model, ReadSafeTensors(options.init_path), options.init_path, /*depth_bn_from_shared=*/true);
+    const ValMetrics before = Validate(model, data.val, config);
+    RecalibrateBatchNorm(model, data.train, config, options.recalibrate_bn);
+    const ValMetrics after = Validate(model, data.val, config);
+    model->eval();
+    SaveModel(options.out_path, model);
+    std::fprintf(stderr,
+                 "calica train: BatchNorm statistics re-estimated over %d batches (%.0f s); validation rot %.3f -> %.3f deg, "
+                 "trans %.4f -> %.4f m, f %.2f -> %.2f px, xi %.4f -> %.4f; model %s\n",
+                 options.recalibrate_bn, elapsed(), before.rot_deg, after.rot_deg, before.trans_m, after.trans_m, before.f_px,
+                 after.f_px, before.xi, after.xi, options.out_path.c_str());
+    return 0;
+  }
   std::vector<torch::Tensor> params;
   for (auto& p : model->parameters())
     if (p.requires_grad()) params.push_back(p);
@@ -226,7 +263,7 @@ int RunTrain(const TrainOptions& options) {
     std::fprintf(stderr, "calica train: resumed from %s at step %lld\n", ckpt.c_str(), static_cast<long long>(step));
   } else {
     if (!options.init_path.empty()) {
-      LoadTensorsInto(model, ReadSafeTensors(options.init_path), options.init_path);
+      LoadTensorsInto(model, ReadSafeTensors(options.init_path), options.init_path, /*depth_bn_from_shared=*/true);
       std::fprintf(stderr, "calica train: weights initialised from %s\n", options.init_path.c_str());
     }
     std::ofstream(csv) << "epoch,step,lr,train_loss,train_lf,train_lxi,train_lq,train_lt,train_nll,val_loss,"

@@ -22,6 +22,14 @@ struct TrainOptions {
   // run (fine-tuning; fresh Adam state and schedule). Ignored by a run that
   // resumes from its checkpoint.
   std::string init_path;
+  // > 0: no training. The BatchNorm statistics of the --init model are
+  // re-estimated as plain averages over this many training batches (labels
+  // as the first steps of a run draw them, in train mode, no weight update)
+  // and the model is written to out_path. Makes a model's eval-mode
+  // normalisation the one it was trained with ("precise BN"); with
+  // model.modality_bn it turns a model trained before the switch into one
+  // with per-modality statistics.
+  int recalibrate_bn = 0;
   std::string Check() const;
 };
 

@@ -1,5 +1,6 @@
 #include "calica/weights.h"
 
+#include <algorithm>
 #include <cstring>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -58,13 +59,16 @@ SafeTensorsFile ModelToSafeTensors(CalicaNet& model) {
 
 void SaveModel(const std::string& path, CalicaNet& model) { WriteSafeTensors(path, ModelToSafeTensors(model)); }
 
-void LoadTensorsInto(CalicaNet& model, const SafeTensorsFile& file, const std::string& path) {
+void LoadTensorsInto(CalicaNet& model, const SafeTensorsFile& file, const std::string& path, bool depth_bn_from_shared) {
   std::map<std::string, torch::Tensor> state = NamedState(model);
   for (const auto& kv : file.tensors)
     if (!state.count(kv.first)) throw InputError(path, "tensor " + kv.first, "not a tensor of this model (mismatched architecture)");
   torch::NoGradGuard ng;
   for (auto& [name, t] : state) {
-    const auto it = file.tensors.find(name);
+    auto it = file.tensors.find(name);
+    const size_t at = name.find(".bn_depth.");
+    if (it == file.tensors.end() && depth_bn_from_shared && at != std::string::npos)
+      it = file.tensors.find(name.substr(0, at) + ".bn." + name.substr(at + 10));
     if (it == file.tensors.end()) throw InputError(path, "tensor " + name, "missing from the file");
     const SafeTensor& st = it->second;
     if (st.dtype != DtypeName(t.scalar_type()))
@@ -91,6 +95,11 @@ CalicaNet LoadModel(const std::string& path) {
   } catch (const ConfigError& e) {
     throw InputError(path, "__metadata__.config_yaml", e.what());
   }
+  // A model written before model.modality_bn has no depth BatchNorms and no
+  // such key in its config, which would read as the new default (true).
+  const bool has_depth_bn = std::any_of(file.tensors.begin(), file.tensors.end(),
+                                        [](const auto& kv) { return kv.first.find(".bn_depth.") != std::string::npos; });
+  if (!has_depth_bn && yaml->second.find("modality_bn") == std::string::npos) config.model.modality_bn = false;
   CalicaNet model(config);
   LoadTensorsInto(model, file, path);
   model->eval();

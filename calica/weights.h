@@ -21,7 +21,12 @@ void SaveModel(const std::string& path, CalicaNet& model);  // atomic
 // InputError naming the file for a corrupt file, a missing/extra/mis-shaped/
 // mis-typed tensor or a bad embedded config.
 CalicaNet LoadModel(const std::string& path);
-// Loads `file` into an existing model with the same checks.
-void LoadTensorsInto(CalicaNet& model, const SafeTensorsFile& file, const std::string& path);
+// Loads `file` into an existing model with the same checks. With
+// depth_bn_from_shared, a model with model.modality_bn takes the depth
+// BatchNorms ("...bn_depth...") it misses in the file from the shared ones
+// ("...bn..."): a file written before the switch starts a fine-tune or a
+// BatchNorm re-estimation (calica train --init, --recalibrate-bn).
+void LoadTensorsInto(CalicaNet& model, const SafeTensorsFile& file, const std::string& path,
+                     bool depth_bn_from_shared = false);
 
 }  // namespace calica::net

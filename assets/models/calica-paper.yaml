@@ -14,6 +14,7 @@ model:
   pool_h: 2
   pool_w: 4
   share_weights: true
+  modality_bn: true   # per-modality BatchNorm statistics in the shared trunk (config.h)
   variant: full
 loss:
   lf: 1.0

@@ -13,6 +13,7 @@ model:
   pool_h: 2
   pool_w: 4
   share_weights: true
+  modality_bn: true   # per-modality BatchNorm statistics in the shared trunk (config.h)
   freeze_rgb: false
   freeze_depth: false
   variant: full

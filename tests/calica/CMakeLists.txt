@@ -9,6 +9,7 @@ find_package(Torch REQUIRED)
 set(NET_TEST_LIBS calica_net ${TORCH_LIBRARIES} opencv_core opencv_imgproc opencv_imgcodecs)
 calica_add_test(calica labels labels_test.cc LIBS ${NET_TEST_LIBS})
 calica_add_test(calica loss loss_test.cc LIBS ${NET_TEST_LIBS})
+calica_add_test(calica model model_test.cc LIBS ${NET_TEST_LIBS})
 calica_add_test(calica weights weights_test.cc LIBS ${NET_TEST_LIBS})
 calica_add_test(calica train train_test.cc LIBS ${NET_TEST_LIBS})
 # Runs the calica binary on a truncated weight file (exit code 2).

@@ -8,6 +8,7 @@
 #include "calica/data.h"
 #include "calica/train.h"
 #include "calica/weights.h"
+#include "core/error.h"
 #include "core/random.h"
 #include "tests/core/temp_dir.h"
 
@@ -174,6 +175,48 @@ TEST(Train, InitStartsFromTheGivenWeights) {
   o.init_path.clear();
   ASSERT_EQ(RunTrain(o), 0);
   EXPECT_GT(max_param_diff(o.out_path), 0.4);
+}
+
+// --recalibrate-bn: a model written before model.modality_bn becomes one with
+// per-modality statistics, estimated as plain averages over N batches; no
+// weight moves. The depth statistics come from the depth branch alone, so
+// they differ from the RGB ones the file started both with.
+TEST(Train, RecalibrateBnReestimatesStatisticsOnly) {
+  if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
+  const testing_util::TempDir tmp("calica_recal_test_");
+  const fs::path dir = tmp.path();
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "model: {width: 0.25, input_width: 96, input_height: 48}\n"
+                        "labels: {labels_per_frame: 2}\n"
+                        "train: {sources: ['" << KittiObjectTraining() << "'], val_fraction: 0.2, val_labels: 2, batch_size: 4}\n";
+  torch::manual_seed(4);
+  CalicaNet old_model(ParseNetConfig("model: {width: 0.25, input_width: 96, input_height: 48, modality_bn: false}\n", "t"));
+  const std::string init_path = (dir / "old.safetensors").string();
+  SaveModel(init_path, old_model);
+  TrainOptions o;
+  o.config_path = cfg;
+  o.out_path = (dir / "recal.safetensors").string();
+  o.init_path = init_path;
+  o.recalibrate_bn = 3;
+  ASSERT_EQ(RunTrain(o), 0);
+  const SafeTensorsFile before = ReadSafeTensors(init_path), after = ReadSafeTensors(o.out_path);
+  int depth_bn = 0;
+  for (const auto& [name, t] : after.tensors) {
+    if (name.find(".bn_depth.") != std::string::npos) {
+      ++depth_bn;
+      continue;
+    }
+    const bool statistic = name.find("running_") != std::string::npos || name.find("num_batches") != std::string::npos;
+    if (!statistic) EXPECT_EQ(t.bytes, before.tensors.at(name).bytes) << name;
+  }
+  EXPECT_GT(depth_bn, 0);
+  CalicaNet m = LoadModel(o.out_path);
+  const auto buffers = m->named_buffers();
+  EXPECT_EQ(buffers["trunk.0.body.0.bn.num_batches_tracked"].item<int64_t>(), 3);
+  EXPECT_EQ(buffers["trunk.0.body.0.bn_depth.num_batches_tracked"].item<int64_t>(), 3);
+  EXPECT_FALSE(torch::allclose(buffers["trunk.0.body.0.bn.running_mean"], buffers["trunk.0.body.0.bn_depth.running_mean"]));
+  o.init_path.clear();
+  EXPECT_THROW(RunTrain(o), ConfigError);  // needs --init
 }
 
 }  // namespace

@@ -82,6 +82,39 @@ TEST(Weights, RefusesMismatchedArchitecture) {
   EXPECT_THROW(LoadTensorsInto(small, nan, "nan.safetensors"), InputError);
 }
 
+// A file written before model.modality_bn (no depth BatchNorms, no key in
+// its config) loads as the shared-statistics model it is; a file whose config
+// asks for depth BatchNorms it lacks is refused; --init / --recalibrate-bn
+// take the missing depth BatchNorms from the shared ones.
+TEST(Weights, ReadsFilesWrittenBeforeModalityBn) {
+  const std::string yaml = "model: {width: 0.25, input_width: 128, input_height: 64}\n";
+  CalicaNet old_model(ParseNetConfig("model: {width: 0.25, input_width: 128, input_height: 64, modality_bn: false}\n", "test"));
+  SafeTensorsFile f = ModelToSafeTensors(old_model);
+  f.metadata["config_yaml"] = yaml;  // as such a file was written
+  const std::string path = TempPath("before-modality-bn.safetensors");
+  WriteSafeTensors(path, f);
+  CalicaNet loaded = LoadModel(path);
+  EXPECT_FALSE(loaded->config().model.modality_bn);
+  auto [rgb, depth] = Inputs();
+  old_model->eval();
+  torch::NoGradGuard ng;
+  EXPECT_TRUE(torch::equal(old_model->forward(rgb, depth).t_n, loaded->forward(rgb, depth).t_n));
+
+  f.metadata["config_yaml"] = "model: {width: 0.25, input_width: 128, input_height: 64, modality_bn: true}\n";
+  WriteSafeTensors(path, f);
+  EXPECT_THROW(LoadModel(path), InputError);
+
+  CalicaNet dual(ParseNetConfig(yaml, "test"));
+  ASSERT_TRUE(dual->config().model.modality_bn);
+  EXPECT_THROW(LoadTensorsInto(dual, f, path), InputError);
+  LoadTensorsInto(dual, f, path, /*depth_bn_from_shared=*/true);
+  dual->eval();
+  // Same weights and, before any re-estimation, the same statistics for both
+  // branches: the same function as the old model.
+  EXPECT_TRUE(torch::equal(old_model->forward(rgb, depth).t_n, dual->forward(rgb, depth).t_n));
+  fs::remove(path);
+}
+
 TEST(Weights, RefusesCorruptFiles) {
   CalicaNet model(SmallConfig());
   const std::string bytes = EncodeSafeTensors(ModelToSafeTensors(model));
