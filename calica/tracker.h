@@ -111,15 +111,21 @@ struct TrackerOptions {
   // 0.0019 m per frame (scenes/drift.h: 4 px, 0.004, 0.08 deg, 0.006 m per
   // sqrt(s)). The filter averages over about noise_sigma / process_sigma
   // frames and its steady-state error is about sqrt(noise_sigma *
-  // process_sigma) per axis. f and rotation are set at ~40 % of the default
-  // walk (xi and translation about matched), which raises the steady error on
-  // that profile by ~20 % over a matched filter but keeps a steady
-  // calibration >= 4.5 sigma inside the flag thresholds at the paper's
-  // single-pass noise (0.19 deg, 0.075 m per axis) and f noise up to 10 px:
-  // no false alarms.
+  // process_sigma) per axis. f is set at ~40 % of the default walk (xi and
+  // translation about matched), which keeps a steady calibration >= 4.5
+  // sigma inside the flag thresholds at the paper's single-pass noise (0.19
+  // deg, 0.075 m per axis) and f noise up to 10 px: no false alarms.
+  // Rotation at ~16 % of the walk: the net's rotation errors are not white
+  // but follow the scene, 0.2-0.4 deg for 30-40 frames at a stretch of
+  // city-static (sigma 0.19 deg, 0.11 per axis); at 0.01 deg the filter
+  // averages over ~11 frames, follows such a stretch and raised 3 false
+  // alarms there; at 0.004 (~27 frames) none, tracked RMSE 0.153 deg instead
+  // of 0.178, city-shock still back under 0.3 deg 3 frames after its shock
+  // (the outlier reset, not the process noise, follows a shock). A suite
+  // with a faster drift sets its own (default.yaml's residential-drift).
   double process_f_px = 0.5;
   double process_xi = 0.001;
-  double process_rot_deg = 0.01;
+  double process_rot_deg = 0.004;
   double process_trans_m = 0.002;
 
   // --- Initial state 1-sigma around the nominal theta. Small: the nominal is
