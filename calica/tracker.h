@@ -76,12 +76,13 @@ struct TrackerOptions {
   // --- Predicted-uncertainty gate, per group: reject the group when the
   // predicted 1-sigma (before noise_scale and floors) exceeds. Intrinsics and
   // translation: about a third of the label ranges, a net that unsure has no
-  // information. Rotation: just above the largest sigma the shipped model
-  // predicts on camera-friendly frames; on the six held-out city and
-  // residential sequences of the model card (240 frames, with and without a
-  // believed deviation within the label ranges) its sigma is 0.22-0.44 deg,
-  // while on frames it cannot read (a painted wall filling the view, an empty
-  // highway) it climbs to 0.5-0.9 deg (assets/models/MODEL_CARD.md).
+  // information. Rotation: above the largest sigma the shipped model predicts
+  // on camera-friendly frames; on the six held-out city and residential
+  // sequences of the model card (360 frames: zero deviation, a deviation in
+  // the image, one in the believed theta) its sigma is 0.15-0.29 deg, while
+  // on frames it cannot read (a painted wall filling the view, an empty
+  // highway) it climbs to 0.5-1.5 deg (assets/models/MODEL_CARD.md). Chosen
+  // at 0.45 for the model of 2026-12-14 (held-out 0.22-0.44 deg), kept.
   double max_sigma_f_px = 40.0;
   double max_sigma_xi = 0.15;
   double max_sigma_rot_deg = 0.45;  // RMS geodesic angle
