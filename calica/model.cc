@@ -17,9 +17,9 @@ class ConvBnActImpl : public nn::Module {
  public:
   ConvBnActImpl(int in, int out, int k, int stride, bool act = true, bool two_bn = false) {
     conv_ = register_module("conv", nn::Conv2d(nn::Conv2dOptions(in, out, k).stride(stride).padding(k / 2).bias(false)));
-    bn_ = register_module("bn", nn::BatchNorm2d(out));
+    bn_ = register_module(kBatchNormName, nn::BatchNorm2d(out));
     if (act) act_ = register_module("act", nn::PReLU(nn::PReLUOptions().num_parameters(out)));
-    if (two_bn) bn_depth_ = register_module("bn_depth", nn::BatchNorm2d(out));
+    if (two_bn) bn_depth_ = register_module(kDepthBatchNormName, nn::BatchNorm2d(out));
   }
   torch::Tensor forward(const torch::Tensor& x, bool depth = false) {
     nn::BatchNorm2d& bn = depth && bn_depth_ ? bn_depth_ : bn_;
@@ -149,19 +149,20 @@ void CalicaNetImpl::ApplyFreezing() {
   };
   // The shared trunk's convolutions are still trained through the other
   // branch; with modality_bn its BatchNorms of the frozen branch are frozen.
-  auto freeze_trunk_bn = [&](const std::string& bn) {
+  auto freeze_trunk_bn = [&](const char* bn) {
+    const std::string part = std::string(".") + bn + ".";
     for (auto& p : trunk_->named_parameters())
-      if (p.key().find("." + bn + ".") != std::string::npos) p.value().set_requires_grad(false);
+      if (p.key().find(part) != std::string::npos) p.value().set_requires_grad(false);
   };
   if (m.freeze_rgb) {
     freeze(*rgb_stem_);
     if (!m.share_weights) freeze(*trunk_);
-    else if (m.modality_bn) freeze_trunk_bn("bn");
+    else if (m.modality_bn) freeze_trunk_bn(kBatchNormName);
   }
   if (m.freeze_depth) {
     freeze(*depth_stem_);
     if (!m.share_weights) freeze(*depth_trunk_);
-    else if (m.modality_bn) freeze_trunk_bn("bn_depth");
+    else if (m.modality_bn) freeze_trunk_bn(kDepthBatchNormName);
   }
 }
 

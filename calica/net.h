@@ -30,6 +30,11 @@
 namespace calica::net {
 
 inline constexpr float kRgbMean = 0.45f;
+// Module names of a shared-trunk BatchNorm and of its depth-branch twin
+// (model.modality_bn): tensor names read "...<kBatchNormName>.<tensor>" and
+// "...<kDepthBatchNormName>.<tensor>".
+inline constexpr const char* kBatchNormName = "bn";
+inline constexpr const char* kDepthBatchNormName = "bn_depth";
 inline constexpr float kRgbStd = 0.25f;
 
 // ---------------------------------------------------------------------------

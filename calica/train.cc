@@ -143,11 +143,11 @@ ValMetrics Validate(CalicaNet& model, const std::vector<BaseFrame>& val, const N
 
 // See TrainOptions::recalibrate_bn.
 void RecalibrateBatchNorm(CalicaNet& model, const std::vector<BaseFrame>& frames, const NetConfig& config, int batches) {
-  std::vector<torch::nn::BatchNorm2dImpl*> bns;
+  // Each BatchNorm with the momentum it is restored to afterwards.
+  std::vector<std::pair<torch::nn::BatchNorm2dImpl*, c10::optional<double>>> bns;
   for (const auto& m : model->modules(/*include_self=*/false))
-    if (auto* bn = m->as<torch::nn::BatchNorm2dImpl>()) bns.push_back(bn);
-  const auto momentum = bns.empty() ? c10::optional<double>(0.1) : bns.front()->options.momentum();
-  for (auto* bn : bns) {
+    if (auto* bn = m->as<torch::nn::BatchNorm2dImpl>()) bns.emplace_back(bn, bn->options.momentum());
+  for (auto& [bn, momentum] : bns) {
     bn->reset_running_stats();
     bn->options.momentum(c10::nullopt);  // cumulative average over the batches
   }
@@ -158,7 +158,7 @@ void RecalibrateBatchNorm(CalicaNet& model, const std::vector<BaseFrame>& frames
     Batch b = MakeBatch(frames, schedule.Items(s), config, /*augment=*/true);
     model->forward(b.rgb, b.depth);
   }
-  for (auto* bn : bns) bn->options.momentum(momentum);
+  for (auto& [bn, momentum] : bns) bn->options.momentum(momentum);
   model->eval();
 }
 

@@ -29,6 +29,11 @@ std::map<std::string, torch::Tensor> NamedState(CalicaNet& model) {
   return out;
 }
 
+// "...<bn>.<tensor>" parts of the tensor names of a shared-trunk BatchNorm
+// and of its depth twin (net.h).
+const std::string kBnPart = std::string(".") + kBatchNormName + ".";
+const std::string kDepthBnPart = std::string(".") + kDepthBatchNormName + ".";
+
 }  // namespace
 
 SafeTensorsFile ModelToSafeTensors(CalicaNet& model) {
@@ -66,9 +71,9 @@ void LoadTensorsInto(CalicaNet& model, const SafeTensorsFile& file, const std::s
   torch::NoGradGuard ng;
   for (auto& [name, t] : state) {
     auto it = file.tensors.find(name);
-    const size_t at = name.find(".bn_depth.");
+    const size_t at = name.find(kDepthBnPart);
     if (it == file.tensors.end() && depth_bn_from_shared && at != std::string::npos)
-      it = file.tensors.find(name.substr(0, at) + ".bn." + name.substr(at + 10));
+      it = file.tensors.find(name.substr(0, at) + kBnPart + name.substr(at + kDepthBnPart.size()));
     if (it == file.tensors.end()) throw InputError(path, "tensor " + name, "missing from the file");
     const SafeTensor& st = it->second;
     if (st.dtype != DtypeName(t.scalar_type()))
@@ -98,7 +103,7 @@ CalicaNet LoadModel(const std::string& path) {
   // A model written before model.modality_bn has no depth BatchNorms and no
   // such key in its config, which would read as the new default (true).
   const bool has_depth_bn = std::any_of(file.tensors.begin(), file.tensors.end(),
-                                        [](const auto& kv) { return kv.first.find(".bn_depth.") != std::string::npos; });
+                                        [](const auto& kv) { return kv.first.find(kDepthBnPart) != std::string::npos; });
   if (!has_depth_bn && yaml->second.find("modality_bn") == std::string::npos) config.model.modality_bn = false;
   CalicaNet model(config);
   LoadTensorsInto(model, file, path);

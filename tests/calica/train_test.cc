@@ -103,6 +103,16 @@ TEST(Train, PaperConfigRunsOneStep) {
   EXPECT_FALSE(torch::equal(before, model->parameters()[0]));
 }
 
+// Writes DIR/c.yaml: a 96x48 calica-s on the KITTI object training frames
+// with `labels_per_frame` and the extra `train` keys; returns its path.
+std::string WriteKittiConfig(const fs::path& dir, int labels_per_frame, const std::string& train_keys) {
+  const std::string cfg = (dir / "c.yaml").string();
+  std::ofstream(cfg) << "model: {width: 0.25, input_width: 96, input_height: 48}\n"
+                        "labels: {labels_per_frame: " << labels_per_frame << "}\n"
+                        "train: {sources: ['" << KittiObjectTraining() << "'], val_fraction: 0.2, " << train_keys << "}\n";
+  return cfg;
+}
+
 // Resume: 4 steps straight vs 2 steps + --resume to 4 give identical weights
 // (data order and labels depend only on (seed, step); Adam state and
 // BatchNorm statistics are in the checkpoint).
@@ -110,11 +120,8 @@ TEST(Train, ResumeContinuesExactly) {
   if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
   const testing_util::TempDir tmp("calica_resume_test_");
   const fs::path dir = tmp.path();
-  const std::string cfg = (dir / "c.yaml").string();
-  std::ofstream(cfg) << "model: {width: 0.25, input_width: 96, input_height: 48}\n"
-                        "labels: {labels_per_frame: 2}\n"
-                        "train: {sources: ['" << KittiObjectTraining() << "'], val_fraction: 0.2, val_labels: 4, batch_size: 4,"
-                        " epochs: 1, schedule: constant, warmup_steps: 0, checkpoint_every: 1000}\n";
+  const std::string cfg = WriteKittiConfig(
+      dir, 2, "val_labels: 4, batch_size: 4, epochs: 1, schedule: constant, warmup_steps: 0, checkpoint_every: 1000");
   TrainOptions a;
   a.config_path = cfg;
   a.out_path = (dir / "a.safetensors").string();
@@ -145,11 +152,8 @@ TEST(Train, InitStartsFromTheGivenWeights) {
   if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
   const testing_util::TempDir tmp("calica_init_test_");
   const fs::path dir = tmp.path();
-  const std::string cfg = (dir / "c.yaml").string();
-  std::ofstream(cfg) << "model: {width: 0.25, input_width: 96, input_height: 48}\n"
-                        "labels: {labels_per_frame: 1}\n"
-                        "train: {sources: ['" << KittiObjectTraining() << "'], val_fraction: 0.2, val_labels: 2, batch_size: 2,"
-                        " epochs: 1, lr: 1.0e-9, schedule: constant, warmup_steps: 0, checkpoint_every: 1000}\n";
+  const std::string cfg = WriteKittiConfig(
+      dir, 1, "val_labels: 2, batch_size: 2, epochs: 1, lr: 1.0e-9, schedule: constant, warmup_steps: 0, checkpoint_every: 1000");
   CalicaNet init(LoadNetConfig(cfg));
   {
     torch::NoGradGuard no_grad;
@@ -185,10 +189,7 @@ TEST(Train, RecalibrateBnReestimatesStatisticsOnly) {
   if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
   const testing_util::TempDir tmp("calica_recal_test_");
   const fs::path dir = tmp.path();
-  const std::string cfg = (dir / "c.yaml").string();
-  std::ofstream(cfg) << "model: {width: 0.25, input_width: 96, input_height: 48}\n"
-                        "labels: {labels_per_frame: 2}\n"
-                        "train: {sources: ['" << KittiObjectTraining() << "'], val_fraction: 0.2, val_labels: 2, batch_size: 4}\n";
+  const std::string cfg = WriteKittiConfig(dir, 2, "val_labels: 2, batch_size: 4");
   torch::manual_seed(4);
   CalicaNet old_model(ParseNetConfig("model: {width: 0.25, input_width: 96, input_height: 48, modality_bn: false}\n", "t"));
   const std::string init_path = (dir / "old.safetensors").string();
@@ -207,7 +208,9 @@ TEST(Train, RecalibrateBnReestimatesStatisticsOnly) {
       continue;
     }
     const bool statistic = name.find("running_") != std::string::npos || name.find("num_batches") != std::string::npos;
-    if (!statistic) EXPECT_EQ(t.bytes, before.tensors.at(name).bytes) << name;
+    if (!statistic) {
+      EXPECT_EQ(t.bytes, before.tensors.at(name).bytes) << name;
+    }
   }
   EXPECT_GT(depth_bn, 0);
   CalicaNet m = LoadModel(o.out_path);
