@@ -150,7 +150,7 @@ void CalicaNetImpl::ApplyFreezing() {
   // The shared trunk's convolutions are still trained through the other
   // branch; with modality_bn its BatchNorms of the frozen branch are frozen.
   auto freeze_trunk_bn = [&](const char* bn) {
-    const std::string part = std::string(".") + bn + ".";
+    const std::string part = NamePart(bn);
     for (auto& p : trunk_->named_parameters())
       if (p.key().find(part) != std::string::npos) p.value().set_requires_grad(false);
   };

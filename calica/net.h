@@ -30,12 +30,15 @@
 namespace calica::net {
 
 inline constexpr float kRgbMean = 0.45f;
+inline constexpr float kRgbStd = 0.25f;
+
 // Module names of a shared-trunk BatchNorm and of its depth-branch twin
 // (model.modality_bn): tensor names read "...<kBatchNormName>.<tensor>" and
 // "...<kDepthBatchNormName>.<tensor>".
 inline constexpr const char* kBatchNormName = "bn";
 inline constexpr const char* kDepthBatchNormName = "bn_depth";
-inline constexpr float kRgbStd = 0.25f;
+// ".<name>.": how a module name appears inside a tensor name.
+inline std::string NamePart(const char* module_name) { return std::string(".") + module_name + "."; }
 
 // ---------------------------------------------------------------------------
 // Model.

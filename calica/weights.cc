@@ -31,8 +31,8 @@ std::map<std::string, torch::Tensor> NamedState(CalicaNet& model) {
 
 // "...<bn>.<tensor>" parts of the tensor names of a shared-trunk BatchNorm
 // and of its depth twin (net.h).
-const std::string kBnPart = std::string(".") + kBatchNormName + ".";
-const std::string kDepthBnPart = std::string(".") + kDepthBatchNormName + ".";
+const std::string kBnPart = NamePart(kBatchNormName);
+const std::string kDepthBnPart = NamePart(kDepthBatchNormName);
 
 }  // namespace
 
