@@ -62,6 +62,7 @@ std::string NetConfig::Check() const {
   if (m.input_width < 32 || m.input_height < 32) return "model.input_width/input_height: must be >= 32";
   if (m.trunk_stages < 1 || m.trunk_stages > 4) return "model.trunk_stages: must be 1..4";
   if (m.corr_max_disp < 0 || m.corr_max_disp > 8) return "model.corr_max_disp: must be 0..8";
+  if (m.corr_fine && m.trunk_stages < 2) return "model.corr_fine: needs trunk_stages >= 2 (a stage before the last)";
   if (m.head_channels < 1 || m.fc_width < 1) return "model.head_channels/fc_width: must be >= 1";
   if (m.pool_h < 1 || m.pool_w < 1) return "model.pool_h/pool_w: must be >= 1";
   if (m.variant != "full" && m.variant != "intrinsic" && m.variant != "extrinsic")
@@ -127,6 +128,7 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
     m.Get("input_height", &x.input_height);
     m.Get("trunk_stages", &x.trunk_stages);
     m.Get("corr_max_disp", &x.corr_max_disp);
+    m.Get("corr_fine", &x.corr_fine);
     m.Get("head_channels", &x.head_channels);
     m.Get("fc_width", &x.fc_width);
     m.Get("pool_h", &x.pool_h);

@@ -21,6 +21,10 @@ struct NetModelConfig {
   int input_height = 96;
   int trunk_stages = 3;         // ResNet stages used before the correlation (1..4)
   int corr_max_disp = 3;        // correlation window: (2d+1)^2 displacements
+  // A second cost volume on the features of the stage before the last (twice
+  // the resolution: 1/8 of the input with trunk_stages 3), reduced to the
+  // coarse grid and fed to the head beside the first. Needs trunk_stages >= 2.
+  bool corr_fine = false;
   int head_channels = 64;       // conv channels after the cost volume
   int fc_width = 256;
   int pool_h = 2, pool_w = 4;   // adaptive average pooling before the regressors

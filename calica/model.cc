@@ -76,26 +76,47 @@ nn::Sequential Stem(int in, int c0) {
   return s;
 }
 
-// Returns the trunk and its output channels. two_bn: a second set of
-// BatchNorms for the depth branch (model.modality_bn with share_weights).
-std::pair<nn::ModuleList, int> Trunk(const NetModelConfig& m, bool two_bn) {
+// The trunk's blocks, its output channels and, for model.corr_fine, the
+// number of blocks up to the end of the stage before the last and that
+// stage's channels (features at twice the output resolution).
+struct TrunkLayout {
+  nn::ModuleList blocks;
+  int channels = 0;
+  int fine_blocks = 0, fine_channels = 0;
+};
+
+// two_bn: a second set of BatchNorms for the depth branch (model.modality_bn
+// with share_weights).
+TrunkLayout Trunk(const NetModelConfig& m, bool two_bn) {
   const bool bottleneck = m.resnet_depth == 50;
   const std::vector<int> blocks = m.resnet_depth == 18 ? std::vector<int>{2, 2, 2, 2} : std::vector<int>{3, 4, 6, 3};
-  nn::ModuleList trunk;
+  TrunkLayout t;
   int in = Channels(m.width, 64);
   for (int stage = 0; stage < m.trunk_stages; ++stage) {
+    if (stage == m.trunk_stages - 1) {
+      t.fine_blocks = static_cast<int>(t.blocks->size());
+      t.fine_channels = in;
+    }
     const int mid = Channels(m.width, 64 << stage);
     for (int b = 0; b < blocks[stage]; ++b) {
-      trunk->push_back(Block(in, mid, (b == 0 && stage > 0) ? 2 : 1, bottleneck, two_bn));
+      t.blocks->push_back(Block(in, mid, (b == 0 && stage > 0) ? 2 : 1, bottleneck, two_bn));
       in = bottleneck ? mid * 4 : mid;
     }
   }
-  return {trunk, in};
+  t.channels = in;
+  return t;
 }
 
-torch::Tensor RunTrunk(const nn::ModuleList& trunk, torch::Tensor x, bool depth) {
-  for (const auto& block : *trunk) x = block->as<BlockImpl>()->forward(x, depth);
-  return x;
+// Runs the trunk; with `fine`, also returns the features after the first
+// fine_blocks blocks (model.corr_fine), else an undefined tensor.
+std::pair<torch::Tensor, torch::Tensor> RunTrunk(const nn::ModuleList& trunk, torch::Tensor x, bool depth,
+                                                 int fine_blocks) {
+  torch::Tensor fine;
+  for (size_t i = 0; i < trunk->size(); ++i) {
+    if (static_cast<int>(i) == fine_blocks) fine = x;
+    x = (*trunk)[i]->as<BlockImpl>()->forward(x, depth);
+  }
+  return {x, fine};
 }
 
 }  // namespace
@@ -116,16 +137,27 @@ CalicaNetImpl::CalicaNetImpl(const NetConfig& config) : config_(config) {
   const int c0 = Channels(m.width, 64);
   rgb_stem_ = register_module("rgb_stem", Stem(3, c0));
   depth_stem_ = register_module("depth_stem", Stem(1, c0));
-  auto [trunk, c] = Trunk(m, m.share_weights && m.modality_bn);
-  trunk_ = register_module("trunk", trunk);
-  if (!m.share_weights) depth_trunk_ = register_module("depth_trunk", Trunk(m, false).first);
+  const TrunkLayout layout = Trunk(m, m.share_weights && m.modality_bn);
+  const int c = layout.channels;
+  trunk_ = register_module("trunk", layout.blocks);
+  if (!m.share_weights) depth_trunk_ = register_module("depth_trunk", Trunk(m, false).blocks);
   const int hc = m.head_channels;
   const int red = std::max(8, hc / 2);
   rgb_reduce_ = register_module("rgb_reduce", nn::Sequential(ConvBnAct(c, red, 1, 1)));
   depth_reduce_ = register_module("depth_reduce", nn::Sequential(ConvBnAct(c, red, 1, 1)));
   const int nd = (2 * m.corr_max_disp + 1) * (2 * m.corr_max_disp + 1);
   corr_act_ = register_module("corr_act", nn::PReLU(nn::PReLUOptions().num_parameters(nd)));
-  head_ = nn::Sequential(ConvBnAct(nd + 2 * red, hc, 3, 1), ConvBnAct(hc, hc, 3, 2),
+  int head_in = nd + 2 * red;
+  if (m.corr_fine) {
+    // The fine cost volume, brought to the coarse one's resolution by a
+    // stride-2 convolution of the same geometry as the trunk's own
+    // down-sampling (3x3, padding 1), so the two grids always agree.
+    fine_blocks_ = layout.fine_blocks;
+    corr_fine_act_ = register_module("corr_fine_act", nn::PReLU(nn::PReLUOptions().num_parameters(nd)));
+    corr_fine_reduce_ = register_module("corr_fine_reduce", nn::Sequential(ConvBnAct(nd, red, 3, 2)));
+    head_in += red;
+  }
+  head_ = nn::Sequential(ConvBnAct(head_in, hc, 3, 1), ConvBnAct(hc, hc, 3, 2),
                          nn::AdaptiveAvgPool2d(nn::AdaptiveAvgPool2dOptions({m.pool_h, m.pool_w})), nn::Flatten(),
                          nn::Linear(hc * m.pool_h * m.pool_w, m.fc_width), nn::PReLU());
   register_module("head", head_);
@@ -168,11 +200,14 @@ void CalicaNetImpl::ApplyFreezing() {
 
 Outputs CalicaNetImpl::forward(const torch::Tensor& rgb, const torch::Tensor& depth) {
   const auto& m = config_.model;
-  torch::Tensor fr = RunTrunk(trunk_, rgb_stem_->forward(rgb), false);
-  torch::Tensor fd = m.share_weights ? RunTrunk(trunk_, depth_stem_->forward(depth), true)
-                                     : RunTrunk(depth_trunk_, depth_stem_->forward(depth), false);
-  torch::Tensor corr = corr_act_->forward(Correlation(fr, fd, m.corr_max_disp));
-  torch::Tensor x = head_->forward(torch::cat({corr, rgb_reduce_->forward(fr), depth_reduce_->forward(fd)}, 1));
+  auto [fr, fr_fine] = RunTrunk(trunk_, rgb_stem_->forward(rgb), false, fine_blocks_);
+  auto [fd, fd_fine] = m.share_weights ? RunTrunk(trunk_, depth_stem_->forward(depth), true, fine_blocks_)
+                                       : RunTrunk(depth_trunk_, depth_stem_->forward(depth), false, fine_blocks_);
+  std::vector<torch::Tensor> head_in = {corr_act_->forward(Correlation(fr, fd, m.corr_max_disp)),
+                                        rgb_reduce_->forward(fr), depth_reduce_->forward(fd)};
+  if (m.corr_fine)
+    head_in.push_back(corr_fine_reduce_->forward(corr_fine_act_->forward(Correlation(fr_fine, fd_fine, m.corr_max_disp))));
+  torch::Tensor x = head_->forward(torch::cat(head_in, 1));
   Outputs o;
   const int64_t batch = rgb.size(0);
   torch::Tensor intr = out_intr_->forward(x);

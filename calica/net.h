@@ -64,6 +64,11 @@ class CalicaNetImpl : public torch::nn::Module {
   torch::nn::ModuleList trunk_{nullptr}, depth_trunk_{nullptr};  // depth_trunk_ only without sharing
   torch::nn::Sequential rgb_reduce_{nullptr}, depth_reduce_{nullptr};
   torch::nn::PReLU corr_act_{nullptr};
+  // model.corr_fine: the cost volume one trunk stage earlier (twice the
+  // resolution); fine_blocks_ = trunk blocks before it, -1 without it.
+  int fine_blocks_ = -1;
+  torch::nn::PReLU corr_fine_act_{nullptr};
+  torch::nn::Sequential corr_fine_reduce_{nullptr};
   torch::nn::Sequential head_{nullptr};
   torch::nn::Linear out_intr_{nullptr}, out_rot_{nullptr}, out_trans_{nullptr}, out_logvar_{nullptr};
 };

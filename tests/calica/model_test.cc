@@ -6,6 +6,7 @@
 #include <string>
 
 #include "calica/net.h"
+#include "core/error.h"
 
 namespace calica::net {
 namespace {
@@ -93,6 +94,35 @@ TEST(Model, FreezingABranchFreezesItsTrunkStatisticsOnly) {
     }
     EXPECT_GT(frozen, 0);
   }
+}
+
+// model.corr_fine: the second cost volume (1/8 of the input) reaches the
+// outputs, at an input whose 1/8 and 1/16 grids are odd (136 x 72: 17 x 9 and
+// 9 x 5, where a mismatch of the two grids would fail the concatenation), and
+// adds only its own modules and the head's wider first convolution.
+TEST(Model, FineCorrelationFeedsTheHead) {
+  const std::string yaml = "model: {width: 0.25, input_width: 136, input_height: 72, corr_fine: ";
+  CalicaNet plain(ParseNetConfig(yaml + "false}\n", "test")), fine(ParseNetConfig(yaml + "true}\n", "test"));
+  std::set<std::string> a;
+  for (const auto& kv : plain->named_parameters()) a.insert(kv.key());
+  int extra = 0;
+  for (const auto& kv : fine->named_parameters()) {
+    if (a.count(kv.key())) continue;
+    EXPECT_EQ(kv.key().rfind("corr_fine_", 0), 0u) << kv.key();
+    ++extra;
+  }
+  EXPECT_GT(extra, 0);
+  torch::manual_seed(3);
+  fine->train();
+  const Outputs o = fine->forward(torch::randn({2, 3, 72, 136}), torch::rand({2, 1, 72, 136}) * 0.3);
+  ASSERT_EQ(o.t_n.sizes(), (std::vector<int64_t>{2, 3}));
+  (o.f_n.sum() + o.xi_n.sum() + o.t_n.sum()).backward();
+  double grad = 0;
+  for (const auto& kv : fine->named_parameters())
+    if (kv.key().rfind("corr_fine_reduce.", 0) == 0 && kv.value().grad().defined())
+      grad += kv.value().grad().abs().sum().item<double>();
+  EXPECT_GT(grad, 0.0);
+  EXPECT_THROW(ParseNetConfig("model: {trunk_stages: 1, corr_fine: true}\n", "test"), ConfigError);
 }
 
 }  // namespace
