@@ -406,10 +406,12 @@ Targets TargetsFromLabels(const std::vector<Correction>& labels, const std::vect
   return {f, xi, q, t};
 }
 
-Correction CorrectionFromOutputs(const Outputs& out, int64_t i, const Calibration& believed, const NetConfig& config) {
+Correction CorrectionFromOutputs(const Outputs& out, int64_t i, const Calibration& believed, const NetConfig& config,
+                                 bool project_xi) {
   const auto& r = config.labels.ranges;
   Correction c;
   c.dxi = out.xi_n[i].item<double>() * r.xi;
+  if (project_xi) c.dxi = std::max(c.dxi, -believed.xi);  // true xi >= 0 (net.h)
   const double g_ratio = std::exp(out.f_n[i].item<double>() * config.labels.scale_range);
   c.df = believed.f * g_ratio * (1.0 + believed.xi + c.dxi) / (1.0 + believed.xi) - believed.f;
   const torch::Tensor q = out.q[i].to(torch::kDouble).cpu();

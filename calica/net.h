@@ -232,7 +232,14 @@ Sample MakeSampleBetween(const BaseFrame& base, const Calibration& truth, const 
 Targets TargetsFromLabels(const std::vector<Correction>& labels, const std::vector<Calibration>& believed,
                           const NetConfig& config);
 // Physical correction of batch element i, whose believed theta is `believed`.
-Correction CorrectionFromOutputs(const Outputs& out, int64_t i, const Calibration& believed, const NetConfig& config);
+// A predicted xi below 0 (outside the USM, DESIGN.md; the net can step there
+// from a pinhole belief, and no label does: DrawDeviation keeps every true
+// xi >= 0) is projected onto xi = 0 at the predicted centre magnification
+// f / (1 + xi), the quantity the scale head predicts, so f is not moved by
+// the part of dxi that the projection removes. project_xi = false: the raw
+// map along the net's output (what the predictor's sigmas linearise).
+Correction CorrectionFromOutputs(const Outputs& out, int64_t i, const Calibration& believed, const NetConfig& config,
+                                 bool project_xi = true);
 // The scale target s of a correction c from `believed` (see "Intrinsics").
 double ScaleTarget(const Correction& c, const Calibration& believed, const NetConfig& config);
 

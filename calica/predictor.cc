@@ -55,11 +55,10 @@ struct Predictor::Impl {
     Prediction p;
     p.believed = s.believed;
     p.correction = CorrectionFromOutputs(out, 0, s.believed, config);
+    // CorrectionFromOutputs keeps xi >= 0 (the USM's domain) at the
+    // predicted centre magnification; the max only guards rounding.
     p.predicted = ApplyCorrection(s.believed, p.correction);
-    // xi < 0 is outside the USM (DESIGN.md); the net can step below it from a
-    // pinhole belief, so the prediction is projected back onto xi >= 0.
     p.predicted.xi = std::max(0.0, p.predicted.xi);
-    p.correction.dxi = p.predicted.xi - s.believed.xi;
     p.predicts_intrinsics = config.model.predicts_intrinsics();
     p.predicts_extrinsics = config.model.predicts_extrinsics();
     SetSigmas(out, config, &p);
@@ -84,7 +83,8 @@ struct Predictor::Impl {
     const Calibration& b = p->believed;
     p->sigma_ln_g = sigma(0) * config.labels.scale_range;
     p->sigma_xi = sigma(1) * r.xi;
-    // g of the unclamped prediction: f = g (1 + xi) along the net's output.
+    // Linearised along the net's own output (before CorrectionFromOutputs
+    // projects xi onto xi >= 0): g of the unclamped prediction, f = g (1 + xi).
     const double xi_raw = b.xi + out.xi_n[0].item<double>() * r.xi;
     const double f_raw = b.f * std::exp(out.f_n[0].item<double>() * config.labels.scale_range) * (1.0 + xi_raw) / (1.0 + b.xi);
     const double g = f_raw / (1.0 + xi_raw);

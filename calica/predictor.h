@@ -41,8 +41,9 @@ namespace calica {
 struct Prediction {
   Calibration believed;    // the theta the depth image was built with
   // believed -> predicted exactly: predicted = ApplyCorrection(believed,
-  // correction); dxi includes the projection of xi onto xi >= 0 (the net can
-  // step below it from a pinhole belief; DESIGN.md: xi < 0 is outside the USM).
+  // correction); a predicted xi below 0 is projected onto xi = 0 at the
+  // predicted centre magnification f / (1 + xi) (CorrectionFromOutputs;
+  // DESIGN.md: xi < 0 is outside the USM).
   Correction correction;
   Calibration predicted;
   bool predicts_intrinsics = true, predicts_extrinsics = true;

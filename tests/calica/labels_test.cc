@@ -494,6 +494,30 @@ TEST(LabelTargets, ScaleTargetRoundTrips) {
   }
 }
 
+// A predicted xi below 0 is projected onto xi = 0 at the predicted centre
+// magnification: f / (1 + xi) of the prediction is the believed lens's
+// g = f_b / (1 + xi_b) times exp(s * scale_range) (the scale head's
+// definition, net.h), with or without the projection. Outputs in double:
+// exact to 1e-9 px.
+TEST(LabelTargets, NegativeXiIsProjectedAtThePredictedMagnification) {
+  NetConfig config;
+  const Calibration b = Camera(1242, 375, 800.0, 0.1);
+  const double s = 0.3, g = b.f / (1.0 + b.xi) * std::exp(s * config.labels.scale_range);
+  for (const double xi_n : {-0.5, 0.2}) {  // dxi = -0.24 (xi would be -0.14) and +0.096
+    Outputs o;
+    o.f_n = torch::full({1}, s, torch::kDouble);
+    o.xi_n = torch::full({1}, xi_n, torch::kDouble);
+    o.q = torch::tensor({1.0, 0.0, 0.0, 0.0}, torch::kDouble).unsqueeze(0);
+    o.t_n = torch::zeros({1, 3}, torch::kDouble);
+    const Calibration raw = ApplyCorrection(b, CorrectionFromOutputs(o, 0, b, config, /*project_xi=*/false));
+    const Calibration p = ApplyCorrection(b, CorrectionFromOutputs(o, 0, b, config));
+    EXPECT_NEAR(raw.xi, b.xi + xi_n * config.labels.ranges.xi, 1e-12);
+    EXPECT_NEAR(raw.f / (1.0 + raw.xi), g, 1e-9);
+    EXPECT_NEAR(p.xi, std::max(0.0, raw.xi), 1e-12);
+    EXPECT_NEAR(p.f / (1.0 + p.xi), g, 1e-9);
+  }
+}
+
 std::string KittiObjectTraining() { return std::string(CALICA_KITTI_ROOT) + "/object/training"; }
 
 TEST(LabelData, KittiGatesAndSplit) {

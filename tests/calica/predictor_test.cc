@@ -120,7 +120,8 @@ TEST_F(PredictorTest, MatchesTheInlinePath) {
   EXPECT_GT(p.net_ms, 0);
 
   // Sigmas: exp(lv / 2) in range units, propagated to f by the numerical
-  // Jacobian of CorrectionFromOutputs in (s, dxi / range); the step 1e-4 of
+  // Jacobian of CorrectionFromOutputs in (s, dxi / range), along the net's
+  // output (without the projection onto xi >= 0); the step 1e-4 of
   // a range unit keeps the central difference's error ~1e-8 relative, and
   // the predictor takes exp in float32 (1e-7 relative): tolerances 1e-6.
   const torch::Tensor lv = ref.out.log_var[0].to(torch::kDouble);
@@ -132,7 +133,7 @@ TEST_F(PredictorTest, MatchesTheInlinePath) {
     Outputs o = ref.out;
     o.f_n = ref.out.f_n.to(torch::kDouble) + ds;
     o.xi_n = ref.out.xi_n.to(torch::kDouble) + dx;
-    return CorrectionFromOutputs(o, 0, believed, config).df;
+    return CorrectionFromOutputs(o, 0, believed, config, /*project_xi=*/false).df;
   };
   const double j_s = (f_at(h, 0) - f_at(-h, 0)) / (2 * h), j_x = (f_at(0, h) - f_at(0, -h)) / (2 * h);
   const double sigma_f = std::hypot(j_s * sig(0), j_x * sig(1));
