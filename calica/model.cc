@@ -77,12 +77,12 @@ nn::Sequential Stem(int in, int c0) {
 }
 
 // The trunk's blocks, its output channels and, for model.corr_fine, the
-// number of blocks up to the end of the stage before the last and that
-// stage's channels (features at twice the output resolution).
+// number of blocks before the last stage (whose input has twice the output
+// resolution).
 struct TrunkLayout {
   nn::ModuleList blocks;
   int channels = 0;
-  int fine_blocks = 0, fine_channels = 0;
+  int fine_blocks = 0;
 };
 
 // two_bn: a second set of BatchNorms for the depth branch (model.modality_bn
@@ -93,10 +93,7 @@ TrunkLayout Trunk(const NetModelConfig& m, bool two_bn) {
   TrunkLayout t;
   int in = Channels(m.width, 64);
   for (int stage = 0; stage < m.trunk_stages; ++stage) {
-    if (stage == m.trunk_stages - 1) {
-      t.fine_blocks = static_cast<int>(t.blocks->size());
-      t.fine_channels = in;
-    }
+    if (stage == m.trunk_stages - 1) t.fine_blocks = static_cast<int>(t.blocks->size());
     const int mid = Channels(m.width, 64 << stage);
     for (int b = 0; b < blocks[stage]; ++b) {
       t.blocks->push_back(Block(in, mid, (b == 0 && stage > 0) ? 2 : 1, bottleneck, two_bn));
@@ -107,8 +104,8 @@ TrunkLayout Trunk(const NetModelConfig& m, bool two_bn) {
   return t;
 }
 
-// Runs the trunk; with `fine`, also returns the features after the first
-// fine_blocks blocks (model.corr_fine), else an undefined tensor.
+// Runs the trunk; also returns the features after the first fine_blocks
+// blocks (model.corr_fine), an undefined tensor when fine_blocks is -1.
 std::pair<torch::Tensor, torch::Tensor> RunTrunk(const nn::ModuleList& trunk, torch::Tensor x, bool depth,
                                                  int fine_blocks) {
   torch::Tensor fine;

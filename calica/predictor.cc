@@ -2,7 +2,6 @@
 
 #include <torch/torch.h>
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -54,11 +53,10 @@ struct Predictor::Impl {
     const Outputs out = model->forward(rgb, depth);
     Prediction p;
     p.believed = s.believed;
-    p.correction = CorrectionFromOutputs(out, 0, s.believed, config);
     // CorrectionFromOutputs keeps xi >= 0 (the USM's domain) at the
-    // predicted centre magnification; the max only guards rounding.
+    // predicted centre magnification: xi_b + max(dxi, -xi_b) >= 0 exactly.
+    p.correction = CorrectionFromOutputs(out, 0, s.believed, config);
     p.predicted = ApplyCorrection(s.believed, p.correction);
-    p.predicted.xi = std::max(0.0, p.predicted.xi);
     p.predicts_intrinsics = config.model.predicts_intrinsics();
     p.predicts_extrinsics = config.model.predicts_extrinsics();
     SetSigmas(out, config, &p);
@@ -83,12 +81,11 @@ struct Predictor::Impl {
     const Calibration& b = p->believed;
     p->sigma_ln_g = sigma(0) * config.labels.scale_range;
     p->sigma_xi = sigma(1) * r.xi;
-    // Linearised along the net's own output (before CorrectionFromOutputs
-    // projects xi onto xi >= 0): g of the unclamped prediction, f = g (1 + xi).
-    const double xi_raw = b.xi + out.xi_n[0].item<double>() * r.xi;
-    const double f_raw = b.f * std::exp(out.f_n[0].item<double>() * config.labels.scale_range) * (1.0 + xi_raw) / (1.0 + b.xi);
-    const double g = f_raw / (1.0 + xi_raw);
-    const double a = f_raw * p->sigma_ln_g, c = g * p->sigma_xi;
+    // Linearised along the net's own output, before the projection onto
+    // xi >= 0: g of the unprojected prediction, f = g (1 + xi).
+    const Calibration raw = ApplyCorrection(b, CorrectionFromOutputs(out, 0, b, config, /*project_xi=*/false));
+    const double g = raw.f / (1.0 + raw.xi);
+    const double a = raw.f * p->sigma_ln_g, c = g * p->sigma_xi;
     p->sigma_f_px = std::hypot(a, c);
     p->corr_f_xi = p->sigma_f_px > 0 ? c / p->sigma_f_px : 0.0;  // cov(f, xi) = g sigma_xi^2
     p->sigma_rot_rad = sigma(2) * r.rot_deg * M_PI / 180.0;
