@@ -1,4 +1,4 @@
-// calica train --config FILE.yaml --out MODEL.safetensors [--resume] [--run-dir DIR] [--max-steps N] [--init MODEL] [--recalibrate-bn N]
+// calica train --config FILE.yaml --out MODEL.safetensors [--resume] [--run-dir DIR] [--max-steps N] [--init MODEL [--init-grow]] [--recalibrate-bn N]
 #include "app/command.h"
 
 #ifdef CALICA_HAVE_NET
@@ -16,6 +16,8 @@ void RegisterTrain(CLI::App& app, Runner& runner) {
   sub->add_option("--run-dir", opts->run_dir, "Checkpoints and metrics.csv (default: OUT.run)");
   sub->add_flag("--resume", opts->resume, "Continue from RUN_DIR/checkpoint.pt");
   sub->add_option("--init", opts->init_path, "Start from these weights (same architecture; fine-tuning)");
+  sub->add_flag("--init-grow", opts->init_grow,
+                "With --init: the config may add modules the file lacks (e.g. model.corr_fine); they start at the file's function");
   sub->add_option("--recalibrate-bn", opts->recalibrate_bn,
                   "No training: re-estimate the --init model's BatchNorm statistics over N training batches and write it");
   sub->add_option("--max-steps", opts->max_steps, "Stop after this many steps (overrides train.max_steps)");

@@ -211,7 +211,13 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
   }
   if (any_update) {
     belief_ = ApplyCorrection(belief_, FromTangent(dx));
-    belief_.xi = std::max(0.0, belief_.xi);  // xi >= 0: the USM's domain
+    // xi >= 0 is the USM's domain. An update that steps below it is projected
+    // onto xi = 0 at its centre magnification f / (1 + xi), the quantity the
+    // image constrains best (as the predictor does, CorrectionFromOutputs).
+    if (belief_.xi < 0) {
+      belief_.f /= 1.0 + belief_.xi;
+      belief_.xi = 0;
+    }
   }
   step.accepted = any_update && all_updated;
   step.rejected_by = Join(reasons);

@@ -213,6 +213,8 @@ std::string TrainOptions::Check() const {
   if (max_steps < 0) return "--max-steps: must be >= 0";
   if (recalibrate_bn < 0) return "--recalibrate-bn: must be >= 0";
   if (recalibrate_bn > 0 && init_path.empty()) return "--recalibrate-bn: needs --init MODEL";
+  if (init_grow && init_path.empty()) return "--init-grow: needs --init MODEL";
+  if (init_grow && recalibrate_bn > 0) return "--init-grow: not with --recalibrate-bn (new modules have no trained weights)";
   return "";
 }
 
@@ -263,8 +265,15 @@ int RunTrain(const TrainOptions& options) {
     std::fprintf(stderr, "calica train: resumed from %s at step %lld\n", ckpt.c_str(), static_cast<long long>(step));
   } else {
     if (!options.init_path.empty()) {
-      LoadTensorsInto(model, ReadSafeTensors(options.init_path), options.init_path, /*depth_bn_from_shared=*/true);
+      const std::vector<std::string> grown = LoadTensorsInto(model, ReadSafeTensors(options.init_path), options.init_path,
+                                                             /*depth_bn_from_shared=*/true, options.init_grow);
       std::fprintf(stderr, "calica train: weights initialised from %s\n", options.init_path.c_str());
+      if (!grown.empty()) {
+        std::string names;
+        for (const std::string& n : grown) names += (names.empty() ? "" : ", ") + n;
+        std::fprintf(stderr, "calica train: %zu tensors new or widened (the file lacks them): %s\n", grown.size(),
+                     names.c_str());
+      }
     }
     std::ofstream(csv) << "epoch,step,lr,train_loss,train_lf,train_lxi,train_lq,train_lt,train_nll,val_loss,"
                           "val_rot_axis_mean_deg,val_trans_axis_mean_m,val_f_err_px,val_xi_err,elapsed_s,samples_per_s\n";

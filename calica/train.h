@@ -22,6 +22,10 @@ struct TrainOptions {
   // run (fine-tuning; fresh Adam state and schedule). Ignored by a run that
   // resumes from its checkpoint.
   std::string init_path;
+  // With init_path: the config may add modules the file lacks (e.g.
+  // model.corr_fine); they start so that the net computes the file's
+  // function (LoadTensorsInto's grow, weights.h).
+  bool init_grow = false;
   // > 0: no training. The BatchNorm statistics of the --init model are
   // re-estimated as plain averages over this many training batches (labels
   // as the first steps of a run draw them, in train mode, no weight update)

@@ -64,27 +64,48 @@ SafeTensorsFile ModelToSafeTensors(CalicaNet& model) {
 
 void SaveModel(const std::string& path, CalicaNet& model) { WriteSafeTensors(path, ModelToSafeTensors(model)); }
 
-void LoadTensorsInto(CalicaNet& model, const SafeTensorsFile& file, const std::string& path, bool depth_bn_from_shared) {
+std::vector<std::string> LoadTensorsInto(CalicaNet& model, const SafeTensorsFile& file, const std::string& path,
+                                         bool depth_bn_from_shared, bool grow) {
   std::map<std::string, torch::Tensor> state = NamedState(model);
   for (const auto& kv : file.tensors)
     if (!state.count(kv.first)) throw InputError(path, "tensor " + kv.first, "not a tensor of this model (mismatched architecture)");
+  std::vector<std::string> grown;
   torch::NoGradGuard ng;
   for (auto& [name, t] : state) {
     auto it = file.tensors.find(name);
     const size_t at = name.find(kDepthBnPart);
     if (it == file.tensors.end() && depth_bn_from_shared && at != std::string::npos)
       it = file.tensors.find(name.substr(0, at) + kBnPart + name.substr(at + kDepthBnPart.size()));
+    if (it == file.tensors.end() && grow) {
+      grown.push_back(name);
+      continue;
+    }
     if (it == file.tensors.end()) throw InputError(path, "tensor " + name, "missing from the file");
     const SafeTensor& st = it->second;
     if (st.dtype != DtypeName(t.scalar_type()))
       throw InputError(path, "tensor " + name, "dtype " + st.dtype + ", the model needs " + DtypeName(t.scalar_type()));
-    if (st.shape != t.sizes().vec()) throw InputError(path, "tensor " + name, "shape does not match the model");
-    torch::Tensor src = torch::empty(t.sizes(), t.options().device(torch::kCPU));
+    std::vector<int64_t> shape = t.sizes().vec();
+    const bool wider = grow && t.is_floating_point() && st.shape.size() == shape.size() && shape.size() >= 2 &&
+                       st.shape[1] < shape[1] && [&] {
+                         std::vector<int64_t> s = st.shape;
+                         s[1] = shape[1];
+                         return s == shape;
+                       }();
+    if (wider) shape[1] = st.shape[1];
+    if (st.shape != shape) throw InputError(path, "tensor " + name, "shape does not match the model");
+    torch::Tensor src = torch::empty(shape, t.options().device(torch::kCPU));
     std::memcpy(src.data_ptr(), st.bytes.data(), st.bytes.size());
     if (t.is_floating_point() && !torch::isfinite(src).all().item<bool>())
       throw InputError(path, "tensor " + name, "contains NaN or Inf");
-    t.copy_(src);
+    if (wider) {
+      t.zero_();
+      t.narrow(1, 0, shape[1]).copy_(src);
+      grown.push_back(name);
+    } else {
+      t.copy_(src);
+    }
   }
+  return grown;
 }
 
 CalicaNet LoadModel(const std::string& path) {

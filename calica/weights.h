@@ -7,6 +7,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "calica/net.h"
 #include "calica/safetensors.h"
@@ -26,7 +27,16 @@ CalicaNet LoadModel(const std::string& path);
 // BatchNorms ("...bn_depth...") it misses in the file from the shared ones
 // ("...bn..."): a file written before the switch starts a fine-tune or a
 // BatchNorm re-estimation (calica train --init, --recalibrate-bn).
-void LoadTensorsInto(CalicaNet& model, const SafeTensorsFile& file, const std::string& path,
-                     bool depth_bn_from_shared = false);
+//
+// With grow, the model may be a larger architecture than the file's (a
+// switch such as model.corr_fine turned on): a tensor the file lacks keeps
+// the model's initialisation, and a convolution or linear weight that has
+// more input channels than the file's (dimension 1, all else equal) takes
+// the file's weights in its first channels and 0 in the rest. New inputs are
+// appended after the old ones (model.cc), so the grown net computes the
+// file's function until training moves the new weights ("function-preserving
+// growth"). Returns the names of the tensors that were grown or kept new.
+std::vector<std::string> LoadTensorsInto(CalicaNet& model, const SafeTensorsFile& file, const std::string& path,
+                                         bool depth_bn_from_shared = false, bool grow = false);
 
 }  // namespace calica::net

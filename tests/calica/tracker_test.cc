@@ -342,6 +342,38 @@ TEST(Tracker, SaysWhenStarved) {
 }
 
 // Options::Check names the option; the constructor throws ConfigError.
+// An update that steps below xi = 0 (from a pinhole belief) is projected
+// onto xi = 0 at the update's centre magnification f / (1 + xi). With a large
+// prior and an almost exact measurement the update lands on the prediction
+// (gain 1 - 1e-6), so the expected belief is the prediction's magnification,
+// here the nominal f: a tolerance of 0.01 px. Keeping f instead would leave
+// the belief 5 % (36 px) short.
+TEST(Tracker, ProjectsNegativeXiAtTheCentreMagnification) {
+  Calibration pinhole = Nominal();
+  pinhole.xi = 0;
+  pinhole.f = 721.5;
+  TrackerOptions o;
+  o.initial_f_px = 100;
+  o.initial_xi = 1.0;
+  o.noise_floor_f_px = 0;
+  o.noise_floor_xi = 0;
+  Tracker tracker(pinhole, o);
+  Prediction p;
+  p.believed = pinhole;
+  p.correction = Offset(-0.05 * pinhole.f, -0.05, {0, 0, 0}, {0, 0, 0});  // f / (1 + xi) unchanged
+  p.predicted = ApplyCorrection(pinhole, p.correction);
+  p.sigma_f_px = 0.1;
+  p.sigma_xi = 1e-4;
+  p.sigma_rot_rad = 0.05 * kDeg;
+  p.sigma_trans_m = 0.01;
+  p.sift_keypoints = 800;
+  p.iou = 0.8;
+  const TrackerStep s = tracker.Update(p);
+  ASSERT_TRUE(s.accepted) << s.rejected_by;
+  EXPECT_EQ(tracker.belief().xi, 0.0);
+  EXPECT_NEAR(tracker.belief().f, pinhole.f, 0.01);
+}
+
 TEST(Tracker, OptionsCheck) {
   EXPECT_EQ(TrackerOptions{}.Check(), "");
   struct Bad {

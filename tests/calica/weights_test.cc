@@ -1,6 +1,7 @@
 // Weights in safetensors (calica/weights.h, calica/safetensors.h).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <unistd.h>
@@ -113,6 +114,55 @@ TEST(Weights, ReadsFilesWrittenBeforeModalityBn) {
   // branches: the same function as the old model.
   EXPECT_TRUE(torch::equal(old_model->forward(rgb, depth).t_n, dual->forward(rgb, depth).t_n));
   fs::remove(path);
+}
+
+// calica train --init M --init-grow: a model with model.corr_fine starts
+// from a file written without it. The file's tensors load, the new ones
+// keep their initialisation, the head's first convolution takes the file's
+// weights in its first input channels and 0 in the appended ones, so the
+// grown net computes the file's function. Reference: the file's own model.
+TEST(Weights, GrowingInAFineCorrelationKeepsTheFilesFunction) {
+  const std::string yaml = "model: {width: 0.25, input_width: 128, input_height: 64, corr_fine: ";
+  torch::manual_seed(2);
+  CalicaNet plain(ParseNetConfig(yaml + "false}\n", "test"));
+  auto [rgb, depth] = Inputs();
+  {
+    torch::NoGradGuard ng;  // non-default running statistics
+    plain->train();
+    plain->forward(rgb, depth);
+  }
+  plain->eval();
+  const SafeTensorsFile f = ModelToSafeTensors(plain);
+  CalicaNet fine(ParseNetConfig(yaml + "true}\n", "test"));
+  // Without growth the architectures do not match.
+  EXPECT_THROW(LoadTensorsInto(fine, f, "plain.safetensors", true), InputError);
+  const std::vector<std::string> grown = LoadTensorsInto(fine, f, "plain.safetensors", true, /*grow=*/true);
+  int widened = 0;
+  for (const std::string& n : grown) {
+    if (n.rfind("corr_fine_", 0) == 0) continue;
+    EXPECT_EQ(n.rfind("head.", 0), 0u) << n;  // only the head's first convolution is wider
+    ++widened;
+  }
+  EXPECT_EQ(widened, 1);
+  EXPECT_GT(grown.size(), 1u);
+  fine->eval();
+  torch::NoGradGuard ng;
+  const Outputs a = plain->forward(rgb, depth), b = fine->forward(rgb, depth);
+  // Same arithmetic but for the zero-weighted channels: float32 round-off.
+  EXPECT_TRUE(torch::allclose(a.t_n, b.t_n, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(a.q, b.q, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(a.xi_n, b.xi_n, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(a.f_n, b.f_n, 1e-5, 1e-6));
+  // The appended channels carry the fine correlation: weighting them moves the output.
+  for (auto& kv : fine->named_parameters()) {
+    if (kv.key().rfind("head.", 0) != 0 || std::find(grown.begin(), grown.end(), kv.key()) == grown.end()) continue;
+    const int64_t old_in = f.tensors.at(kv.key()).shape[1];
+    kv.value().narrow(1, old_in, kv.value().size(1) - old_in).fill_(0.05);
+  }
+  EXPECT_FALSE(torch::allclose(a.t_n, fine->forward(rgb, depth).t_n, 1e-5, 1e-6));
+  // A file of another width is not "grown" into: its shapes differ beyond dimension 1.
+  CalicaNet wide(ParseNetConfig("model: {width: 0.5, input_width: 128, input_height: 64, corr_fine: true}\n", "test"));
+  EXPECT_THROW(LoadTensorsInto(wide, f, "plain.safetensors", true, true), InputError);
 }
 
 TEST(Weights, RefusesCorruptFiles) {
