@@ -85,12 +85,10 @@ std::vector<std::string> LoadTensorsInto(CalicaNet& model, const SafeTensorsFile
     if (st.dtype != DtypeName(t.scalar_type()))
       throw InputError(path, "tensor " + name, "dtype " + st.dtype + ", the model needs " + DtypeName(t.scalar_type()));
     std::vector<int64_t> shape = t.sizes().vec();
+    // grow: a file tensor narrower in dimension 1 fills the first channels;
+    // any other difference still fails the shape check below.
     const bool wider = grow && t.is_floating_point() && st.shape.size() == shape.size() && shape.size() >= 2 &&
-                       st.shape[1] < shape[1] && [&] {
-                         std::vector<int64_t> s = st.shape;
-                         s[1] = shape[1];
-                         return s == shape;
-                       }();
+                       st.shape[1] < shape[1];
     if (wider) shape[1] = st.shape[1];
     if (st.shape != shape) throw InputError(path, "tensor " + name, "shape does not match the model");
     torch::Tensor src = torch::empty(shape, t.options().device(torch::kCPU));

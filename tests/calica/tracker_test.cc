@@ -341,7 +341,6 @@ TEST(Tracker, SaysWhenStarved) {
   }
 }
 
-// Options::Check names the option; the constructor throws ConfigError.
 // An update that steps below xi = 0 (from a pinhole belief) is projected
 // onto xi = 0 at the update's centre magnification f / (1 + xi). With a large
 // prior and an almost exact measurement the update lands on the prediction
@@ -374,6 +373,7 @@ TEST(Tracker, ProjectsNegativeXiAtTheCentreMagnification) {
   EXPECT_NEAR(tracker.belief().f, pinhole.f, 0.01);
 }
 
+// Options::Check names the option; the constructor throws ConfigError.
 TEST(Tracker, OptionsCheck) {
   EXPECT_EQ(TrackerOptions{}.Check(), "");
   struct Bad {
