@@ -46,7 +46,7 @@ std::vector<Eigen::Vector3d> LidarEdgePoints(const LidarCloud& cloud, const Edge
   }
   std::vector<Eigen::Vector3d> out;
   for (const auto& [k, i] : cell) {
-    const int64_t row = k >= 0 ? k / n_az : (k - n_az + 1) / n_az;
+    const int64_t row = k >= 0 ? k / n_az : (k - n_az + 1) / n_az;  // floor(k / n_az): rows below 0 are negative
     const int col = static_cast<int>(k - row * n_az);
     const double jump = std::max(o.min_jump_m, o.rel_jump * range[i]);
     bool edge = false;
