@@ -5,9 +5,9 @@
 //
 // It is an independent check on the net's intrinsics. The net resolves the
 // centre magnification g = f / (1 + xi) to about 2 % and xi to about 0.07
-// (assets/models/MODEL_CARD.md, "Where the f error comes from"); the edges of
-// one frame say little more, but their cost summed over a window of frames
-// has its minimum close to the true (g, xi) (MODEL_CARD.md, "Edge alignment").
+// (assets/models/MODEL_CARD.md, "Where the f error comes from"). Summed over
+// 20 held-out frames the edges pin g within 1.2 % but xi only to 0.00-0.08,
+// no better than the net (MODEL_CARD.md, "Edge alignment").
 //
 //   Image side: Canny edges of the grey image (after a 3x3 Gaussian), the
 //   Euclidean distance of every pixel to the nearest edge pixel

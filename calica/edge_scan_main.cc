@@ -41,7 +41,10 @@ int main(int argc, char** argv) {
       const DatasetFrame& f = ds.frames[index];
       const Calibration pred = CalibrationFromJson(fj.at("predicted"), argv[1]);
       const Calibration truth = CalibrationFromJson(fj.at("truth"), argv[1]);
-      if (frames.empty()) centre_f = pred.f, centre_xi = pred.xi;
+      if (frames.empty()) {
+        centre_f = pred.f;
+        centre_xi = pred.xi;
+      }
       const cv::Mat image = cv::imread(f.image_path, cv::IMREAD_COLOR);
       if (image.empty()) throw InputError(f.image_path, "", "cannot read the image");
       frames.push_back(MakeEdgeFrame(image, ReadVelodyneBin(f.cloud_path), EdgeAlignmentOptions()));
