@@ -29,8 +29,11 @@ namespace {
 // Near points of depth discontinuities along the azimuth (see the header).
 std::vector<Eigen::Vector3d> LidarEdgePoints(const LidarCloud& cloud, const EdgeAlignmentOptions& o) {
   const int n_az = static_cast<int>(std::ceil(360.0 / o.azimuth_bin_deg));
-  // (elevation row, azimuth column) -> index of the nearest return there.
-  std::unordered_map<int64_t, int> cell;
+  // (elevation row, azimuth column) -> the nearest return there.
+  struct Cell {
+    int row, col, index;
+  };
+  std::unordered_map<int64_t, Cell> cell;
   std::vector<double> range(cloud.size());
   auto key = [n_az](int row, int col) { return static_cast<int64_t>(row) * n_az + col; };
   for (size_t i = 0; i < cloud.size(); ++i) {
@@ -41,20 +44,19 @@ std::vector<Eigen::Vector3d> LidarEdgePoints(const LidarCloud& cloud, const Edge
     const double el = std::atan2(p.z, std::hypot(p.x, p.y)) * 180.0 / M_PI;
     const int col = std::min(n_az - 1, static_cast<int>(az / o.azimuth_bin_deg));
     const int row = static_cast<int>(std::floor(el / o.elevation_bin_deg));
-    auto [it, inserted] = cell.emplace(key(row, col), static_cast<int>(i));
-    if (!inserted && range[i] < range[it->second]) it->second = static_cast<int>(i);
+    auto [it, inserted] = cell.emplace(key(row, col), Cell{row, col, static_cast<int>(i)});
+    if (!inserted && range[i] < range[it->second.index]) it->second.index = static_cast<int>(i);
   }
   std::vector<Eigen::Vector3d> out;
-  for (const auto& [k, i] : cell) {
-    const int64_t row = k >= 0 ? k / n_az : (k - n_az + 1) / n_az;  // floor(k / n_az): rows below 0 are negative
-    const int col = static_cast<int>(k - row * n_az);
+  for (const auto& [k, c] : cell) {
+    const int i = c.index;
     const double jump = std::max(o.min_jump_m, o.rel_jump * range[i]);
     bool edge = false;
     for (int side : {-1, 1}) {
       for (int g = 1; g <= o.max_gap_bins && !edge; ++g) {
-        const auto it = cell.find(key(static_cast<int>(row), ((col + side * g) % n_az + n_az) % n_az));
+        const auto it = cell.find(key(c.row, ((c.col + side * g) % n_az + n_az) % n_az));
         if (it == cell.end()) continue;
-        edge = range[it->second] - range[i] > jump;
+        edge = range[it->second.index] - range[i] > jump;
         break;  // the nearest neighbouring return decides
       }
     }

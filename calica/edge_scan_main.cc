@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
     if (result.is_discarded() || !result.contains("frames")) throw InputError(argv[1], "", "not a calibrate result");
     const Dataset ds = OpenDataset(argv[2]);
     std::vector<EdgeFrame> frames;
-    std::vector<Calibration> thetas, truths;
+    std::vector<Calibration> thetas;
     double centre_f = 0, centre_xi = 0;
     for (const auto& fj : result["frames"]) {
       const int index = fj.at("frame").get<int>();
@@ -49,7 +49,6 @@ int main(int argc, char** argv) {
       if (image.empty()) throw InputError(f.image_path, "", "cannot read the image");
       frames.push_back(MakeEdgeFrame(image, ReadVelodyneBin(f.cloud_path), EdgeAlignmentOptions()));
       thetas.push_back(true_extrinsics ? truth : pred);
-      truths.push_back(truth);
       const size_t n = frames.size();
       if (n != 1 && n != 5 && n != 10 && n != 20 && n != result["frames"].size()) continue;
       const IntrinsicsScan s = ScanIntrinsics(frames, thetas, centre_f, centre_xi, IntrinsicsScanOptions());

@@ -3,6 +3,9 @@
 // camera (core/camera_models.h's unprojection, itself tested against
 // cv::omnidir), the scan by the same ray caster from a spinning-Lidar grid.
 // The truth is known exactly, so the tests check where the cost's minimum is.
+// The slab-test caster below, rather than sim/'s Embree renderer, keeps the
+// truth independent of the renderer (its textures, noise, sampling) and the
+// test within the torch-free tracker library's dependencies.
 #include "calica/edge_alignment.h"
 
 #include <gtest/gtest.h>
@@ -74,14 +77,17 @@ cv::Mat Render(const Calibration& theta, const std::vector<Box>& boxes) {
   cv::Mat img(theta.height, theta.width, CV_8UC1, cv::Scalar(0));
   const auto params = theta.UsmParams();
   const Rigid3d lidar_from_cam = theta.cam_from_lidar.Inverse();
+  // Rays from the camera centre: shift the boxes instead of the origin.
+  std::vector<Box> moved = boxes;
+  for (Box& b : moved) {
+    b.lo -= lidar_from_cam.translation;
+    b.hi -= lidar_from_cam.translation;
+  }
   for (int v = 0; v < img.rows; ++v) {
     for (int u = 0; u < img.cols; ++u) {
       const auto ray = CamFromImg(CameraModelId::kUsm, params.data(), Eigen::Vector2d(u, v));
       if (!ray) continue;
-      // Rays from the camera centre: shift the boxes instead of the origin.
       const Eigen::Vector3d d = lidar_from_cam.rotation * *ray;
-      std::vector<Box> moved = boxes;
-      for (Box& b : moved) b.lo -= lidar_from_cam.translation, b.hi -= lidar_from_cam.translation;
       double t;
       const int what = Cast(moved, d, &t);
       img.at<uint8_t>(v, u) = what == 0 ? 220 : what == 1 ? 60 : 0;
