@@ -26,6 +26,14 @@ endif()
 
 add_compile_options(-Wall -Wextra)
 
+# Compiler cache: scripts/setup.sh points CCACHE_BASEDIR at the repo root and
+# keeps the cache outside the clone, so a fresh clone (CI) reuses objects.
+find_program(CALICA_CCACHE ccache)
+if(CALICA_CCACHE)
+  set(CMAKE_C_COMPILER_LAUNCHER ${CALICA_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CALICA_CCACHE})
+endif()
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d ccalib features2d)
 find_package(Ceres 2 REQUIRED)

@@ -1,4 +1,4 @@
-// calica calibrate --model M --data SEQ|KITTI [--frames A:B] [--believed FILE] --out RESULT.json
+// calica calibrate --model M|none --data SEQ|KITTI [--frames A:B] [--believed FILE] [--refine [--window N]] --out RESULT.json
 #include "app/command.h"
 
 #ifdef CALICA_HAVE_NET
@@ -11,7 +11,7 @@ namespace calica::app {
 void RegisterCalibrate(CLI::App& app, Runner& runner) {
   auto opts = std::make_shared<CalibrateOptions>();
   CLI::App* sub = app.add_subcommand("calibrate", "Single-pass calibration of a sequence or KITTI folder");
-  sub->add_option("--model", opts->model_path, "CaLiCaNet weights (.safetensors)")->required();
+  sub->add_option("--model", opts->model_path, "CaLiCaNet weights (.safetensors), or 'none' with --refine")->required();
   sub->add_option("--data", opts->data_path, "calica sequence, KITTI raw drive/day or KITTI object folder")->required();
   sub->add_option("--frames", opts->frames, "Frame range A:B (half-open, frame list positions)");
   sub->add_option("--believed", opts->believed_path, "Believed theta (JSON); default: the folder's nominal theta");
@@ -23,13 +23,19 @@ void RegisterCalibrate(CLI::App& app, Runner& runner) {
                   "With --inject-seed: 'image' (default; the image re-distorted to the deviated truth) or 'believed' "
                   "(believed = truth + deviation, image as recorded)")
       ->check(CLI::IsMember({"image", "believed"}));
-  sub->add_option("--threads", opts->threads, "Inference threads (default 2)");
+  sub->add_option("--inject-scale", opts->inject_scale,
+                  "With --inject-seed: draw within this fraction of the label ranges (default 1)");
+  sub->add_flag("--refine", opts->refine,
+                "Geometric refinement (edges of image and sweep, Ceres) over windows of frames, started by the net "
+                "(or by the believed theta with --model none)");
+  sub->add_option("--window", opts->window, "With --refine: frames per window, one theta each (default 10)");
+  sub->add_option("--threads", opts->threads, "Inference and refinement threads (default 2)");
   sub->callback([&runner, opts] { runner = [opts] { return RunCalibrate(*opts); }; });
 }
 #else
 void RegisterCalibrate(CLI::App& app, Runner& runner) {
   RegisterUnavailable(app, runner, "calibrate", "Single-pass calibration of a sequence or KITTI folder",
-                      "calica calibrate --model MODEL --data SEQ_OR_KITTI [--frames A:B] [--believed FILE] --out RESULT.json",
+                      "calica calibrate --model MODEL|none --data SEQ_OR_KITTI [--frames A:B] [--believed FILE] [--refine [--window N]] --out RESULT.json",
                       "built with CALICA_BUILD_NET=OFF");
 }
 #endif

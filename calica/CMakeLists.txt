@@ -11,6 +11,11 @@ add_library(calica_tracker tracker.cc edge_alignment.cc)
 target_include_directories(calica_tracker PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(calica_tracker PUBLIC calica_core PRIVATE Boost::headers opencv_imgproc)
 
+# Geometric refinement of theta over a window of frames (torch-free, Ceres).
+add_library(calica_refine refine.cc)
+target_include_directories(calica_refine PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(calica_refine PUBLIC calica_core PRIVATE Ceres::ceres opencv_imgproc)
+
 # Experiment: the edge-alignment intrinsics scan over a `calica calibrate`
 # result's frames (MODEL_CARD.md, "Edge alignment"). Not part of the CLI.
 add_executable(calica-edge-scan edge_scan_main.cc)
@@ -18,7 +23,7 @@ target_link_libraries(calica-edge-scan PRIVATE calica_tracker opencv_imgcodecs n
 
 if(NOT CALICA_BUILD_NET)
   add_library(calica_net INTERFACE)
-  target_link_libraries(calica_net INTERFACE calica_core calica_tracker)
+  target_link_libraries(calica_net INTERFACE calica_core calica_tracker calica_refine)
   return()
 endif()
 
@@ -38,7 +43,7 @@ add_library(calica_net
 )
 target_include_directories(calica_net PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(calica_net
-  PUBLIC calica_core calica_tracker yaml-cpp nlohmann_json::nlohmann_json
+  PUBLIC calica_core calica_tracker calica_refine yaml-cpp nlohmann_json::nlohmann_json
   PRIVATE ${TORCH_LIBRARIES} opencv_core opencv_imgproc opencv_features2d opencv_imgcodecs
 )
 target_compile_definitions(calica_net PUBLIC CALICA_HAVE_NET=1

@@ -3,10 +3,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "calica/data.h"
 #include "calica/predictor.h"
+#include "calica/refine.h"
 #include "core/atomic_file.h"
 #include "core/calib_json.h"
 #include "core/error.h"
@@ -18,10 +20,83 @@ using namespace calica::net;
 
 namespace {
 
-nlohmann::ordered_json ErrorsJson(const CalibrationErrors& e) {
-  return {{"rot_axis_mean_deg", e.rot_axis_mean_deg}, {"rot_geodesic_deg", e.rot_geodesic_deg},
-          {"trans_axis_mean_m", e.trans_axis_mean_m}, {"trans_norm_m", e.trans_norm_m},
-          {"f_err_px", e.f_err_px},                   {"xi_err", e.xi_err}};
+using Json = nlohmann::ordered_json;
+
+constexpr int kNumErrors = 8;
+const char* const kErrorKeys[kNumErrors] = {"rot_axis_mean_deg", "rot_geodesic_deg", "trans_axis_mean_m", "trans_norm_m",
+                                            "f_err_px",          "xi_err",           "field_rms_px",      "overlay_rms_px"};
+
+std::array<double, kNumErrors> ErrorValues(const CalibrationErrors& e) {
+  return {e.rot_axis_mean_deg, e.rot_geodesic_deg, e.trans_axis_mean_m, e.trans_norm_m,
+          e.f_err_px,          e.xi_err,           e.field_rms_px,      e.overlay_rms_px};
+}
+
+Json ErrorsJson(const CalibrationErrors& e) {
+  Json j;
+  const auto v = ErrorValues(e);
+  for (int i = 0; i < kNumErrors; ++i) j[kErrorKeys[i]] = v[i];
+  return j;
+}
+
+// Means of the errors of one stage over the frames with truth.
+struct ErrorSums {
+  std::array<double, kNumErrors> sum{};
+  int n = 0;
+  void Add(const CalibrationErrors& e) {
+    const auto v = ErrorValues(e);
+    for (int i = 0; i < kNumErrors; ++i) sum[i] += v[i];
+    ++n;
+  }
+  void WriteMeans(Json* j) const {
+    for (int i = 0; i < kNumErrors; ++i) (*j)[kErrorKeys[i]] = n ? Json(sum[i] / n) : Json(nullptr);
+  }
+};
+
+double Finite(double v) { return std::isfinite(v) ? v : -1.0; }
+
+// The window's start: the mean of the net's thetas (f, xi, t averaged; the
+// rotation as the normalised mean of sign-aligned quaternions, the chordal
+// L2 mean, exact for one frame).
+Calibration MeanTheta(const std::vector<Calibration>& thetas) {
+  Calibration m = thetas.front();
+  Eigen::Vector4d q = Eigen::Vector4d::Zero();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  double f = 0, xi = 0;
+  const Eigen::Vector4d q0 = m.cam_from_lidar.rotation.coeffs();
+  for (const Calibration& c : thetas) {
+    Eigen::Vector4d qc = c.cam_from_lidar.rotation.coeffs();
+    if (qc.dot(q0) < 0) qc = -qc;
+    q += qc;
+    t += c.cam_from_lidar.translation;
+    f += c.f;
+    xi += c.xi;
+  }
+  const double n = static_cast<double>(thetas.size());
+  m.f = f / n;
+  m.xi = xi / n;
+  m.cam_from_lidar = Rigid3d(Eigen::Quaterniond(q.normalized()), t / n);
+  return m;
+}
+
+Json RefineJson(const RefineResult& r) {
+  Json obs;
+  for (int g = 0; g < kRefineGroups; ++g) obs[RefineGroupName(g)] = r.observable[g];
+  return {{"status", r.status},
+          {"observable", obs},
+          {"sigma_rot_deg", {Finite(r.sigma_rot_deg[0]), Finite(r.sigma_rot_deg[1]), Finite(r.sigma_rot_deg[2])}},
+          {"sigma_trans_m", {Finite(r.sigma_trans_m[0]), Finite(r.sigma_trans_m[1]), Finite(r.sigma_trans_m[2])}},
+          {"sigma_f_px", Finite(r.sigma_f_px)},
+          {"sigma_g_px", Finite(r.sigma_g_px)},
+          {"sigma_xi", Finite(r.sigma_xi)},
+          {"edge_points", r.edge_points},
+          {"cost_start_px", Finite(r.cost_start_px)},
+          {"cost_final_px", Finite(r.cost_final_px)},
+          {"iterations", r.iterations},
+          {"ms", r.ms}};
+}
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
 }  // namespace
@@ -30,98 +105,184 @@ std::string CalibrateOptions::Check() const {
   if (model_path.empty()) return "--model: required";
   if (data_path.empty()) return "--data: required";
   if (out_path.empty()) return "--out: required";
-  if (threads < 1) return "--threads: must be >= 1";
+  if (threads < 1 || threads > 64) return "--threads: must be in [1, 64]";
   if (inject_into != "image" && inject_into != "believed") return "--inject-into: must be image or believed";
+  if (!(inject_scale > 0 && inject_scale <= 1)) return "--inject-scale: must be in (0, 1]";
+  if (model_path == "none" && !refine) return "--model none: needs --refine (nothing else would estimate theta)";
+  if (refine && (window < 1 || window > 1000)) return "--window: must be in [1, 1000]";
+  if (refine && inject_seed >= 0 && inject_into == "image")
+    return "--refine: needs the images as recorded; use --inject-into believed with --inject-seed";
   return "";
 }
 
 int RunCalibrate(const CalibrateOptions& o) {
   if (std::string e = o.Check(); !e.empty()) throw ConfigError(e);
-  const Predictor predictor(o.model_path, o.threads);
+  std::unique_ptr<Predictor> predictor;
+  if (o.model_path != "none") predictor = std::make_unique<Predictor>(o.model_path, o.threads);
   const Dataset ds = OpenDataset(o.data_path, o.camera);
   const std::vector<DatasetFrame> frames = SelectFrames(ds.frames, o.frames, "--frames");
   if (frames.empty()) throw ConfigError("--frames: selects no frame of " + o.data_path);
   std::optional<Calibration> believed_file;
   if (!o.believed_path.empty() && o.inject_seed < 0) believed_file = ReadCalibUsmJson(o.believed_path);
+  DeviationRanges ranges = predictor ? predictor->label_ranges() : DeviationRanges();
+  ranges.f_px *= o.inject_scale;
+  ranges.xi *= o.inject_scale;
+  ranges.rot_deg *= o.inject_scale;
+  ranges.trans_m *= o.inject_scale;
+  RefineOptions refine_options;
+  refine_options.threads = o.threads;
 
-  nlohmann::ordered_json result;
-  result["model"] = {{"path", o.model_path}, {"sha256", predictor.model_sha256()}};
+  Json result;
+  result["model"] = predictor ? Json{{"path", o.model_path}, {"sha256", predictor->model_sha256()}}
+                              : Json{{"path", "none"}, {"sha256", nullptr}};
   result["data"] = o.data_path;
-  nlohmann::ordered_json out_frames = nlohmann::ordered_json::array();
-  double sums[6] = {0, 0, 0, 0, 0, 0};
-  int n_truth = 0;
-  double net_ms = 0, prep_ms = 0;
-  for (const DatasetFrame& f : frames) {
-    const auto t0 = std::chrono::steady_clock::now();
-    Calibration believed = believed_file ? *believed_file : f.nominal;
-    std::optional<Calibration> truth = f.truth;
-    Prediction p;
-    if (o.inject_seed >= 0) {
-      if (!f.truth) throw InputError(f.image_path, "", "--inject-seed needs the frame's true calibration");
-      const Correction dev =
-          DrawDeviation(predictor.config(), *f.truth, HashKey(o.inject_seed, f.index, 0, HashPurpose("inject")));
-      const cv::Mat image = ReadFrameImage(f, *f.truth);
-      const LidarCloud cloud = ReadVelodyneBin(f.cloud_path);
-      prep_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      if (o.inject_into == "believed") {
-        believed = ApplyCorrection(*f.truth, dev);
-        p = predictor.Predict(image, cloud, believed);
+  Json out_frames = Json::array();
+  ErrorSums final_sums, net_sums, refined_sums;
+  double net_ms = 0, prep_ms = 0, refine_ms = 0;
+  int windows = 0;
+  const size_t window = o.refine ? static_cast<size_t>(o.window) : 1;
+  for (size_t w0 = 0; w0 < frames.size(); w0 += window) {
+    const size_t w1 = std::min(frames.size(), w0 + window);
+    ++windows;
+    struct Work {
+      Calibration believed;
+      std::optional<Calibration> truth;
+      Prediction p;
+      bool has_net = false;
+    };
+    std::vector<Work> work(w1 - w0);
+    std::vector<RefineFrame> refine_frames;
+    std::optional<Calibration> window_believed;  // with --refine and --inject-seed: one per window
+    for (size_t k = w0; k < w1; ++k) {
+      const DatasetFrame& f = frames[k];
+      Work& wk = work[k - w0];
+      const auto t0 = std::chrono::steady_clock::now();
+      wk.believed = believed_file ? *believed_file : f.nominal;
+      wk.truth = f.truth;
+      std::optional<Correction> dev;
+      if (o.inject_seed >= 0) {
+        if (!f.truth) throw InputError(f.image_path, "", "--inject-seed needs the frame's true calibration");
+        const int key_frame = o.refine ? frames[w0].index : f.index;
+        dev = SampleDeviationFrom(ranges, f.truth->xi, HashKey(o.inject_seed, key_frame, 0, HashPurpose("inject")));
       } else {
-        believed = *f.truth;
-        truth = ApplyCorrection(*f.truth, dev);
-        p = predictor.PredictSimulated(image, cloud, *f.truth, *truth, believed);
+        if (std::string e = wk.believed.Validate(); !e.empty()) throw InputError(o.believed_path, "", "believed theta: " + e);
+        if (wk.believed.width != f.nominal.width || wk.believed.height != f.nominal.height)
+          throw InputError(o.believed_path, "", "believed theta's image size differs from the frames'");
       }
-    } else {
-      if (std::string e = believed.Validate(); !e.empty()) throw InputError(o.believed_path, "", "believed theta: " + e);
-      if (believed.width != f.nominal.width || believed.height != f.nominal.height)
-        throw InputError(o.believed_path, "", "believed theta's image size differs from the frames'");
-      const cv::Mat image = ReadFrameImage(f, believed);
+      const cv::Mat image = ReadFrameImage(f, dev ? *f.truth : wk.believed);
       const LidarCloud cloud = ReadVelodyneBin(f.cloud_path);
-      prep_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      p = predictor.Predict(image, cloud, believed);
+      if (dev && o.inject_into == "believed") {
+        if (!window_believed || !o.refine) window_believed = ApplyCorrection(*f.truth, *dev);
+        wk.believed = *window_believed;
+      }
+      prep_ms += MsSince(t0);
+      if (predictor) {
+        if (dev && o.inject_into == "image") {
+          wk.believed = *f.truth;
+          wk.truth = ApplyCorrection(*f.truth, *dev);
+          wk.p = predictor->PredictSimulated(image, cloud, *f.truth, *wk.truth, wk.believed);
+        } else {
+          wk.p = predictor->Predict(image, cloud, wk.believed);
+        }
+        wk.has_net = true;
+        prep_ms += wk.p.prep_ms;
+        net_ms += wk.p.net_ms;
+      }
+      if (o.refine) {
+        const auto t1 = std::chrono::steady_clock::now();
+        refine_frames.push_back(MakeRefineFrame(image, cloud, refine_options));
+        refine_ms += MsSince(t1);
+      }
     }
-    prep_ms += p.prep_ms;
-    net_ms += p.net_ms;
-    nlohmann::ordered_json fj;
-    fj["frame"] = f.index;
-    fj["id"] = f.id;
-    fj["believed"] = CalibrationToJson(believed);
-    fj["predicted"] = CalibrationToJson(p.predicted);
-    fj["truth"] = truth ? nlohmann::ordered_json(CalibrationToJson(*truth)) : nlohmann::ordered_json(nullptr);
-    if (truth) {
-      const CalibrationErrors e = ComputeErrors(p.predicted, *truth);
-      fj["errors"] = ErrorsJson(e);
-      const double v[6] = {e.rot_axis_mean_deg, e.rot_geodesic_deg, e.trans_axis_mean_m, e.trans_norm_m, e.f_err_px, e.xi_err};
-      for (int i = 0; i < 6; ++i) sums[i] += v[i];
-      ++n_truth;
-    } else {
-      fj["errors"] = nullptr;
+    std::optional<RefineResult> refined;
+    if (o.refine) {
+      std::vector<Calibration> starts;
+      for (const Work& wk : work) starts.push_back(wk.has_net ? wk.p.predicted : wk.believed);
+      const auto t1 = std::chrono::steady_clock::now();
+      refined = Refine(refine_frames, MeanTheta(starts), refine_options);
+      refine_ms += MsSince(t1);
     }
-    // Predicted 1-sigma (predictor.h): f propagated from the scale and xi
-    // heads, rotation the RMS geodesic angle, translation per axis.
-    fj["confidence"] = {{"sigma_f_px", p.sigma_f_px},
-                        {"sigma_xi", p.sigma_xi},
-                        {"sigma_rot_deg", p.sigma_rot_rad * 180.0 / M_PI},
-                        {"sigma_trans_m", p.sigma_trans_m}};
-    fj["gates"] = {{"sift_keypoints", p.sift_keypoints}, {"iou", p.iou}, {"accepted", p.passed_gates()}};
-    out_frames.push_back(fj);
+    for (size_t k = w0; k < w1; ++k) {
+      const DatasetFrame& f = frames[k];
+      const Work& wk = work[k - w0];
+      const Calibration predicted = refined ? refined->theta : wk.p.predicted;
+      Json fj;
+      fj["frame"] = f.index;
+      fj["id"] = f.id;
+      fj["believed"] = CalibrationToJson(wk.believed);
+      fj["predicted"] = CalibrationToJson(predicted);
+      fj["truth"] = wk.truth ? Json(CalibrationToJson(*wk.truth)) : Json(nullptr);
+      Json stages;
+      if (wk.has_net) stages["net"] = CalibrationToJson(wk.p.predicted);
+      if (refined) stages["refined"] = CalibrationToJson(refined->theta);
+      fj["stages"] = stages;
+      if (wk.truth) {
+        const CalibrationErrors e = ComputeErrors(predicted, *wk.truth);
+        fj["errors"] = ErrorsJson(e);
+        final_sums.Add(e);
+        Json se;
+        if (wk.has_net) {
+          const CalibrationErrors en = ComputeErrors(wk.p.predicted, *wk.truth);
+          se["net"] = ErrorsJson(en);
+          net_sums.Add(en);
+        }
+        if (refined) {
+          se["refined"] = ErrorsJson(e);
+          refined_sums.Add(e);
+        }
+        se["none"] = ErrorsJson(ComputeErrors(wk.believed, *wk.truth));
+        fj["stage_errors"] = se;
+      } else {
+        fj["errors"] = nullptr;
+      }
+      if (wk.has_net) {
+        // Predicted 1-sigma (predictor.h): f propagated from the scale and xi
+        // heads, rotation the RMS geodesic angle, translation per axis.
+        fj["confidence"] = {{"sigma_f_px", wk.p.sigma_f_px},
+                            {"sigma_xi", wk.p.sigma_xi},
+                            {"sigma_rot_deg", wk.p.sigma_rot_rad * 180.0 / M_PI},
+                            {"sigma_trans_m", wk.p.sigma_trans_m}};
+        fj["gates"] = {{"sift_keypoints", wk.p.sift_keypoints}, {"iou", wk.p.iou}, {"accepted", wk.p.passed_gates()}};
+      } else {
+        fj["confidence"] = nullptr;
+        fj["gates"] = {{"sift_keypoints", nullptr}, {"iou", nullptr}, {"accepted", true}};
+      }
+      if (refined) {
+        fj["refine"] = RefineJson(*refined);
+        fj["refine"]["window"] = {frames[w0].index, frames[w1 - 1].index};
+      }
+      out_frames.push_back(fj);
+    }
   }
   result["frames"] = out_frames;
-  nlohmann::ordered_json summary;
-  const char* keys[6] = {"rot_axis_mean_deg", "rot_geodesic_deg", "trans_axis_mean_m", "trans_norm_m", "f_err_px", "xi_err"};
-  for (int i = 0; i < 6; ++i) summary[keys[i]] = n_truth ? nlohmann::ordered_json(sums[i] / n_truth) : nlohmann::ordered_json(nullptr);
+  Json summary;
+  final_sums.WriteMeans(&summary);
+  if (o.refine || final_sums.n) {
+    Json stages;
+    if (net_sums.n) net_sums.WriteMeans(&stages["net"]);
+    if (refined_sums.n) refined_sums.WriteMeans(&stages["refined"]);
+    if (!stages.empty()) summary["stages"] = stages;
+  }
   summary["frames"] = static_cast<int>(frames.size());
-  summary["frames_with_truth"] = n_truth;
+  summary["frames_with_truth"] = final_sums.n;
   summary["ms_per_frame"] = net_ms / frames.size();
   summary["prep_ms_per_frame"] = prep_ms / frames.size();
+  if (o.refine) {
+    summary["window"] = o.window;
+    summary["refine_ms_per_window"] = refine_ms / windows;
+    summary["refine_ms_per_frame"] = refine_ms / frames.size();
+  }
   summary["threads"] = o.threads;
   if (o.inject_seed >= 0) {
     summary["inject_seed"] = o.inject_seed;
     summary["inject_into"] = o.inject_into;
+    summary["inject_scale"] = o.inject_scale;
   }
   result["summary"] = summary;
   WriteFileAtomically(o.out_path, result.dump(2) + "\n");
-  std::fprintf(stderr, "calica calibrate: %zu frames, %.1f ms/frame (net), result %s\n", frames.size(), net_ms / frames.size(),
+  std::fprintf(stderr, "calica calibrate: %zu frames, %.1f ms/frame (net)%s, result %s\n", frames.size(),
+               net_ms / frames.size(),
+               o.refine ? (", " + std::to_string(static_cast<int>(refine_ms / windows)) + " ms/window (refine)").c_str() : "",
                o.out_path.c_str());
   return 0;
 }

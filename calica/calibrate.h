@@ -25,6 +25,16 @@ struct CalibrateOptions {
   // "believed": believed = the frame's truth moved by the deviation, image
   // and cloud as recorded, as in the loop and on a real car.
   std::string inject_into = "image";
+  // Deviations drawn within this fraction of the label ranges (0, 1].
+  double inject_scale = 1.0;
+  // Geometric refinement (calica/refine.h) over consecutive windows of
+  // `window` frames: one theta per window, started from the mean of the
+  // net's predictions over the window (model_path "none": from the believed
+  // theta). With --inject-seed the deviation is drawn once per window (from
+  // its first frame), so the frames of a window share one believed theta, as
+  // on a car. Needs the images as recorded: not with --inject-into image.
+  bool refine = false;
+  int window = 10;
   int threads = 2;
   std::string Check() const;
 };

@@ -256,9 +256,7 @@ torch::Tensor CommonFovMask(const BaseFrame& base, const Calibration& believed, 
 }
 
 Correction DrawDeviation(const NetConfig& config, const Calibration& theta0, uint64_t key) {
-  Correction c = SampleDeviation(config.labels.ranges, key);
-  if (theta0.xi + c.dxi < 0) c.dxi = -c.dxi;
-  return c;
+  return SampleDeviationFrom(config.labels.ranges, theta0.xi, key);
 }
 
 namespace {

@@ -65,6 +65,42 @@ Correction SampleDeviation(const DeviationRanges& r, uint64_t key) {
   return c;
 }
 
+void ImageSpaceErrors(const Calibration& predicted, const Calibration& truth, double* field_rms_px,
+                      double* overlay_rms_px) {
+  constexpr int kCols = 33, kRows = 13;
+  const auto true_params = truth.UsmParams();
+  const auto pred_params = predicted.UsmParams();
+  const Rigid3d lidar_from_cam = truth.cam_from_lidar.Inverse();
+  double field_ss = 0, overlay_ss = 0;
+  int field_n = 0, overlay_n = 0;
+  for (int j = 0; j < kRows; ++j) {
+    for (int i = 0; i < kCols; ++i) {
+      const Eigen::Vector2d uv(i * (truth.width - 1.0) / (kCols - 1), j * (truth.height - 1.0) / (kRows - 1));
+      const std::optional<Eigen::Vector3d> ray = CamFromImg(CameraModelId::kUsm, true_params.data(), uv);
+      if (!ray) continue;
+      if (const auto p = ImgFromCam(CameraModelId::kUsm, pred_params.data(), *ray)) {
+        field_ss += (*p - uv).squaredNorm();
+        ++field_n;
+      }
+      for (double range_m : {10.0, 30.0}) {
+        if (const auto p = predicted.ProjectLidarPoint(lidar_from_cam * (range_m * *ray))) {
+          overlay_ss += (*p - uv).squaredNorm();
+          ++overlay_n;
+        }
+      }
+    }
+  }
+  const double diagonal = std::hypot(double(truth.width), double(truth.height));
+  *field_rms_px = field_n ? std::sqrt(field_ss / field_n) : diagonal;
+  *overlay_rms_px = overlay_n ? std::sqrt(overlay_ss / overlay_n) : diagonal;
+}
+
+Correction SampleDeviationFrom(const DeviationRanges& r, double xi0, uint64_t key) {
+  Correction c = SampleDeviation(r, key);
+  if (xi0 + c.dxi < 0) c.dxi = -c.dxi;
+  return c;
+}
+
 CalibrationErrors ComputeErrors(const Calibration& predicted, const Calibration& truth) {
   const Rigid3d e = predicted.cam_from_lidar * truth.cam_from_lidar.Inverse();
   CalibrationErrors out;
@@ -76,6 +112,7 @@ CalibrationErrors ComputeErrors(const Calibration& predicted, const Calibration&
   out.trans_axis_mean_m = out.trans_axis_m.mean();
   out.f_err_px = std::abs(predicted.f - truth.f);
   out.xi_err = std::abs(predicted.xi - truth.xi);
+  ImageSpaceErrors(predicted, truth, &out.field_rms_px, &out.overlay_rms_px);
   return out;
 }
 

@@ -63,6 +63,9 @@ struct DeviationRanges {
 // and each translation component independently. `key` selects the stream
 // (see random.h: HashKey(seed, frame, index, purpose)).
 Correction SampleDeviation(const DeviationRanges& ranges, uint64_t key);
+// SampleDeviation with dxi reflected (dxi -> -dxi) where xi0 + dxi would be
+// negative, so the deviated xi stays >= 0 and |dxi| within the range.
+Correction SampleDeviationFrom(const DeviationRanges& ranges, double xi0, uint64_t key);
 
 struct CalibrationErrors {
   double rot_geodesic_deg = 0;
@@ -73,8 +76,20 @@ struct CalibrationErrors {
   double trans_axis_mean_m = 0;
   double f_err_px = 0;
   double xi_err = 0;
+  // Image-space errors (DESIGN.md): on a 33 x 13 grid of pixels spanning the
+  // true image, corners included. field_rms_px: each pixel unprojected with
+  // the true intrinsics, projected with the predicted ones (intrinsics alone).
+  // overlay_rms_px: the points at 10 m and 30 m along those unit rays, taken
+  // to the Lidar frame with the true cam_from_lidar and projected with the
+  // whole predicted theta. RMS displacement [px]; points that do not project
+  // are skipped; the image diagonal when none projects (never NaN).
+  double field_rms_px = 0;
+  double overlay_rms_px = 0;
 };
 
 CalibrationErrors ComputeErrors(const Calibration& predicted, const Calibration& truth);
+// The image-space part of ComputeErrors alone.
+void ImageSpaceErrors(const Calibration& predicted, const Calibration& truth, double* field_rms_px,
+                      double* overlay_rms_px);
 
 }  // namespace calica

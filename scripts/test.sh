@@ -4,6 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh build
+source scripts/ccache_env.sh
 ctest --test-dir build --output-on-failure -j"$(nproc)"
 
 # Sanitizer tree: everything but the network (libtorch is not built with ASan).

@@ -1,6 +1,7 @@
 # The tracker is torch-free: tested in every configuration.
 calica_add_test(calica tracker tracker_test.cc LIBS calica_tracker)
 calica_add_test(calica edge_alignment edge_alignment_test.cc LIBS calica_tracker opencv_core)
+calica_add_test(calica refine refine_test.cc LIBS calica_refine opencv_core)
 
 # CaLiCaNet tests (need libtorch; skipped with CALICA_BUILD_NET=OFF).
 if(NOT CALICA_BUILD_NET)

@@ -3,9 +3,6 @@
 // camera (core/camera_models.h's unprojection, itself tested against
 // cv::omnidir), the scan by the same ray caster from a spinning-Lidar grid.
 // The truth is known exactly, so the tests check where the cost's minimum is.
-// The slab-test caster below, rather than sim/'s Embree renderer, keeps the
-// truth independent of the renderer (its textures, noise, sampling) and the
-// test within the torch-free tracker library's dependencies.
 #include "calica/edge_alignment.h"
 
 #include <gtest/gtest.h>
@@ -14,49 +11,24 @@
 #include <random>
 
 #include "core/error.h"
+#include "tests/calica/analytic_scene.h"
 
 namespace calica {
 namespace {
 
-struct Box {
-  Eigen::Vector3d lo, hi;
-};
+using test_scene::AnalyticScene;
 
 // Lidar frame: x forward, y left, z up. Posts 0.3 m wide at 10 m, from 40 deg
 // left to 40 deg right every 10 deg, 5 m tall; a wall at x = 30 m.
-std::vector<Box> Posts() {
-  std::vector<Box> boxes;
+AnalyticScene Posts() {
+  AnalyticScene s;
   for (int deg = -40; deg <= 40; deg += 10) {
     const double y = 10.0 * std::tan(deg * M_PI / 180.0);
-    boxes.push_back({Eigen::Vector3d(10.0, y - 0.15, -2.0), Eigen::Vector3d(10.3, y + 0.15, 3.0)});
+    s.boxes.push_back({Eigen::Vector3d(10.0, y - 0.15, -2.0), Eigen::Vector3d(10.3, y + 0.15, 3.0)});
   }
-  return boxes;
-}
-
-// Distance along the unit ray d from the origin to the first hit; 0 = post,
-// 1 = wall, -1 = nothing.
-int Cast(const std::vector<Box>& boxes, const Eigen::Vector3d& d, double* t_hit) {
-  double best = 1e30;
-  int what = -1;
-  for (const Box& b : boxes) {  // slab test
-    double t0 = 0, t1 = 1e30;
-    bool hit = true;
-    for (int a = 0; a < 3 && hit; ++a) {
-      if (std::abs(d[a]) < 1e-12) {
-        hit = b.lo[a] <= 0 && 0 <= b.hi[a];
-        continue;
-      }
-      double ta = b.lo[a] / d[a], tb = b.hi[a] / d[a];
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta);
-      t1 = std::min(t1, tb);
-      hit = t0 <= t1;
-    }
-    if (hit && t0 < best) best = t0, what = 0;
-  }
-  if (d.x() > 0 && 30.0 / d.x() < best) best = 30.0 / d.x(), what = 1;
-  *t_hit = best;
-  return what;
+  s.box_grey = 220;
+  s.wall_grey = 60;
+  return s;
 }
 
 Calibration Truth() {
@@ -73,53 +45,15 @@ Calibration Truth() {
   return t;
 }
 
-cv::Mat Render(const Calibration& theta, const std::vector<Box>& boxes) {
-  cv::Mat img(theta.height, theta.width, CV_8UC1, cv::Scalar(0));
-  const auto params = theta.UsmParams();
-  const Rigid3d lidar_from_cam = theta.cam_from_lidar.Inverse();
-  // Rays from the camera centre: shift the boxes instead of the origin.
-  std::vector<Box> moved = boxes;
-  for (Box& b : moved) {
-    b.lo -= lidar_from_cam.translation;
-    b.hi -= lidar_from_cam.translation;
-  }
-  for (int v = 0; v < img.rows; ++v) {
-    for (int u = 0; u < img.cols; ++u) {
-      const auto ray = CamFromImg(CameraModelId::kUsm, params.data(), Eigen::Vector2d(u, v));
-      if (!ray) continue;
-      const Eigen::Vector3d d = lidar_from_cam.rotation * *ray;
-      double t;
-      const int what = Cast(moved, d, &t);
-      img.at<uint8_t>(v, u) = what == 0 ? 220 : what == 1 ? 60 : 0;
-    }
-  }
-  return img;
-}
-
-LidarCloud Scan(const std::vector<Box>& boxes) {
-  LidarCloud cloud;
-  for (double el = -10.0; el <= 10.0; el += 0.4) {
-    for (double az = -70.0; az <= 70.0; az += 0.17) {
-      const double a = az * M_PI / 180, e = el * M_PI / 180;
-      const Eigen::Vector3d d(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e));
-      double t;
-      if (Cast(boxes, d, &t) < 0) continue;
-      const Eigen::Vector3d p = t * d;
-      cloud.push_back({float(p.x()), float(p.y()), float(p.z()), 0.5f});
-    }
-  }
-  return cloud;
-}
-
 class EdgeAlignment : public ::testing::Test {
  protected:
   void SetUp() override {
-    boxes_ = Posts();
+    scene_ = Posts();
     truth_ = Truth();
-    cloud_ = Scan(boxes_);
-    frame_ = MakeEdgeFrame(Render(truth_, boxes_), cloud_, EdgeAlignmentOptions());
+    cloud_ = test_scene::Scan(scene_);
+    frame_ = MakeEdgeFrame(test_scene::Render(truth_, scene_), cloud_, EdgeAlignmentOptions());
   }
-  std::vector<Box> boxes_;
+  AnalyticScene scene_;
   Calibration truth_;
   LidarCloud cloud_;
   EdgeFrame frame_;

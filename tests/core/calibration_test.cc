@@ -105,6 +105,42 @@ TEST(Errors, KnownPerturbationIsReturned) {
   EXPECT_NEAR(zero.trans_norm_m, 0.0, 1e-15);
 }
 
+// Image-space errors against closed forms on a pinhole (xi = 0) rig.
+TEST(Errors, ImageSpaceErrorsMatchClosedForms) {
+  const Calibration truth = KittiLike();
+  const CalibrationErrors zero = ComputeErrors(truth, truth);
+  EXPECT_NEAR(zero.field_rms_px, 0.0, 1e-9);
+  EXPECT_NEAR(zero.overlay_rms_px, 0.0, 1e-9);
+  // f scaled by s: pixel (u, v) moves by (s - 1) (u - cx, v - cy); the RMS of
+  // that over the 33 x 13 grid, computed here directly.
+  Calibration scaled = truth;
+  scaled.f *= 1.02;
+  double ss = 0;
+  for (int j = 0; j < 13; ++j)
+    for (int i = 0; i < 33; ++i) {
+      const double du = i * (truth.width - 1.0) / 32 - truth.cx, dv = j * (truth.height - 1.0) / 12 - truth.cy;
+      ss += 0.02 * 0.02 * (du * du + dv * dv);
+    }
+  const CalibrationErrors e = ComputeErrors(scaled, truth);
+  EXPECT_NEAR(e.field_rms_px, std::sqrt(ss / (33 * 13)), 1e-6);
+  EXPECT_NEAR(e.overlay_rms_px, e.field_rms_px, 1e-6);  // extrinsics exact: overlay = field
+  // A camera-side translation of 0.1 m along x, intrinsics exact: a point at
+  // range r along a ray of z-component c moves by f * 0.1 / (r c); the field
+  // does not move.
+  Calibration shifted = truth;
+  shifted.cam_from_lidar = Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.1, 0, 0)) * truth.cam_from_lidar;
+  ss = 0;
+  for (int j = 0; j < 13; ++j)
+    for (int i = 0; i < 33; ++i) {
+      const Eigen::Vector3d ray = Eigen::Vector3d((i * (truth.width - 1.0) / 32 - truth.cx) / truth.f,
+                                                  (j * (truth.height - 1.0) / 12 - truth.cy) / truth.f, 1).normalized();
+      for (double r : {10.0, 30.0}) ss += std::pow(truth.f * 0.1 / (r * ray.z()), 2);
+    }
+  const CalibrationErrors t = ComputeErrors(shifted, truth);
+  EXPECT_NEAR(t.field_rms_px, 0.0, 1e-9);
+  EXPECT_NEAR(t.overlay_rms_px, std::sqrt(ss / (2 * 33 * 13)), 1e-6);
+}
+
 TEST(SampleDeviation, StaysInRangesAndIsDeterministic) {
   DeviationRanges r;
   ASSERT_EQ(r.Check(), "");

@@ -1,0 +1,632 @@
+#include "calica/refine.h"
+
+#include <ceres/ceres.h>
+#include <ceres/cubic_interpolation.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <memory>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <unordered_map>
+
+#include "core/error.h"
+
+namespace calica {
+
+std::string RefineOptions::Check() const {
+  if (!(canny_low > 0 && canny_high >= canny_low)) return "refine: need 0 < canny_low <= canny_high";
+  if (caps_px.empty()) return "refine: caps_px must list at least one cap";
+  for (double c : caps_px)
+    if (!(c >= 1 && c <= 200)) return "refine: each of caps_px must be in [1, 200] px";
+  if (!(min_jump_m > 0 && rel_jump >= 0 && rel_jump < 1)) return "refine: need min_jump_m > 0, 0 <= rel_jump < 1";
+  if (!(azimuth_bin_deg >= 0.01 && azimuth_bin_deg <= 5 && elevation_bin_deg >= 0.01 && elevation_bin_deg <= 5))
+    return "refine: bin sizes must be in [0.01, 5] deg";
+  if (max_gap_bins < 1 || max_gap_bins > 50) return "refine: max_gap_bins must be in [1, 50]";
+  if (!(max_row_gap_deg > 0 && max_row_gap_deg <= 10)) return "refine: max_row_gap_deg must be in (0, 10]";
+  if (max_points_per_frame < 10) return "refine: max_points_per_frame must be >= 10";
+  if (!(scan_g_range >= 0 && scan_g_range < 0.9 && scan_g_step > 0)) return "refine: need 0 <= scan_g_range < 0.9, scan_g_step > 0";
+  if (!(scan_xi_max >= 0 && scan_xi_max <= 5 && scan_xi_step > 0)) return "refine: need 0 <= scan_xi_max <= 5, scan_xi_step > 0";
+  if (!(scan_rot_deg >= 0 && scan_rot_deg <= 30 && scan_rot_step_deg > 0)) return "refine: need 0 <= scan_rot_deg <= 30, scan_rot_step_deg > 0";
+  if (max_iterations < 1 || max_iterations > 1000) return "refine: max_iterations must be in [1, 1000]";
+  if (!(covariance_inflation >= 1)) return "refine: covariance_inflation must be >= 1";
+  if (!(max_sigma_rot_deg > 0 && max_sigma_trans_m > 0 && max_sigma_g_rel > 0 && max_sigma_xi > 0))
+    return "refine: the sigma limits must be > 0";
+  if (min_edge_points < 1) return "refine: min_edge_points must be >= 1";
+  if (threads < 1 || threads > 256) return "refine: threads must be in [1, 256]";
+  return "";
+}
+
+const char* RefineGroupName(int group) {
+  static const char* kNames[kRefineGroups] = {"rotation", "translation", "g", "xi"};
+  return group >= 0 && group < kRefineGroups ? kNames[group] : "?";
+}
+
+// ---------------------------------------------------------------------------
+// Lidar edge points.
+
+std::vector<Eigen::Vector3d> LidarEdgePoints(const LidarCloud& cloud, const RefineOptions& o) {
+  const int n_az = static_cast<int>(std::ceil(360.0 / o.azimuth_bin_deg));
+  struct Cell {
+    int row, col, index;
+  };
+  // (row, col) -> nearest return. std::map keeps the output order fixed.
+  std::map<std::pair<int, int>, Cell> cell;
+  std::vector<double> range(cloud.size());
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const LidarPoint& p = cloud[i];
+    range[i] = std::sqrt(double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z);
+    if (!(range[i] > 0.5)) continue;  // self-returns and empty points
+    const double az = std::atan2(double(p.y), double(p.x)) * 180.0 / M_PI + 180.0;  // [0, 360]
+    const double el = std::atan2(double(p.z), std::hypot(double(p.x), double(p.y))) * 180.0 / M_PI;
+    const int col = std::min(n_az - 1, static_cast<int>(az / o.azimuth_bin_deg));
+    const int row = static_cast<int>(std::floor(el / o.elevation_bin_deg));
+    auto [it, inserted] = cell.emplace(std::make_pair(row, col), Cell{row, col, static_cast<int>(i)});
+    if (!inserted && range[i] < range[it->second.index]) it->second.index = static_cast<int>(i);
+  }
+  auto unit = [&](int i) -> Eigen::Vector3d { return cloud[i].position() / range[i]; };
+  auto jump_of = [&](int near) { return std::max(o.min_jump_m, o.rel_jump * range[near]); };
+  std::vector<Eigen::Vector3d> out;
+  auto emit = [&](int near, int far) { out.push_back(range[near] * (unit(near) + unit(far)).normalized()); };
+
+  // Along rows: the nearest neighbouring return on each side decides.
+  for (const auto& [key, c] : cell) {
+    for (int side : {-1, 1}) {
+      for (int g = 1; g <= o.max_gap_bins; ++g) {
+        const auto it = cell.find({c.row, ((c.col + side * g) % n_az + n_az) % n_az});
+        if (it == cell.end()) continue;
+        if (range[it->second.index] - range[c.index] > jump_of(c.index)) emit(c.index, it->second.index);
+        break;
+      }
+    }
+  }
+  // Across rows: per column, cells in elevation order.
+  std::map<int, std::vector<int>> columns;  // col -> indices, rising elevation (map order is by row)
+  for (const auto& [key, c] : cell) columns[c.col].push_back(c.index);
+  auto elevation = [&](int i) { return std::asin(std::clamp(double(cloud[i].z) / range[i], -1.0, 1.0)) * 180.0 / M_PI; };
+  // Position in the column's vertical plane: (horizontal distance, height).
+  auto planar = [&](int i) { return Eigen::Vector2d(std::hypot(double(cloud[i].x), double(cloud[i].y)), double(cloud[i].z)); };
+  for (const auto& [col, idx] : columns) {
+    for (size_t k = 0; k + 1 < idx.size(); ++k) {
+      const int a = idx[k], b = idx[k + 1];
+      if (elevation(b) - elevation(a) > o.max_row_gap_deg) continue;
+      const bool a_near = range[a] < range[b];
+      const int near = a_near ? a : b, far = a_near ? b : a;
+      if (range[far] - range[near] <= jump_of(near)) continue;
+      // The next return beyond the near one, on the near side.
+      const long beyond_k = a_near ? long(k) - 1 : long(k) + 2;
+      if (beyond_k < 0 || beyond_k >= long(idx.size())) continue;
+      const int beyond = idx[beyond_k];
+      if (std::abs(elevation(beyond) - elevation(near)) > o.max_row_gap_deg) continue;
+      // Distance of the far return from the line through near and beyond.
+      const Eigen::Vector2d pn = planar(near), pb = planar(beyond), pf = planar(far);
+      const Eigen::Vector2d dir = pn - pb;
+      if (dir.norm() < 1e-6) continue;
+      const Eigen::Vector2d d = dir.normalized();
+      const Eigen::Vector2d w = pf - pn;
+      const double off_line = std::abs(w.x() * d.y() - w.y() * d.x());
+      if (off_line > jump_of(near)) emit(near, far);
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// Image side.
+
+namespace {
+
+float Bilinear(const cv::Mat& m, double u, double v) {
+  const int u0 = std::clamp(static_cast<int>(std::floor(u)), 0, m.cols - 2);
+  const int v0 = std::clamp(static_cast<int>(std::floor(v)), 0, m.rows - 2);
+  const double a = std::clamp(u - u0, 0.0, 1.0), b = std::clamp(v - v0, 0.0, 1.0);
+  return static_cast<float>((1 - a) * (1 - b) * m.at<float>(v0, u0) + a * (1 - b) * m.at<float>(v0, u0 + 1) +
+                            (1 - a) * b * m.at<float>(v0 + 1, u0) + a * b * m.at<float>(v0 + 1, u0 + 1));
+}
+
+// Distance [px] of every pixel to the sub-pixel edge, CV_64F, <= cap.
+// Canny marks the pixel on one side of a step, so its pixel centres sit
+// half a pixel off the true edge, always on the same side for a given
+// orientation: a rotation bias of 0.5 px / g (0.07 deg at g = 400 px). Each
+// edge pixel is moved along its gradient direction n to the vertex of the
+// parabola through the gradient magnitude at -n, 0, +n (|offset| <= 0.5 px),
+// and a pixel's distance is the one to a unit segment through that point
+// along the edge (perpendicular distance near the edge, smooth across it).
+// The nearest edge pixel of each pixel comes from cv::distanceTransform's
+// labels.
+cv::Mat SubpixelEdgeDistance(const cv::Mat& grey, const cv::Mat& edges, double cap) {
+  cv::Mat out(grey.size(), CV_64F, cv::Scalar(cap));
+  if (cv::countNonZero(edges) == 0 || grey.cols < 2 || grey.rows < 2) return out;
+  cv::Mat gx, gy, mag, approx, labels;
+  cv::Sobel(grey, gx, CV_32F, 1, 0, 3);
+  cv::Sobel(grey, gy, CV_32F, 0, 1, 3);
+  cv::magnitude(gx, gy, mag);
+  cv::distanceTransform(255 - edges, approx, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  struct EdgeLine {
+    Eigen::Vector2d point, normal;
+  };
+  std::vector<EdgeLine> line(static_cast<size_t>(cv::countNonZero(edges)) + 1);
+  for (int v = 0; v < edges.rows; ++v) {
+    for (int u = 0; u < edges.cols; ++u) {
+      if (!edges.at<uint8_t>(v, u)) continue;
+      const int l = labels.at<int>(v, u);
+      if (l < 0 || l >= static_cast<int>(line.size())) continue;
+      Eigen::Vector2d n(gx.at<float>(v, u), gy.at<float>(v, u));
+      EdgeLine e{Eigen::Vector2d(u, v), Eigen::Vector2d(1, 0)};
+      if (n.norm() > 1e-6) {
+        n.normalize();
+        e.normal = n;
+        const double m0 = mag.at<float>(v, u);
+        const double mm = Bilinear(mag, u - n.x(), v - n.y()), mp = Bilinear(mag, u + n.x(), v + n.y());
+        const double den = mm - 2 * m0 + mp;
+        if (den < -1e-9) e.point += std::clamp(0.5 * (mm - mp) / den, -0.5, 0.5) * n;
+      }
+      line[l] = e;
+    }
+  }
+  for (int v = 0; v < out.rows; ++v) {
+    for (int u = 0; u < out.cols; ++u) {
+      if (!(approx.at<float>(v, u) <= cap + 2)) continue;
+      const int l = labels.at<int>(v, u);
+      if (l < 0 || l >= static_cast<int>(line.size())) continue;
+      const EdgeLine& e = line[l];
+      const Eigen::Vector2d d = Eigen::Vector2d(u, v) - e.point;
+      const double dn = d.dot(e.normal);
+      const double dt = std::max(0.0, std::abs(d.x() * e.normal.y() - d.y() * e.normal.x()) - 0.5);
+      out.at<double>(v, u) = std::min(cap, std::sqrt(dn * dn + dt * dt));
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lidar, const RefineOptions& options) {
+  if (std::string e = options.Check(); !e.empty()) throw ConfigError(e);
+  if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
+    throw std::invalid_argument("MakeRefineFrame: need a non-empty 8-bit 1- or 3-channel image");
+  cv::Mat grey, edges;
+  if (image.channels() == 3) cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  else grey = image.clone();
+  cv::GaussianBlur(grey, grey, cv::Size(3, 3), 0);
+  cv::Canny(grey, edges, options.canny_low, options.canny_high);
+  RefineFrame frame;
+  frame.width = image.cols;
+  frame.height = image.rows;
+  frame.image_edge_pixels = cv::countNonZero(edges);
+  const cv::Mat distance = SubpixelEdgeDistance(grey, edges, *std::max_element(options.caps_px.begin(), options.caps_px.end()));
+  for (double cap : options.caps_px) {
+    cv::Mat level;
+    cv::min(distance, cap, level);
+    frame.distance.push_back(level);
+  }
+  frame.caps_px = options.caps_px;
+  std::vector<Eigen::Vector3d> points = LidarEdgePoints(cloud_in_lidar, options);
+  // Only points in front of the Lidar's forward half-space can reach a
+  // forward camera; the stride keeps the cost bounded.
+  std::vector<Eigen::Vector3d> front;
+  for (const auto& p : points)
+    if (p.x() > 0) front.push_back(p);
+  const size_t stride = std::max<size_t>(1, (front.size() + options.max_points_per_frame - 1) / options.max_points_per_frame);
+  for (size_t i = 0; i < front.size(); i += stride) frame.edge_points_in_lidar.push_back(front[i]);
+  return frame;
+}
+
+namespace {
+
+using Grid = ceres::Grid2D<double, 1>;
+using Interpolator = ceres::BiCubicInterpolator<Grid>;
+
+double Scalar(double x) { return x; }
+template <typename J>
+double Scalar(const J& x) {
+  return x.a;
+}
+
+// Residuals of one frame: the interpolated distance at each edge point's
+// projection (see the header). Points are pre-rotated by the start rotation.
+struct FrameResidual {
+  FrameResidual(const Interpolator* interp, const std::vector<Eigen::Vector3d>* rotated, const Calibration* base,
+                double cap)
+      : interp_(interp), rotated_(rotated), base_(base), cap_(cap) {}
+
+  template <typename T>
+  bool operator()(const T* x, T* residuals) const {
+    const T g = x[6], xi = x[7];
+    T params[8] = {g * (T(1) + xi), T(base_->cx), T(base_->cy), xi, T(base_->k[0]), T(base_->k[1]), T(base_->k[2]), T(base_->k[3])};
+    const double umax = base_->width - 1, vmax = base_->height - 1;
+    for (size_t i = 0; i < rotated_->size(); ++i) {
+      const Eigen::Vector3d& q = (*rotated_)[i];
+      const T qt[3] = {T(q.x()), T(q.y()), T(q.z())};
+      T pc[3];
+      ceres::AngleAxisRotatePoint(x, qt, pc);
+      pc[0] += x[3];
+      pc[1] += x[4];
+      pc[2] += x[5];
+      T uv[2];
+      if (!UsmModel::Project(params, pc, uv) || !(Scalar(uv[0]) >= 0 && Scalar(uv[0]) <= umax) ||
+          !(Scalar(uv[1]) >= 0 && Scalar(uv[1]) <= vmax)) {
+        residuals[i] = T(cap_);
+        continue;
+      }
+      interp_->Evaluate(uv[1], uv[0], &residuals[i]);
+    }
+    return true;
+  }
+
+  const Interpolator* interp_;
+  const std::vector<Eigen::Vector3d>* rotated_;
+  const Calibration* base_;
+  double cap_;
+};
+
+struct Parametrised {
+  Calibration base;         // cx, cy, k, size; the rotation R_s
+  Eigen::Matrix3d r_start;  // R_s
+};
+
+Calibration ThetaOf(const Parametrised& p, const double* x) {
+  Calibration t = p.base;
+  double r[9];
+  ceres::AngleAxisToRotationMatrix(x, ceres::ColumnMajorAdapter3x3(r));
+  const Eigen::Matrix3d rot = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::ColMajor>>(r) * p.r_start;
+  t.cam_from_lidar = Rigid3d(Eigen::Quaterniond(rot).normalized(), Eigen::Vector3d(x[3], x[4], x[5]));
+  t.xi = x[7];
+  t.f = x[6] * (1.0 + x[7]);
+  return t;
+}
+
+void XOf(const Calibration& theta, const Eigen::Matrix3d& r_start, double* x) {
+  const Eigen::Matrix3d d = theta.cam_from_lidar.rotation.toRotationMatrix() * r_start.transpose();
+  ceres::RotationMatrixToAngleAxis(ceres::ColumnMajorAdapter3x3(d.data()), x);
+  for (int i = 0; i < 3; ++i) x[3 + i] = theta.cam_from_lidar.translation[i];
+  x[6] = theta.f / (1.0 + theta.xi);
+  x[7] = theta.xi;
+}
+
+// Per-frame interpolators of one level.
+struct Level {
+  std::vector<Grid> grids;
+  std::vector<Interpolator> interps;
+};
+
+Level MakeLevel(const std::vector<RefineFrame>& frames, int level) {
+  Level l;
+  l.grids.reserve(frames.size());
+  l.interps.reserve(frames.size());
+  for (const RefineFrame& f : frames)
+    l.grids.emplace_back(reinterpret_cast<const double*>(f.distance[level].data), 0, f.height, 0, f.width);
+  for (const Grid& g : l.grids) l.interps.emplace_back(g);
+  return l;
+}
+
+// Sum of squared residuals (scalar path, no derivatives) at theta.
+double SumSquares(const std::vector<RefineFrame>& frames, const Level& level, int li, const Calibration& theta,
+                  size_t stride, int* in_image) {
+  const auto params = theta.UsmParams();
+  double sum = 0;
+  int n_in = 0;
+  for (size_t fi = 0; fi < frames.size(); ++fi) {
+    const double cap = frames[fi].caps_px[li];
+    const auto& pts = frames[fi].edge_points_in_lidar;
+    for (size_t i = 0; i < pts.size(); i += stride) {
+      const Eigen::Vector3d pc = theta.cam_from_lidar * pts[i];
+      double uv[2];
+      double r = cap;
+      if (UsmModel::Project(params.data(), pc.data(), uv) && uv[0] >= 0 && uv[0] <= theta.width - 1 && uv[1] >= 0 &&
+          uv[1] <= theta.height - 1) {
+        level.interps[fi].Evaluate(uv[1], uv[0], &r);
+        ++n_in;
+      }
+      sum += r * r;
+    }
+  }
+  if (in_image) *in_image = n_in;
+  return sum;
+}
+
+// Camera-side rotation about a camera axis by `rad`.
+Calibration Rotated(const Calibration& theta, int axis, double rad) {
+  Calibration t = theta;
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(rad, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+  t.cam_from_lidar = Rigid3d(Eigen::Quaterniond(r) * theta.cam_from_lidar.rotation, r * theta.cam_from_lidar.translation);
+  return t;
+}
+
+// Coarse grid scans on level 0: (g, xi), then (pitch, yaw), then (g, xi)
+// again. A subsample of the points keeps each evaluation cheap.
+Calibration GlobalStart(const std::vector<RefineFrame>& frames, const Level& level0, const Calibration& start,
+                        const RefineOptions& o) {
+  size_t total = 0;
+  for (const auto& f : frames) total += f.edge_points_in_lidar.size();
+  const size_t stride = std::max<size_t>(1, total / 3000);
+  Calibration best = start;
+  double best_cost = SumSquares(frames, level0, 0, best, stride, nullptr);
+  auto try_theta = [&](const Calibration& t) {
+    const double c = SumSquares(frames, level0, 0, t, stride, nullptr);
+    if (c < best_cost) best_cost = c, best = t;
+  };
+  auto scan_intrinsics = [&] {
+    const Calibration centre = best;
+    const double g_c = centre.f / (1.0 + centre.xi);
+    const int na = static_cast<int>(std::floor(o.scan_g_range / o.scan_g_step + 1e-9));
+    const int nb = static_cast<int>(std::floor(o.scan_xi_max / o.scan_xi_step + 1e-9));
+    for (int ia = -na; ia <= na; ++ia) {
+      for (int ib = 0; ib <= nb; ++ib) {
+        Calibration t = centre;
+        t.xi = ib * o.scan_xi_step;
+        t.f = g_c * (1.0 + ia * o.scan_g_step) * (1.0 + t.xi);
+        try_theta(t);
+      }
+    }
+  };
+  auto scan_rotation = [&] {
+    const Calibration centre = best;
+    const int n = static_cast<int>(std::floor(o.scan_rot_deg / o.scan_rot_step_deg + 1e-9));
+    for (int ip = -n; ip <= n; ++ip)
+      for (int iy = -n; iy <= n; ++iy)
+        try_theta(Rotated(Rotated(centre, 0, ip * o.scan_rot_step_deg * M_PI / 180), 1, iy * o.scan_rot_step_deg * M_PI / 180));
+  };
+  scan_intrinsics();
+  scan_rotation();
+  scan_intrinsics();
+  return best;
+}
+
+struct SolveOutcome {
+  int iterations = 0;
+};
+
+// Local Levenberg-Marquardt over the levels from `first_level`; `held` lists
+// the parameter indices of x kept constant.
+SolveOutcome Solve(const std::vector<RefineFrame>& frames, const std::vector<Level>& levels, int first_level,
+                   const Parametrised& par, double* x, const std::vector<int>& held, const RefineOptions& o) {
+  SolveOutcome out;
+  std::vector<std::vector<Eigen::Vector3d>> rotated(frames.size());
+  for (size_t fi = 0; fi < frames.size(); ++fi)
+    for (const auto& p : frames[fi].edge_points_in_lidar) rotated[fi].push_back(par.r_start * p);
+  for (size_t li = first_level; li < levels.size(); ++li) {
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    for (size_t fi = 0; fi < frames.size(); ++fi) {
+      if (rotated[fi].empty()) continue;
+      auto* cost = new ceres::AutoDiffCostFunction<FrameResidual, ceres::DYNAMIC, 8>(
+          new FrameResidual(&levels[li].interps[fi], &rotated[fi], &par.base, frames[fi].caps_px[li]),
+          static_cast<int>(rotated[fi].size()));
+      problem.AddResidualBlock(cost, nullptr, x);
+    }
+    if (problem.NumResidualBlocks() == 0) return out;
+    if (held.size() == 8) {
+      problem.SetParameterBlockConstant(x);
+    } else if (!held.empty()) {
+      problem.SetManifold(x, new ceres::SubsetManifold(8, held));
+    }
+    problem.SetParameterLowerBound(x, 7, 0.0);  // xi >= 0
+    problem.SetParameterLowerBound(x, 6, 1.0);  // g > 0
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_QR;
+    so.max_num_iterations = o.max_iterations;
+    so.num_threads = o.threads;
+    so.function_tolerance = 1e-7;
+    so.parameter_tolerance = 1e-9;
+    so.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    if (held.size() < 8) ceres::Solve(so, &problem, &summary);
+    out.iterations += static_cast<int>(summary.iterations.size());
+  }
+  return out;
+}
+
+struct Uncertainty {
+  Eigen::Matrix<double, 8, 8> covariance = Eigen::Matrix<double, 8, 8>::Zero();
+  double sigma[8];
+  int edge_points = 0;
+};
+
+// Inflated sigma^2 (J^T J)^-1 at x on the finest level (header comment).
+// Held parameters get sigma 0; a direction the Hessian does not see gets a
+// sigma of +inf.
+Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& finest, int li, const Parametrised& par,
+                       double* x, const std::vector<int>& held, const RefineOptions& o) {
+  Uncertainty u;
+  std::vector<std::vector<Eigen::Vector3d>> rotated(frames.size());
+  for (size_t fi = 0; fi < frames.size(); ++fi)
+    for (const auto& p : frames[fi].edge_points_in_lidar) rotated[fi].push_back(par.r_start * p);
+  Eigen::Matrix<double, 8, 8> h = Eigen::Matrix<double, 8, 8>::Zero();
+  double ss = 0;
+  int n_in = 0;
+  for (size_t fi = 0; fi < frames.size(); ++fi) {
+    if (rotated[fi].empty()) continue;
+    const int n = static_cast<int>(rotated[fi].size());
+    ceres::AutoDiffCostFunction<FrameResidual, ceres::DYNAMIC, 8> cost(
+        new FrameResidual(&finest.interps[fi], &rotated[fi], &par.base, frames[fi].caps_px[li]), n);
+    std::vector<double> r(n);
+    Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> j(n, 8);
+    double* jac[1] = {j.data()};
+    const double* params[1] = {x};
+    cost.Evaluate(params, r.data(), jac);
+    h += j.transpose() * j;
+    const double cap = frames[fi].caps_px[li];
+    for (int i = 0; i < n; ++i)
+      if (r[i] < cap * 0.999) ss += r[i] * r[i], ++n_in;
+  }
+  u.edge_points = n_in;
+  std::vector<int> free;
+  for (int i = 0; i < 8; ++i)
+    if (std::find(held.begin(), held.end(), i) == held.end()) free.push_back(i);
+  for (int i = 0; i < 8; ++i) u.sigma[i] = 0;
+  if (free.empty()) return u;
+  const int m = static_cast<int>(free.size());
+  Eigen::MatrixXd hf(m, m);
+  for (int a = 0; a < m; ++a)
+    for (int b = 0; b < m; ++b) hf(a, b) = h(free[a], free[b]);
+  const double sigma2 = n_in > m ? ss / (n_in - m) : std::numeric_limits<double>::infinity();
+  // Spectrum of the diagonally normalised Hessian; directions below 1e-10 of
+  // its largest eigenvalue carry no information.
+  Eigen::VectorXd d = hf.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd hn = d.asDiagonal() * hf * d.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(hn);
+  const double lmax = std::max(es.eigenvalues().maxCoeff(), 0.0);
+  Eigen::MatrixXd inv = Eigen::MatrixXd::Zero(m, m);
+  Eigen::VectorXd unseen = Eigen::VectorXd::Zero(m);
+  for (int k = 0; k < m; ++k) {
+    const double l = es.eigenvalues()[k];
+    const Eigen::VectorXd v = es.eigenvectors().col(k);
+    if (lmax > 0 && l > 1e-10 * lmax) inv += v * v.transpose() / l;
+    else unseen += v.cwiseAbs2();
+  }
+  const Eigen::MatrixXd cov = d.asDiagonal() * inv * d.asDiagonal() * (sigma2 * o.covariance_inflation);
+  for (int a = 0; a < m; ++a) {
+    const bool blind = unseen[a] > 1e-6 || hf(a, a) <= 0 || !std::isfinite(sigma2);
+    u.sigma[free[a]] = blind ? std::numeric_limits<double>::infinity() : std::sqrt(std::max(cov(a, a), 0.0));
+    for (int b = 0; b < m; ++b) u.covariance(free[a], free[b]) = std::isfinite(sigma2) ? cov(a, b) : 0.0;
+  }
+  return u;
+}
+
+}  // namespace
+
+double RefineCost(const std::vector<RefineFrame>& frames, const Calibration& theta, int level) {
+  if (frames.empty()) throw std::invalid_argument("RefineCost: no frame");
+  for (const auto& f : frames)
+    if (level < 0 || level >= static_cast<int>(f.distance.size()))
+      throw std::invalid_argument("RefineCost: no such level");
+  size_t n = 0;
+  for (const auto& f : frames) n += f.edge_points_in_lidar.size();
+  if (n == 0) return std::numeric_limits<double>::infinity();
+  const Level l = MakeLevel(frames, level);
+  return std::sqrt(SumSquares(frames, l, level, theta, 1, nullptr) / n);
+}
+
+RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& start, const RefineOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (std::string e = o.Check(); !e.empty()) throw ConfigError(e);
+  if (frames.empty()) throw std::invalid_argument("Refine: no frame");
+  for (const auto& f : frames) {
+    if (f.width != start.width || f.height != start.height)
+      throw std::invalid_argument("Refine: a frame's image size is not the start theta's");
+    if (f.caps_px != frames[0].caps_px || f.distance.size() != f.caps_px.size())
+      throw std::invalid_argument("Refine: frames made with different caps");
+  }
+  const int n_levels = static_cast<int>(frames[0].caps_px.size());
+  const int finest = n_levels - 1;
+  std::vector<Level> levels;
+  for (int l = 0; l < n_levels; ++l) levels.push_back(MakeLevel(frames, l));
+
+  RefineResult res;
+  res.frames = static_cast<int>(frames.size());
+  res.theta = start;
+  res.start = start;
+  size_t n_points = 0;
+  for (const auto& f : frames) n_points += f.edge_points_in_lidar.size();
+  const double cost_scale = n_points ? 1.0 / n_points : 0.0;
+  int in_start = 0;
+  res.cost_start_px = n_points ? std::sqrt(SumSquares(frames, levels[finest], finest, start, 1, &in_start) * cost_scale)
+                               : std::numeric_limits<double>::infinity();
+  auto finish = [&](const std::string& status) {
+    res.status = status;
+    res.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    for (int i = 0; i < 3; ++i) {
+      res.sigma_rot_deg[i] = res.sigma_rot_deg[i] * 180.0 / M_PI;
+    }
+    return res;
+  };
+  auto all_unseen = [&] {
+    for (int i = 0; i < 3; ++i) res.sigma_rot_deg[i] = res.sigma_trans_m[i] = std::numeric_limits<double>::infinity();
+    res.sigma_g_px = res.sigma_f_px = res.sigma_xi = std::numeric_limits<double>::infinity();
+  };
+  if (in_start < o.min_edge_points) {
+    all_unseen();
+    res.cost_final_px = res.cost_start_px;
+    res.edge_points = in_start;
+    return finish("unobservable");
+  }
+
+  const Calibration begin = o.global_start ? GlobalStart(frames, levels[0], start, o) : start;
+  res.start = begin;
+  Parametrised par{start, start.cam_from_lidar.rotation.toRotationMatrix()};
+  double x[8], x_caller[8];
+  XOf(begin, par.r_start, x);
+  XOf(start, par.r_start, x_caller);
+  std::vector<int> held;
+  if (!o.solve_intrinsics) held = {6, 7};
+  else if (!o.solve_xi) held = {7};
+  res.iterations += Solve(frames, levels, 0, par, x, held, o).iterations;
+  Uncertainty u = Covariance(frames, levels[finest], finest, par, x, held, o);
+
+  // Groups beyond their sigma limits go back to the caller's start and are
+  // held; the rest is solved again on the finest level.
+  const double g_ref = x_caller[6];
+  auto group_ok = [&](int g) {
+    switch (g) {
+      case kRefineRotation:
+        for (int i = 0; i < 3; ++i)
+          if (!(u.sigma[i] * 180 / M_PI <= o.max_sigma_rot_deg)) return false;
+        return true;
+      case kRefineTranslation:
+        for (int i = 3; i < 6; ++i)
+          if (!(u.sigma[i] <= o.max_sigma_trans_m)) return false;
+        return true;
+      case kRefineG: return u.sigma[6] <= o.max_sigma_g_rel * g_ref;
+      default: return u.sigma[7] <= o.max_sigma_xi;
+    }
+  };
+  const int group_of[8] = {0, 0, 0, 1, 1, 1, 2, 3};
+  bool changed = false;
+  for (int g = 0; g < kRefineGroups; ++g) {
+    bool is_held = true;
+    for (int i = 0; i < 8; ++i)
+      if (group_of[i] == g && std::find(held.begin(), held.end(), i) == held.end()) is_held = false;
+    if (is_held) {
+      res.observable[g] = false;
+      continue;
+    }
+    res.observable[g] = group_ok(g);
+    if (!res.observable[g]) {
+      for (int i = 0; i < 8; ++i)
+        if (group_of[i] == g) x[i] = x_caller[i], held.push_back(i), changed = true;
+    }
+  }
+  // g without xi: when xi is held but g free, keep xi's held value.
+  if (changed) {
+    std::sort(held.begin(), held.end());
+    held.erase(std::unique(held.begin(), held.end()), held.end());
+    // Re-solve from the free groups' solution; held groups sit at the caller's start.
+    res.iterations += Solve(frames, levels, finest, par, x, held, o).iterations;
+    u = Covariance(frames, levels[finest], finest, par, x, held, o);
+  }
+  res.theta = ThetaOf(par, x);
+  // xi held while g is free: f follows g at the held xi (ThetaOf does that).
+  res.covariance = u.covariance;
+  for (int i = 0; i < 3; ++i) {
+    res.sigma_rot_deg[i] = u.sigma[i];  // radians until finish()
+    res.sigma_trans_m[i] = u.sigma[3 + i];
+  }
+  res.sigma_g_px = u.sigma[6];
+  res.sigma_xi = u.sigma[7];
+  // f = g (1 + xi): first-order propagation with the (g, xi) covariance.
+  {
+    const double dg = 1.0 + x[7], dxi = x[6];
+    const double var = dg * dg * u.covariance(6, 6) + 2 * dg * dxi * u.covariance(6, 7) + dxi * dxi * u.covariance(7, 7);
+    res.sigma_f_px = (std::isfinite(u.sigma[6]) && std::isfinite(u.sigma[7])) ? std::sqrt(std::max(var, 0.0))
+                                                                              : std::numeric_limits<double>::infinity();
+  }
+  int in_final = 0;
+  res.cost_final_px = std::sqrt(SumSquares(frames, levels[finest], finest, res.theta, 1, &in_final) * cost_scale);
+  res.edge_points = in_final;
+  bool any = false, all = true;
+  for (int g = 0; g < kRefineGroups; ++g) any |= res.observable[g], all &= res.observable[g];
+  if (!any) {
+    res.theta = start;
+    return finish("unobservable");
+  }
+  return finish(all ? "converged" : "partial");
+}
+
+}  // namespace calica

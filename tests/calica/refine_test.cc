@@ -1,0 +1,188 @@
+// Geometric refinement (calica/refine.h) on analytic scenes with known truth
+// (tests/calica/analytic_scene.h): boxes of several sizes on a ground plane
+// in front of a far wall, rendered through a USM camera and scanned by a
+// spinning Lidar with the same exact ray caster.
+#include "calica/refine.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/error.h"
+#include "tests/calica/analytic_scene.h"
+
+namespace calica {
+namespace {
+
+using test_scene::AnalyticScene;
+
+constexpr double kDeg = M_PI / 180.0;
+
+// A rig like the default USM one, at a test-sized resolution.
+Calibration Truth() {
+  Calibration t;
+  t.width = 640;
+  t.height = 240;
+  t.xi = 0.5;
+  t.f = 400.0 * (1.0 + t.xi);  // centre magnification g = 400 px
+  t.cx = 319.5;
+  t.cy = 119.5;
+  Eigen::Matrix3d r;  // camera x right, y down, z forward from the Lidar axes
+  r << 0, -1, 0, 0, 0, -1, 1, 0, 0;
+  t.cam_from_lidar = Rigid3d(Eigen::Quaterniond(r), Eigen::Vector3d(0.06, -0.08, -0.27));
+  return t;
+}
+
+// Boxes 0.4-2 m wide and 0.6-2.5 m tall at 6-20 m, spread over +-50 deg of
+// azimuth, standing on the ground 1.7 m below the Lidar; a wall at 35 m.
+AnalyticScene RandomScene(uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  AnalyticScene s;
+  s.wall_x = 35.0;
+  s.ground_z = -1.7;
+  for (int i = 0; i < 14; ++i) {
+    const double az = (-50 + 100 * u(rng)) * kDeg, range = 6 + 14 * u(rng);
+    const double w = 0.4 + 1.6 * u(rng), h = 0.6 + 1.9 * u(rng);
+    const Eigen::Vector3d c(range * std::cos(az), range * std::sin(az), 0);
+    s.boxes.push_back({Eigen::Vector3d(c.x(), c.y() - w / 2, s.ground_z), Eigen::Vector3d(c.x() + w, c.y() + w / 2, s.ground_z + h)});
+  }
+  return s;
+}
+
+std::vector<RefineFrame> Window(const Calibration& truth, uint32_t seed, int n, const RefineOptions& o) {
+  std::vector<RefineFrame> frames;
+  for (int i = 0; i < n; ++i) {
+    const AnalyticScene s = RandomScene(seed * 100 + i);
+    frames.push_back(MakeRefineFrame(test_scene::Render(truth, s), test_scene::Scan(s, -15.0, 5.0, 0.4), o));
+  }
+  return frames;
+}
+
+// Truth moved by a camera-side rotation (Euler, deg), translation [m], df, dxi.
+Calibration Deviated(const Calibration& truth, const Eigen::Vector3d& rot_deg, const Eigen::Vector3d& t_m, double df,
+                     double dxi) {
+  Correction c;
+  c.df = df;
+  c.dxi = dxi;
+  c.delta = Rigid3d(QuaternionFromEulerXYZ(rot_deg * kDeg), t_m);
+  return ApplyCorrection(truth, c);
+}
+
+TEST(Refine, EdgePointsLieOnTheBoxesNotOnTheGroundOrWall) {
+  const AnalyticScene s = RandomScene(3);
+  const std::vector<Eigen::Vector3d> pts = LidarEdgePoints(test_scene::Scan(s, -15.0, 5.0, 0.4), RefineOptions());
+  ASSERT_GT(pts.size(), 200u);
+  int horizontal = 0;  // points on a box top (the across-row edges)
+  for (const Eigen::Vector3d& p : pts) {
+    // A near return lies on a box; the midpoint direction moves it by at
+    // most half a beam spacing (0.2 deg at <= 22 m: < 0.08 m) off the box.
+    double best = 1e9;
+    for (const auto& b : s.boxes) {
+      const Eigen::Vector3d q = p.cwiseMax(b.lo).cwiseMin(b.hi);
+      best = std::min(best, (p - q).norm());
+      if ((p - q).norm() < 0.1 && std::abs(p.z() - b.hi.z()) < 0.1) ++horizontal;
+    }
+    EXPECT_LT(best, 0.1) << p.transpose();
+  }
+  EXPECT_GT(horizontal, 20);
+}
+
+TEST(Refine, RecoversAnInjectedThetaOverAWindow) {
+  const Calibration truth = Truth();
+  const RefineOptions o;
+  const std::vector<RefineFrame> frames = Window(truth, 1, 4, o);
+  // Within the paper's label ranges: 1.5 deg, 0.15 m, 60 px, 0.3 of xi.
+  const Calibration start = Deviated(truth, {1.5, -1.0, 1.2}, {0.15, -0.1, 0.12}, 60.0, -0.3);
+  const RefineResult r = Refine(frames, start, o);
+  const CalibrationErrors e0 = ComputeErrors(start, truth);
+  const CalibrationErrors e = ComputeErrors(r.theta, truth);
+  EXPECT_EQ(r.status, "converged");
+  EXPECT_LT(e.rot_axis_mean_deg, 0.05) << "start " << e0.rot_axis_mean_deg;
+  EXPECT_LT(e.trans_axis_mean_m, 0.02) << "start " << e0.trans_axis_mean_m;
+  EXPECT_LT(e.field_rms_px, 1.0) << "start " << e0.field_rms_px;
+  EXPECT_LT(e.overlay_rms_px, 1.0) << "start " << e0.overlay_rms_px;
+  EXPECT_LT(r.cost_final_px, r.cost_start_px);
+  std::printf("refine: rot %.4f deg, trans %.4f m, f %.2f px, xi %.4f, field %.3f px, overlay %.3f px, %d it, %.0f ms\n",
+              e.rot_axis_mean_deg, e.trans_axis_mean_m, e.f_err_px, e.xi_err, e.field_rms_px, e.overlay_rms_px,
+              r.iterations, r.ms);
+}
+
+TEST(Refine, ATexturelessSceneIsReportedUnobservable) {
+  // The Lidar sees the boxes, the image nothing: a uniform grey picture.
+  const Calibration truth = Truth();
+  const RefineOptions o;
+  const AnalyticScene s = RandomScene(5);
+  const std::vector<RefineFrame> frames = {
+      MakeRefineFrame(cv::Mat(truth.height, truth.width, CV_8UC1, cv::Scalar(128)), test_scene::Scan(s), o)};
+  const Calibration start = Deviated(truth, {0.5, 0.5, 0.5}, {0.05, 0.05, 0.05}, 10.0, 0.05);
+  const RefineResult r = Refine(frames, start, o);
+  EXPECT_EQ(r.status, "unobservable");
+  for (int g = 0; g < kRefineGroups; ++g) EXPECT_FALSE(r.observable[g]) << RefineGroupName(g);
+  EXPECT_EQ(ComputeErrors(r.theta, start).rot_geodesic_deg, 0.0);
+  EXPECT_EQ(r.theta.f, start.f);
+  // And an image with edges but a sweep without a depth discontinuity (the
+  // wall alone): nothing to align either.
+  AnalyticScene wall;
+  wall.wall_x = 20.0;
+  const std::vector<RefineFrame> flat = {MakeRefineFrame(test_scene::Render(truth, s), test_scene::Scan(wall), o)};
+  EXPECT_EQ(Refine(flat, start, o).status, "unobservable");
+}
+
+TEST(Refine, CovarianceMatchesTheSpreadOverSeeds) {
+  // Over independent two-frame windows, the errors divided by the predicted
+  // sigmas must have an RMS of order one: within [0.25, 2.5] for rotation and
+  // g (the band allows for ~8 draws; the inflation is a stated constant, not
+  // a fit to these seeds). Only fully solved windows: where a group is held
+  // at a wrong start the others absorb its error, which their sigmas (given
+  // that group) do not contain.
+  const Calibration truth = Truth();
+  RefineOptions o;
+  o.global_start = false;
+  double z2_rot = 0, z2_g = 0;
+  int n_rot = 0, n_g = 0;
+  for (uint32_t seed = 10; seed < 20; ++seed) {
+    const std::vector<RefineFrame> frames = Window(truth, seed, 2, o);
+    const Calibration start = Deviated(truth, {0.3, -0.3, 0.3}, {0.03, 0.03, -0.03}, 8.0, 0.0);
+    const RefineResult r = Refine(frames, start, o);
+    if (r.status == "unobservable") continue;
+
+    const Eigen::Quaterniond e = r.theta.cam_from_lidar.rotation * truth.cam_from_lidar.rotation.inverse();
+    const Eigen::AngleAxisd aa(e);
+    const Eigen::Vector3d w = aa.angle() * aa.axis() / kDeg;
+    std::printf("seed %u: %s, rotation error %.4f %.4f %.4f deg (sigma %.4f %.4f %.4f), g %.3f px (sigma %.3f)\n", seed,
+                r.status.c_str(), w[0], w[1], w[2], r.sigma_rot_deg[0], r.sigma_rot_deg[1], r.sigma_rot_deg[2],
+                r.theta.f / (1 + r.theta.xi) - 400.0, r.sigma_g_px);
+    if (r.status != "converged") continue;
+    if (r.observable[kRefineRotation]) {
+      for (int i = 0; i < 3; ++i) z2_rot += std::pow(w[i] / r.sigma_rot_deg[i], 2) / 3;
+      ++n_rot;
+    }
+    if (r.observable[kRefineG]) {
+      z2_g += std::pow((r.theta.f / (1 + r.theta.xi) - 400.0) / r.sigma_g_px, 2);
+      ++n_g;
+    }
+  }
+  ASSERT_GE(n_rot, 5);
+  ASSERT_GE(n_g, 5);
+  const double z_rot = std::sqrt(z2_rot / n_rot), z_g = std::sqrt(z2_g / n_g);
+  std::printf("normalised error RMS: rotation %.2f over %d seeds, g %.2f over %d\n", z_rot, n_rot, z_g, n_g);
+  EXPECT_GT(z_rot, 0.25);
+  EXPECT_LT(z_rot, 2.5);
+  EXPECT_GT(z_g, 0.25);
+  EXPECT_LT(z_g, 2.5);
+}
+
+TEST(Refine, RejectsBadOptionsAndSizes) {
+  RefineOptions bad;
+  bad.caps_px = {};
+  EXPECT_THROW(MakeRefineFrame(cv::Mat(10, 10, CV_8UC1), LidarCloud(), bad), ConfigError);
+  const RefineOptions o;
+  EXPECT_THROW(MakeRefineFrame(cv::Mat(), LidarCloud(), o), std::invalid_argument);
+  const std::vector<RefineFrame> frames = {MakeRefineFrame(cv::Mat(20, 30, CV_8UC1, cv::Scalar(0)), LidarCloud(), o)};
+  EXPECT_THROW(Refine(frames, Truth(), o), std::invalid_argument);  // 640 x 240 theta, 30 x 20 frame
+  EXPECT_THROW(Refine({}, Truth(), o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace calica
