@@ -5,6 +5,8 @@
 //      ceiling measured in the same run on the same scene, plus a full
 //      `calica sim` frame (render + write).
 // net: the network benchmark (issue 5).
+// refine: geometric refinement of a rendered window (validation/refine_bench.h).
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -17,6 +19,7 @@
 #include "sim/sequence_writer.h"
 #ifdef CALICA_HAVE_NET
 #include "calica/bench.h"
+#include "validation/refine_bench.h"
 #endif
 
 namespace calica::app {
@@ -29,6 +32,7 @@ struct BenchArgs {
   int repetitions = 15;
   int threads = 0;  // 0: TBB's default (all cores)
   int frame = 10;
+  int window = 10;  // bench refine: frames per window
   bool with_sequence_frame = true;
 };
 
@@ -59,8 +63,8 @@ int RunBenchSim(const BenchArgs& args) {
 
 void RegisterBench(CLI::App& app, Runner& runner) {
   auto args = std::make_shared<BenchArgs>();
-  CLI::App* cmd = app.add_subcommand("bench", "Benchmarks: sim (sensor simulation), net (issue 5) or all");
-  cmd->add_option("what", args->what, "sim, net or all")->check(CLI::IsMember({"sim", "net", "all"}))->capture_default_str();
+  CLI::App* cmd = app.add_subcommand("bench", "Benchmarks: sim (sensor simulation), net (issue 5), refine (geometric refinement) or all");
+  cmd->add_option("what", args->what, "sim, net, refine or all")->check(CLI::IsMember({"sim", "net", "refine", "all"}))->capture_default_str();
   cmd->add_option("--scene", args->scene, "Scene for `bench sim` (shipped name or YAML file)")->capture_default_str();
   cmd->add_option("--seed", args->seed, "Scene and noise seed")->capture_default_str();
   cmd->add_option("--repetitions", args->repetitions, "Timed runs per measurement (the median is reported)")
@@ -68,6 +72,7 @@ void RegisterBench(CLI::App& app, Runner& runner) {
       ->capture_default_str();
   cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 1024))->capture_default_str();
   cmd->add_option("--frame", args->frame, "Scene frame whose poses are used")->check(CLI::Range(0, 100000))->capture_default_str();
+  cmd->add_option("--window", args->window, "Frames per window for `bench refine`")->check(CLI::Range(1, 100))->capture_default_str();
   cmd->add_flag("!--no-sequence-frame", args->with_sequence_frame, "Skip the full `calica sim` frame line");
   cmd->callback([&runner, args] {
     runner = [args] {
@@ -81,6 +86,20 @@ void RegisterBench(CLI::App& app, Runner& runner) {
 #else
         std::printf("calica bench net: not in this build (CALICA_BUILD_NET=OFF)\n");
         if (args->what == "net") rc = 2;
+#endif
+      }
+      if (args->what == "refine" || args->what == "all") {
+#ifdef CALICA_HAVE_NET
+        RefineBenchOptions refine;
+        refine.scene = args->scene;
+        refine.window = args->window;
+        refine.repetitions = std::min(args->repetitions, 5);
+        refine.threads = args->threads > 0 ? args->threads : 1;
+        refine.scratch_dir = (std::filesystem::temp_directory_path() / "calica-bench-refine").string();
+        std::printf("%s", RunRefineBench(refine).c_str());
+#else
+        std::printf("calica bench refine: not in this build (CALICA_BUILD_NET=OFF)\n");
+        if (args->what == "refine") rc = 2;
 #endif
       }
       return rc;

@@ -199,7 +199,8 @@ int RunCalibrate(const CalibrateOptions& o) {
       std::vector<Calibration> starts;
       for (const Work& wk : work) starts.push_back(wk.has_net ? wk.p.predicted : wk.believed);
       const auto t1 = std::chrono::steady_clock::now();
-      refined = Refine(refine_frames, MeanTheta(starts), refine_options);
+      // Groups the window does not see keep the believed theta (not updated).
+      refined = Refine(refine_frames, MeanTheta(starts), refine_options, &work.front().believed);
       refine_ms += MsSince(t1);
     }
     for (size_t k = w0; k < w1; ++k) {

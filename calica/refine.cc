@@ -50,7 +50,7 @@ const char* RefineGroupName(int group) {
 // ---------------------------------------------------------------------------
 // Lidar edge points.
 
-std::vector<Eigen::Vector3d> LidarEdgePoints(const LidarCloud& cloud, const RefineOptions& o) {
+std::vector<LidarEdgePoint> LidarEdgePoints(const LidarCloud& cloud, const RefineOptions& o) {
   const int n_az = static_cast<int>(std::ceil(360.0 / o.azimuth_bin_deg));
   struct Cell {
     int row, col, index;
@@ -71,8 +71,10 @@ std::vector<Eigen::Vector3d> LidarEdgePoints(const LidarCloud& cloud, const Refi
   }
   auto unit = [&](int i) -> Eigen::Vector3d { return cloud[i].position() / range[i]; };
   auto jump_of = [&](int near) { return std::max(o.min_jump_m, o.rel_jump * range[near]); };
-  std::vector<Eigen::Vector3d> out;
-  auto emit = [&](int near, int far) { out.push_back(range[near] * (unit(near) + unit(far)).normalized()); };
+  std::vector<LidarEdgePoint> out;
+  auto emit = [&](int near, int far) {
+    out.push_back({range[near] * (unit(near) + unit(far)).normalized(), range[near] * unit(far)});
+  };
 
   // Along rows: the nearest neighbouring return on each side decides.
   for (const auto& [key, c] : cell) {
@@ -129,7 +131,26 @@ float Bilinear(const cv::Mat& m, double u, double v) {
                             (1 - a) * b * m.at<float>(v0 + 1, u0) + a * b * m.at<float>(v0 + 1, u0 + 1));
 }
 
-// Distance [px] of every pixel to the sub-pixel edge, CV_64F, <= cap.
+// Orientation bin centres k * 45 deg (mod 180); a direction belongs to every
+// bin within 33.75 deg of its centre (so 1 or 2 bins).
+constexpr double kBinHalfWidth = 33.75 * M_PI / 180.0;
+
+double AngleToBin(double angle, int bin) {
+  double d = std::fmod(std::abs(angle - bin * M_PI / kRefineOrientationBins), M_PI);
+  return std::min(d, M_PI - d);
+}
+
+// The nearest bin of a direction (dx, dy) in the image.
+int NearestBin(double dx, double dy) {
+  const double a = std::atan2(dy, dx);
+  int best = 0;
+  for (int b = 1; b < kRefineOrientationBins; ++b)
+    if (AngleToBin(a, b) < AngleToBin(a, best)) best = b;
+  return best;
+}
+
+// Per orientation bin: the distance [px] of every pixel to the nearest
+// sub-pixel edge of that bin, CV_32F, <= cap.
 // Canny marks the pixel on one side of a step, so its pixel centres sit
 // half a pixel off the true edge, always on the same side for a given
 // orientation: a rotation bias of 0.5 px / g (0.07 deg at g = 400 px). Each
@@ -139,51 +160,69 @@ float Bilinear(const cv::Mat& m, double u, double v) {
 // along the edge (perpendicular distance near the edge, smooth across it).
 // The nearest edge pixel of each pixel comes from cv::distanceTransform's
 // labels.
-cv::Mat SubpixelEdgeDistance(const cv::Mat& grey, const cv::Mat& edges, double cap) {
-  cv::Mat out(grey.size(), CV_64F, cv::Scalar(cap));
+std::array<cv::Mat, kRefineOrientationBins> OrientedEdgeDistances(const cv::Mat& grey, const cv::Mat& edges, double cap) {
+  std::array<cv::Mat, kRefineOrientationBins> out;
+  for (auto& m : out) m = cv::Mat(grey.size(), CV_32F, cv::Scalar(cap));
   if (cv::countNonZero(edges) == 0 || grey.cols < 2 || grey.rows < 2) return out;
-  cv::Mat gx, gy, mag, approx, labels;
+  cv::Mat gx, gy, mag;
   cv::Sobel(grey, gx, CV_32F, 1, 0, 3);
   cv::Sobel(grey, gy, CV_32F, 0, 1, 3);
   cv::magnitude(gx, gy, mag);
-  cv::distanceTransform(255 - edges, approx, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
   struct EdgeLine {
+    int u, v;  // the Canny pixel
     Eigen::Vector2d point, normal;
   };
-  std::vector<EdgeLine> line(static_cast<size_t>(cv::countNonZero(edges)) + 1);
+  std::vector<EdgeLine> lines;
   for (int v = 0; v < edges.rows; ++v) {
     for (int u = 0; u < edges.cols; ++u) {
       if (!edges.at<uint8_t>(v, u)) continue;
-      const int l = labels.at<int>(v, u);
-      if (l < 0 || l >= static_cast<int>(line.size())) continue;
       Eigen::Vector2d n(gx.at<float>(v, u), gy.at<float>(v, u));
-      EdgeLine e{Eigen::Vector2d(u, v), Eigen::Vector2d(1, 0)};
-      if (n.norm() > 1e-6) {
-        n.normalize();
-        e.normal = n;
-        const double m0 = mag.at<float>(v, u);
-        const double mm = Bilinear(mag, u - n.x(), v - n.y()), mp = Bilinear(mag, u + n.x(), v + n.y());
-        const double den = mm - 2 * m0 + mp;
-        if (den < -1e-9) e.point += std::clamp(0.5 * (mm - mp) / den, -0.5, 0.5) * n;
-      }
-      line[l] = e;
+      if (n.norm() < 1e-6) continue;
+      n.normalize();
+      EdgeLine e{u, v, Eigen::Vector2d(u, v), n};
+      const double m0 = mag.at<float>(v, u);
+      const double mm = Bilinear(mag, u - n.x(), v - n.y()), mp = Bilinear(mag, u + n.x(), v + n.y());
+      const double den = mm - 2 * m0 + mp;
+      if (den < -1e-9) e.point += std::clamp(0.5 * (mm - mp) / den, -0.5, 0.5) * n;
+      lines.push_back(e);
     }
   }
-  for (int v = 0; v < out.rows; ++v) {
-    for (int u = 0; u < out.cols; ++u) {
-      if (!(approx.at<float>(v, u) <= cap + 2)) continue;
-      const int l = labels.at<int>(v, u);
-      if (l < 0 || l >= static_cast<int>(line.size())) continue;
-      const EdgeLine& e = line[l];
-      const Eigen::Vector2d d = Eigen::Vector2d(u, v) - e.point;
-      const double dn = d.dot(e.normal);
-      const double dt = std::max(0.0, std::abs(d.x() * e.normal.y() - d.y() * e.normal.x()) - 0.5);
-      out.at<double>(v, u) = std::min(cap, std::sqrt(dn * dn + dt * dt));
+  for (int b = 0; b < kRefineOrientationBins; ++b) {
+    cv::Mat zeros(edges.size(), CV_8U, cv::Scalar(255));  // 0 at the bin's edge pixels
+    std::vector<const EdgeLine*> in_bin;
+    for (const EdgeLine& e : lines)
+      if (AngleToBin(std::atan2(e.normal.y(), e.normal.x()), b) <= kBinHalfWidth) {
+        zeros.at<uint8_t>(e.v, e.u) = 0;
+        in_bin.push_back(&e);
+      }
+    if (in_bin.empty()) continue;
+    cv::Mat approx, labels;
+    cv::distanceTransform(zeros, approx, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+    // DIST_LABEL_PIXEL gives every zero pixel its own label; read each
+    // line's label at its pixel.
+    std::vector<int> line_of_label;
+    for (size_t k = 0; k < in_bin.size(); ++k) {
+      const int l = labels.at<int>(in_bin[k]->v, in_bin[k]->u);
+      if (l < 0) continue;
+      if (l >= static_cast<int>(line_of_label.size())) line_of_label.resize(l + 1, -1);
+      line_of_label[l] = static_cast<int>(k);
+    }
+    cv::Mat& d_out = out[b];
+    for (int v = 0; v < d_out.rows; ++v) {
+      for (int u = 0; u < d_out.cols; ++u) {
+        if (!(approx.at<float>(v, u) <= cap + 2)) continue;
+        const int l = labels.at<int>(v, u);
+        if (l < 0 || l >= static_cast<int>(line_of_label.size()) || line_of_label[l] < 0) continue;
+        const EdgeLine& e = *in_bin[line_of_label[l]];
+        const Eigen::Vector2d d = Eigen::Vector2d(u, v) - e.point;
+        const double dn = d.dot(e.normal);
+        const double dt = std::max(0.0, std::abs(d.x() * e.normal.y() - d.y() * e.normal.x()) - 0.5);
+        d_out.at<float>(v, u) = static_cast<float>(std::min(cap, std::sqrt(dn * dn + dt * dt)));
+      }
     }
   }
   return out;
 }
-
 }  // namespace
 
 RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lidar, const RefineOptions& options) {
@@ -199,27 +238,33 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
   frame.width = image.cols;
   frame.height = image.rows;
   frame.image_edge_pixels = cv::countNonZero(edges);
-  const cv::Mat distance = SubpixelEdgeDistance(grey, edges, *std::max_element(options.caps_px.begin(), options.caps_px.end()));
+  const std::array<cv::Mat, kRefineOrientationBins> distance =
+      OrientedEdgeDistances(grey, edges, *std::max_element(options.caps_px.begin(), options.caps_px.end()));
   for (double cap : options.caps_px) {
-    cv::Mat level;
-    cv::min(distance, cap, level);
+    std::array<cv::Mat, kRefineOrientationBins> level;
+    std::array<double, kRefineOrientationBins> outside;
+    for (int b = 0; b < kRefineOrientationBins; ++b) {
+      cv::min(distance[b], cap, level[b]);
+      outside[b] = std::sqrt(cv::mean(level[b].mul(level[b]))[0]);
+    }
     frame.distance.push_back(level);
+    frame.outside_px.push_back(outside);
   }
   frame.caps_px = options.caps_px;
-  std::vector<Eigen::Vector3d> points = LidarEdgePoints(cloud_in_lidar, options);
-  // Only points in front of the Lidar's forward half-space can reach a
-  // forward camera; the stride keeps the cost bounded.
-  std::vector<Eigen::Vector3d> front;
+  const std::vector<LidarEdgePoint> points = LidarEdgePoints(cloud_in_lidar, options);
+  // Only points in the Lidar's forward half-space can reach a forward
+  // camera; the stride keeps the cost bounded.
+  std::vector<LidarEdgePoint> front;
   for (const auto& p : points)
-    if (p.x() > 0) front.push_back(p);
+    if (p.point.x() > 0) front.push_back(p);
   const size_t stride = std::max<size_t>(1, (front.size() + options.max_points_per_frame - 1) / options.max_points_per_frame);
-  for (size_t i = 0; i < front.size(); i += stride) frame.edge_points_in_lidar.push_back(front[i]);
+  for (size_t i = 0; i < front.size(); i += stride) frame.edge_points.push_back(front[i]);
   return frame;
 }
 
 namespace {
 
-using Grid = ceres::Grid2D<double, 1>;
+using Grid = ceres::Grid2D<float, 1>;
 using Interpolator = ceres::BiCubicInterpolator<Grid>;
 
 double Scalar(double x) { return x; }
@@ -228,12 +273,46 @@ double Scalar(const J& x) {
   return x.a;
 }
 
-// Residuals of one frame: the interpolated distance at each edge point's
-// projection (see the header). Points are pre-rotated by the start rotation.
+// Per-frame interpolators of one level, one per orientation bin.
+struct Level {
+  std::vector<std::array<std::unique_ptr<Grid>, kRefineOrientationBins>> grids;
+  std::vector<std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>> interps;
+};
+
+Level MakeLevel(const std::vector<RefineFrame>& frames, int level) {
+  Level l;
+  l.grids.resize(frames.size());
+  l.interps.resize(frames.size());
+  for (size_t fi = 0; fi < frames.size(); ++fi) {
+    const RefineFrame& f = frames[fi];
+    for (int b = 0; b < kRefineOrientationBins; ++b) {
+      l.grids[fi][b] = std::make_unique<Grid>(reinterpret_cast<const float*>(f.distance[level][b].data), 0, f.height, 0, f.width);
+      l.interps[fi][b] = std::make_unique<Interpolator>(*l.grids[fi][b]);
+    }
+  }
+  return l;
+}
+
+// The orientation bin of every edge point of a frame at theta (-1 where the
+// point or its across-direction does not project).
+std::vector<int> BinsAt(const RefineFrame& frame, const Calibration& theta) {
+  std::vector<int> bins(frame.edge_points.size(), -1);
+  for (size_t i = 0; i < bins.size(); ++i) {
+    const auto a = theta.ProjectLidarPoint(frame.edge_points[i].point);
+    const auto b = theta.ProjectLidarPoint(frame.edge_points[i].across);
+    if (a && b && (*b - *a).norm() > 1e-9) bins[i] = NearestBin(b->x() - a->x(), b->y() - a->y());
+  }
+  return bins;
+}
+
+// Residuals of one frame: the interpolated distance of each edge point's
+// bin at its projection (see the header). Points are pre-rotated by the
+// start rotation.
 struct FrameResidual {
-  FrameResidual(const Interpolator* interp, const std::vector<Eigen::Vector3d>* rotated, const Calibration* base,
-                double cap)
-      : interp_(interp), rotated_(rotated), base_(base), cap_(cap) {}
+  FrameResidual(const std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>* interps,
+                const std::vector<Eigen::Vector3d>* rotated, std::vector<int> bins, const Calibration* base,
+                const std::array<double, kRefineOrientationBins>* outside)
+      : interps_(interps), rotated_(rotated), bins_(std::move(bins)), base_(base), outside_(outside) {}
 
   template <typename T>
   bool operator()(const T* x, T* residuals) const {
@@ -241,6 +320,11 @@ struct FrameResidual {
     T params[8] = {g * (T(1) + xi), T(base_->cx), T(base_->cy), xi, T(base_->k[0]), T(base_->k[1]), T(base_->k[2]), T(base_->k[3])};
     const double umax = base_->width - 1, vmax = base_->height - 1;
     for (size_t i = 0; i < rotated_->size(); ++i) {
+      const int bin = bins_[i];
+      if (bin < 0) {
+        residuals[i] = T((*outside_)[0]);
+        continue;
+      }
       const Eigen::Vector3d& q = (*rotated_)[i];
       const T qt[3] = {T(q.x()), T(q.y()), T(q.z())};
       T pc[3];
@@ -251,18 +335,19 @@ struct FrameResidual {
       T uv[2];
       if (!UsmModel::Project(params, pc, uv) || !(Scalar(uv[0]) >= 0 && Scalar(uv[0]) <= umax) ||
           !(Scalar(uv[1]) >= 0 && Scalar(uv[1]) <= vmax)) {
-        residuals[i] = T(cap_);
+        residuals[i] = T((*outside_)[bin]);
         continue;
       }
-      interp_->Evaluate(uv[1], uv[0], &residuals[i]);
+      (*interps_)[bin]->Evaluate(uv[1], uv[0], &residuals[i]);
     }
     return true;
   }
 
-  const Interpolator* interp_;
+  const std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>* interps_;
   const std::vector<Eigen::Vector3d>* rotated_;
+  std::vector<int> bins_;
   const Calibration* base_;
-  double cap_;
+  const std::array<double, kRefineOrientationBins>* outside_;
 };
 
 struct Parametrised {
@@ -289,39 +374,31 @@ void XOf(const Calibration& theta, const Eigen::Matrix3d& r_start, double* x) {
   x[7] = theta.xi;
 }
 
-// Per-frame interpolators of one level.
-struct Level {
-  std::vector<Grid> grids;
-  std::vector<Interpolator> interps;
-};
-
-Level MakeLevel(const std::vector<RefineFrame>& frames, int level) {
-  Level l;
-  l.grids.reserve(frames.size());
-  l.interps.reserve(frames.size());
-  for (const RefineFrame& f : frames)
-    l.grids.emplace_back(reinterpret_cast<const double*>(f.distance[level].data), 0, f.height, 0, f.width);
-  for (const Grid& g : l.grids) l.interps.emplace_back(g);
-  return l;
-}
-
-// Sum of squared residuals (scalar path, no derivatives) at theta.
+// Sum of squared residuals (scalar path, no derivatives) at theta, the bins
+// taken at theta.
 double SumSquares(const std::vector<RefineFrame>& frames, const Level& level, int li, const Calibration& theta,
                   size_t stride, int* in_image) {
   const auto params = theta.UsmParams();
   double sum = 0;
   int n_in = 0;
   for (size_t fi = 0; fi < frames.size(); ++fi) {
-    const double cap = frames[fi].caps_px[li];
-    const auto& pts = frames[fi].edge_points_in_lidar;
+    const auto& outside = frames[fi].outside_px[li];
+    const auto& pts = frames[fi].edge_points;
     for (size_t i = 0; i < pts.size(); i += stride) {
-      const Eigen::Vector3d pc = theta.cam_from_lidar * pts[i];
+      double r = outside[0];
       double uv[2];
-      double r = cap;
-      if (UsmModel::Project(params.data(), pc.data(), uv) && uv[0] >= 0 && uv[0] <= theta.width - 1 && uv[1] >= 0 &&
-          uv[1] <= theta.height - 1) {
-        level.interps[fi].Evaluate(uv[1], uv[0], &r);
-        ++n_in;
+      const Eigen::Vector3d pc = theta.cam_from_lidar * pts[i].point;
+      if (UsmModel::Project(params.data(), pc.data(), uv)) {
+        const Eigen::Vector3d ac = theta.cam_from_lidar * pts[i].across;
+        double uva[2];
+        if (UsmModel::Project(params.data(), ac.data(), uva) && (uva[0] != uv[0] || uva[1] != uv[1])) {
+          const int bin = NearestBin(uva[0] - uv[0], uva[1] - uv[1]);
+          r = outside[bin];
+          if (uv[0] >= 0 && uv[0] <= theta.width - 1 && uv[1] >= 0 && uv[1] <= theta.height - 1) {
+            level.interps[fi][bin]->Evaluate(uv[1], uv[0], &r);
+            ++n_in;
+          }
+        }
       }
       sum += r * r;
     }
@@ -343,7 +420,7 @@ Calibration Rotated(const Calibration& theta, int axis, double rad) {
 Calibration GlobalStart(const std::vector<RefineFrame>& frames, const Level& level0, const Calibration& start,
                         const RefineOptions& o) {
   size_t total = 0;
-  for (const auto& f : frames) total += f.edge_points_in_lidar.size();
+  for (const auto& f : frames) total += f.edge_points.size();
   const size_t stride = std::max<size_t>(1, total / 3000);
   Calibration best = start;
   double best_cost = SumSquares(frames, level0, 0, best, stride, nullptr);
@@ -378,35 +455,33 @@ Calibration GlobalStart(const std::vector<RefineFrame>& frames, const Level& lev
   return best;
 }
 
-struct SolveOutcome {
-  int iterations = 0;
-};
-
-// Local Levenberg-Marquardt over the levels from `first_level`; `held` lists
-// the parameter indices of x kept constant.
-SolveOutcome Solve(const std::vector<RefineFrame>& frames, const std::vector<Level>& levels, int first_level,
-                   const Parametrised& par, double* x, const std::vector<int>& held, const RefineOptions& o) {
-  SolveOutcome out;
+std::vector<std::vector<Eigen::Vector3d>> RotatedPoints(const std::vector<RefineFrame>& frames, const Eigen::Matrix3d& r) {
   std::vector<std::vector<Eigen::Vector3d>> rotated(frames.size());
   for (size_t fi = 0; fi < frames.size(); ++fi)
-    for (const auto& p : frames[fi].edge_points_in_lidar) rotated[fi].push_back(par.r_start * p);
+    for (const auto& p : frames[fi].edge_points) rotated[fi].push_back(r * p.point);
+  return rotated;
+}
+
+// Local Levenberg-Marquardt over the levels from `first_level`; `held` lists
+// the parameter indices of x kept constant. Returns the iterations.
+int Solve(const std::vector<RefineFrame>& frames, const std::vector<Level>& levels, int first_level,
+          const Parametrised& par, double* x, const std::vector<int>& held, const RefineOptions& o) {
+  if (held.size() >= 8) return 0;
+  int iterations = 0;
+  const auto rotated = RotatedPoints(frames, par.r_start);
   for (size_t li = first_level; li < levels.size(); ++li) {
-    ceres::Problem::Options po;
-    po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-    ceres::Problem problem(po);
+    const Calibration at = ThetaOf(par, x);
+    ceres::Problem problem;
     for (size_t fi = 0; fi < frames.size(); ++fi) {
       if (rotated[fi].empty()) continue;
       auto* cost = new ceres::AutoDiffCostFunction<FrameResidual, ceres::DYNAMIC, 8>(
-          new FrameResidual(&levels[li].interps[fi], &rotated[fi], &par.base, frames[fi].caps_px[li]),
+          new FrameResidual(&levels[li].interps[fi], &rotated[fi], BinsAt(frames[fi], at), &par.base,
+                            &frames[fi].outside_px[li]),
           static_cast<int>(rotated[fi].size()));
       problem.AddResidualBlock(cost, nullptr, x);
     }
-    if (problem.NumResidualBlocks() == 0) return out;
-    if (held.size() == 8) {
-      problem.SetParameterBlockConstant(x);
-    } else if (!held.empty()) {
-      problem.SetManifold(x, new ceres::SubsetManifold(8, held));
-    }
+    if (problem.NumResidualBlocks() == 0) return iterations;
+    if (!held.empty()) problem.SetManifold(x, new ceres::SubsetManifold(8, held));
     problem.SetParameterLowerBound(x, 7, 0.0);  // xi >= 0
     problem.SetParameterLowerBound(x, 6, 1.0);  // g > 0
     ceres::Solver::Options so;
@@ -417,27 +492,25 @@ SolveOutcome Solve(const std::vector<RefineFrame>& frames, const std::vector<Lev
     so.parameter_tolerance = 1e-9;
     so.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;
-    if (held.size() < 8) ceres::Solve(so, &problem, &summary);
-    out.iterations += static_cast<int>(summary.iterations.size());
+    ceres::Solve(so, &problem, &summary);
+    iterations += static_cast<int>(summary.iterations.size());
   }
-  return out;
+  return iterations;
 }
 
 struct Uncertainty {
   Eigen::Matrix<double, 8, 8> covariance = Eigen::Matrix<double, 8, 8>::Zero();
   double sigma[8];
-  int edge_points = 0;
 };
 
 // Inflated sigma^2 (J^T J)^-1 at x on the finest level (header comment).
 // Held parameters get sigma 0; a direction the Hessian does not see gets a
 // sigma of +inf.
 Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& finest, int li, const Parametrised& par,
-                       double* x, const std::vector<int>& held, const RefineOptions& o) {
+                       const double* x, const std::vector<int>& held, const RefineOptions& o) {
   Uncertainty u;
-  std::vector<std::vector<Eigen::Vector3d>> rotated(frames.size());
-  for (size_t fi = 0; fi < frames.size(); ++fi)
-    for (const auto& p : frames[fi].edge_points_in_lidar) rotated[fi].push_back(par.r_start * p);
+  const auto rotated = RotatedPoints(frames, par.r_start);
+  const Calibration at = ThetaOf(par, x);
   Eigen::Matrix<double, 8, 8> h = Eigen::Matrix<double, 8, 8>::Zero();
   double ss = 0;
   int n_in = 0;
@@ -445,7 +518,8 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
     if (rotated[fi].empty()) continue;
     const int n = static_cast<int>(rotated[fi].size());
     ceres::AutoDiffCostFunction<FrameResidual, ceres::DYNAMIC, 8> cost(
-        new FrameResidual(&finest.interps[fi], &rotated[fi], &par.base, frames[fi].caps_px[li]), n);
+        new FrameResidual(&finest.interps[fi], &rotated[fi], BinsAt(frames[fi], at), &par.base, &frames[fi].outside_px[li]),
+        n);
     std::vector<double> r(n);
     Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> j(n, 8);
     double* jac[1] = {j.data()};
@@ -454,9 +528,8 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
     h += j.transpose() * j;
     const double cap = frames[fi].caps_px[li];
     for (int i = 0; i < n; ++i)
-      if (r[i] < cap * 0.999) ss += r[i] * r[i], ++n_in;
+      if (r[i] < cap * 0.999 && j.row(i).squaredNorm() > 0) ss += r[i] * r[i], ++n_in;
   }
-  u.edge_points = n_in;
   std::vector<int> free;
   for (int i = 0; i < 8; ++i)
     if (std::find(held.begin(), held.end(), i) == held.end()) free.push_back(i);
@@ -495,24 +568,40 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
 double RefineCost(const std::vector<RefineFrame>& frames, const Calibration& theta, int level) {
   if (frames.empty()) throw std::invalid_argument("RefineCost: no frame");
   for (const auto& f : frames)
-    if (level < 0 || level >= static_cast<int>(f.distance.size()))
-      throw std::invalid_argument("RefineCost: no such level");
+    if (level < 0 || level >= static_cast<int>(f.distance.size())) throw std::invalid_argument("RefineCost: no such level");
   size_t n = 0;
-  for (const auto& f : frames) n += f.edge_points_in_lidar.size();
+  for (const auto& f : frames) n += f.edge_points.size();
   if (n == 0) return std::numeric_limits<double>::infinity();
   const Level l = MakeLevel(frames, level);
   return std::sqrt(SumSquares(frames, l, level, theta, 1, nullptr) / n);
 }
 
-RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& start, const RefineOptions& o) {
+RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration& start, const RefineOptions& o,
+                    const Calibration* hold_in) {
   const auto t0 = std::chrono::steady_clock::now();
+  const Calibration& hold = hold_in ? *hold_in : start;
   if (std::string e = o.Check(); !e.empty()) throw ConfigError(e);
-  if (frames.empty()) throw std::invalid_argument("Refine: no frame");
-  for (const auto& f : frames) {
+  if (frames_in.empty()) throw std::invalid_argument("Refine: no frame");
+  for (const auto& f : frames_in) {
     if (f.width != start.width || f.height != start.height)
       throw std::invalid_argument("Refine: a frame's image size is not the start theta's");
-    if (f.caps_px != frames[0].caps_px || f.distance.size() != f.caps_px.size())
+    if (f.caps_px != frames_in[0].caps_px || f.distance.size() != f.caps_px.size() || f.outside_px.size() != f.caps_px.size())
       throw std::invalid_argument("Refine: frames made with different caps");
+  }
+  if (hold.width != start.width || hold.height != start.height)
+    throw std::invalid_argument("Refine: the hold theta's image size is not the start's");
+  // The points that the start sees in the image, fixed for the solve: a
+  // theta then cannot lower the cost by bringing more of the sweep into the
+  // image (see the header); points that leave it score the outside value.
+  std::vector<RefineFrame> frames;
+  for (const RefineFrame& f : frames_in) {
+    RefineFrame seen = f;  // cv::Mat copies share their data
+    seen.edge_points.clear();
+    for (const LidarEdgePoint& e : f.edge_points) {
+      const auto uv = start.ProjectLidarPoint(e.point);
+      if (uv && start.InImage(*uv)) seen.edge_points.push_back(e);
+    }
+    frames.push_back(std::move(seen));
   }
   const int n_levels = static_cast<int>(frames[0].caps_px.size());
   const int finest = n_levels - 1;
@@ -521,10 +610,10 @@ RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& s
 
   RefineResult res;
   res.frames = static_cast<int>(frames.size());
-  res.theta = start;
+  res.theta = hold;
   res.start = start;
   size_t n_points = 0;
-  for (const auto& f : frames) n_points += f.edge_points_in_lidar.size();
+  for (const auto& f : frames) n_points += f.edge_points.size();
   const double cost_scale = n_points ? 1.0 / n_points : 0.0;
   int in_start = 0;
   res.cost_start_px = n_points ? std::sqrt(SumSquares(frames, levels[finest], finest, start, 1, &in_start) * cost_scale)
@@ -532,17 +621,11 @@ RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& s
   auto finish = [&](const std::string& status) {
     res.status = status;
     res.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    for (int i = 0; i < 3; ++i) {
-      res.sigma_rot_deg[i] = res.sigma_rot_deg[i] * 180.0 / M_PI;
-    }
     return res;
   };
-  auto all_unseen = [&] {
+  if (in_start < o.min_edge_points) {
     for (int i = 0; i < 3; ++i) res.sigma_rot_deg[i] = res.sigma_trans_m[i] = std::numeric_limits<double>::infinity();
     res.sigma_g_px = res.sigma_f_px = res.sigma_xi = std::numeric_limits<double>::infinity();
-  };
-  if (in_start < o.min_edge_points) {
-    all_unseen();
     res.cost_final_px = res.cost_start_px;
     res.edge_points = in_start;
     return finish("unobservable");
@@ -550,83 +633,69 @@ RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& s
 
   const Calibration begin = o.global_start ? GlobalStart(frames, levels[0], start, o) : start;
   res.start = begin;
-  Parametrised par{start, start.cam_from_lidar.rotation.toRotationMatrix()};
-  double x[8], x_caller[8];
+  const Parametrised par{start, start.cam_from_lidar.rotation.toRotationMatrix()};
+  double x[8], x_hold[8];
   XOf(begin, par.r_start, x);
-  XOf(start, par.r_start, x_caller);
+  XOf(hold, par.r_start, x_hold);
   std::vector<int> held;
   if (!o.solve_intrinsics) held = {6, 7};
   else if (!o.solve_xi) held = {7};
-  res.iterations += Solve(frames, levels, 0, par, x, held, o).iterations;
+  for (int i : held) x[i] = x_hold[i];
+  res.iterations += Solve(frames, levels, 0, par, x, held, o);
   Uncertainty u = Covariance(frames, levels[finest], finest, par, x, held, o);
 
-  // Groups beyond their sigma limits go back to the caller's start and are
-  // held; the rest is solved again on the finest level.
-  const double g_ref = x_caller[6];
-  auto group_ok = [&](int g) {
-    switch (g) {
-      case kRefineRotation:
-        for (int i = 0; i < 3; ++i)
-          if (!(u.sigma[i] * 180 / M_PI <= o.max_sigma_rot_deg)) return false;
-        return true;
-      case kRefineTranslation:
-        for (int i = 3; i < 6; ++i)
-          if (!(u.sigma[i] <= o.max_sigma_trans_m)) return false;
-        return true;
-      case kRefineG: return u.sigma[6] <= o.max_sigma_g_rel * g_ref;
-      default: return u.sigma[7] <= o.max_sigma_xi;
+  // Groups beyond their sigma limits go back to `hold` and are held; the
+  // rest is solved again on the finest level.
+  const int group_of[8] = {kRefineRotation, kRefineRotation, kRefineRotation, kRefineTranslation,
+                           kRefineTranslation, kRefineTranslation, kRefineG, kRefineXi};
+  auto within_limits = [&](int i) {
+    switch (group_of[i]) {
+      case kRefineRotation: return u.sigma[i] * 180 / M_PI <= o.max_sigma_rot_deg;
+      case kRefineTranslation: return u.sigma[i] <= o.max_sigma_trans_m;
+      case kRefineG: return u.sigma[i] <= o.max_sigma_g_rel * x_hold[6];
+      default: return u.sigma[i] <= o.max_sigma_xi;
     }
   };
-  const int group_of[8] = {0, 0, 0, 1, 1, 1, 2, 3};
   bool changed = false;
   for (int g = 0; g < kRefineGroups; ++g) {
-    bool is_held = true;
-    for (int i = 0; i < 8; ++i)
-      if (group_of[i] == g && std::find(held.begin(), held.end(), i) == held.end()) is_held = false;
-    if (is_held) {
-      res.observable[g] = false;
-      continue;
+    bool free_here = false, ok = true;
+    for (int i = 0; i < 8; ++i) {
+      if (group_of[i] != g || std::find(held.begin(), held.end(), i) != held.end()) continue;
+      free_here = true;
+      ok &= within_limits(i);
     }
-    res.observable[g] = group_ok(g);
-    if (!res.observable[g]) {
+    res.observable[g] = free_here && ok;
+    if (free_here && !ok) {
       for (int i = 0; i < 8; ++i)
-        if (group_of[i] == g) x[i] = x_caller[i], held.push_back(i), changed = true;
+        if (group_of[i] == g) x[i] = x_hold[i], held.push_back(i);
+      changed = true;
     }
   }
-  // g without xi: when xi is held but g free, keep xi's held value.
   if (changed) {
     std::sort(held.begin(), held.end());
     held.erase(std::unique(held.begin(), held.end()), held.end());
-    // Re-solve from the free groups' solution; held groups sit at the caller's start.
-    res.iterations += Solve(frames, levels, finest, par, x, held, o).iterations;
+    res.iterations += Solve(frames, levels, finest, par, x, held, o);
     u = Covariance(frames, levels[finest], finest, par, x, held, o);
   }
-  res.theta = ThetaOf(par, x);
-  // xi held while g is free: f follows g at the held xi (ThetaOf does that).
   res.covariance = u.covariance;
   for (int i = 0; i < 3; ++i) {
-    res.sigma_rot_deg[i] = u.sigma[i];  // radians until finish()
+    res.sigma_rot_deg[i] = u.sigma[i] * 180.0 / M_PI;
     res.sigma_trans_m[i] = u.sigma[3 + i];
   }
   res.sigma_g_px = u.sigma[6];
   res.sigma_xi = u.sigma[7];
   // f = g (1 + xi): first-order propagation with the (g, xi) covariance.
-  {
-    const double dg = 1.0 + x[7], dxi = x[6];
-    const double var = dg * dg * u.covariance(6, 6) + 2 * dg * dxi * u.covariance(6, 7) + dxi * dxi * u.covariance(7, 7);
-    res.sigma_f_px = (std::isfinite(u.sigma[6]) && std::isfinite(u.sigma[7])) ? std::sqrt(std::max(var, 0.0))
-                                                                              : std::numeric_limits<double>::infinity();
-  }
+  const double dg = 1.0 + x[7], dxi = x[6];
+  const double var_f = dg * dg * u.covariance(6, 6) + 2 * dg * dxi * u.covariance(6, 7) + dxi * dxi * u.covariance(7, 7);
+  res.sigma_f_px = std::isfinite(u.sigma[6]) && std::isfinite(u.sigma[7]) ? std::sqrt(std::max(var_f, 0.0))
+                                                                          : std::numeric_limits<double>::infinity();
+  bool any = false, all = true;
+  for (int g = 0; g < kRefineGroups; ++g) any |= res.observable[g], all &= res.observable[g];
+  res.theta = any ? ThetaOf(par, x) : hold;
   int in_final = 0;
   res.cost_final_px = std::sqrt(SumSquares(frames, levels[finest], finest, res.theta, 1, &in_final) * cost_scale);
   res.edge_points = in_final;
-  bool any = false, all = true;
-  for (int g = 0; g < kRefineGroups; ++g) any |= res.observable[g], all &= res.observable[g];
-  if (!any) {
-    res.theta = start;
-    return finish("unobservable");
-  }
-  return finish(all ? "converged" : "partial");
+  return finish(!any ? "unobservable" : all ? "converged" : "partial");
 }
 
 }  // namespace calica

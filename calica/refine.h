@@ -4,12 +4,18 @@
 // edges, in the manner of Levinson and Thrun (RSS 2013), jointly for the
 // focal length, xi and the extrinsics, with the solution's covariance.
 //
-//   Image side, per frame and pyramid level l: Canny edges of the grey image,
-//   the Euclidean distance to the nearest edge pixel (cv::distanceTransform),
+//   Image side, per frame, pyramid level l and edge orientation bin b
+//   (directional chamfer matching, as Liu et al., CVPR 2010): Canny edges of
+//   the grey image, each moved to its sub-pixel place and sorted by the
+//   orientation of its gradient (mod 180 deg) into 4 overlapping 67.5 deg
+//   bins; per bin the Euclidean distance to the nearest edge of that bin,
 //   truncated at caps_px[l], sampled bicubically (ceres::BiCubicInterpolator)
 //   so that the cost is smooth in theta. Coarse caps give a wide basin, the
 //   last cap the precision (a texture edge more than cap px from a projected
-//   point exerts no pull).
+//   point exerts no pull). Orientation matters: without it a theta that
+//   squeezes the sweep into the cluttered middle of the image (a large xi)
+//   scores better than the truth (measured on city, cap 20 px: RMS 6.2 px at
+//   xi 1.4 off against 7.6 px at the truth).
 //   Lidar side: points at depth discontinuities of the sweep, binned on an
 //   (azimuth, elevation) grid so that the point order does not matter:
 //    - along a laser row: the nearest return of a cell whose neighbouring
@@ -21,9 +27,18 @@
 //      wall rings continue that line; an occluded background does not).
 //   Each edge point sits at the near return's range, in the direction midway
 //   between the near and the far return: the silhouette lies somewhere
-//   between the two beams, its expected place half-way.
-//   Residual of an edge point: the interpolated distance at its projection;
-//   cap where it does not project into the image (zero gradient).
+//   between the two beams, its expected place half-way. The far beam's
+//   direction is kept: projected beside the point it gives the direction
+//   across the silhouette in the image, i.e. the image gradient's expected
+//   orientation, which picks the point's bin (at the start of each level).
+//   Residual of an edge point: the interpolated distance of its bin at its
+//   projection.
+//   A point that does not project into the image gets the RMS of the
+//   distance map over all pixels (zero gradient): what a point at a random
+//   place in the image scores. With the cap instead, a theta that widens the
+//   field of view (a larger xi or a smaller f) is rewarded for every
+//   cluttered pixel it brings points onto, and the coarse cost's minimum
+//   moves far off the truth (measured on city: xi 1.4 off).
 //
 // Parameters: x = (omega[3], t[3], g, xi) with
 //   cam_from_lidar = (Exp(omega) R_s, t),  f = g (1 + xi),
@@ -45,6 +60,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -64,8 +80,11 @@ struct RefineOptions {
   int max_gap_bins = 2;              // along a row: look this far for the neighbouring return
   double max_row_gap_deg = 1.2;      // across rows: vertically adjacent cells at most this far apart
   int max_points_per_frame = 4000;   // edge points kept per frame (a fixed stride through them)
-  // Global start (off: local solve from the start theta only).
-  bool global_start = true;
+  // Global start: grid scans before the local solve. Off by default: on the
+  // held-out synthetic sequences it ends farther from the truth than the
+  // local solve alone (docs/refine.md), the one-sided edge cost's coarse
+  // level preferring wrong wide-angle lenses.
+  bool global_start = false;
   double scan_g_range = 0.15, scan_g_step = 0.01;    // relative, around the start's g
   double scan_xi_max = 1.5, scan_xi_step = 0.05;     // xi in [0, scan_xi_max]
   double scan_rot_deg = 3.0, scan_rot_step_deg = 0.25;  // pitch and yaw of the camera, around the start
@@ -81,12 +100,23 @@ struct RefineOptions {
   std::string Check() const;  // empty when valid
 };
 
+constexpr int kRefineOrientationBins = 4;
+
+// A Lidar edge point and, at the same range, the direction of the far
+// return beside it (Lidar frame, m).
+struct LidarEdgePoint {
+  Eigen::Vector3d point, across;
+};
+
 // One frame's alignment data, made once and reused by every solve.
 struct RefineFrame {
   int width = 0, height = 0;
-  std::vector<cv::Mat> distance;          // CV_64F per level of caps_px, truncated at the level's cap
   std::vector<double> caps_px;
-  std::vector<Eigen::Vector3d> edge_points_in_lidar;
+  // [level][bin]: CV_32F distance maps truncated at the level's cap, and the
+  // residual of a point outside the image (the map's RMS over all pixels).
+  std::vector<std::array<cv::Mat, kRefineOrientationBins>> distance;
+  std::vector<std::array<double, kRefineOrientationBins>> outside_px;
+  std::vector<LidarEdgePoint> edge_points;
   int image_edge_pixels = 0;
 };
 
@@ -95,14 +125,14 @@ struct RefineFrame {
 RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lidar, const RefineOptions& options);
 
 // The edge points of a sweep alone (see the header comment).
-std::vector<Eigen::Vector3d> LidarEdgePoints(const LidarCloud& cloud_in_lidar, const RefineOptions& options);
+std::vector<LidarEdgePoint> LidarEdgePoints(const LidarCloud& cloud_in_lidar, const RefineOptions& options);
 
 // Parameter groups of the solution.
 enum RefineGroup { kRefineRotation = 0, kRefineTranslation = 1, kRefineG = 2, kRefineXi = 3, kRefineGroups = 4 };
 const char* RefineGroupName(int group);  // "rotation", "translation", "g", "xi"
 
 struct RefineResult {
-  Calibration theta;        // the refined theta (start values in unobservable groups)
+  Calibration theta;        // the refined theta (`hold` values in unobservable groups)
   Calibration start;        // where the local solve began (after the global start, if any)
   std::string status;       // "converged", "partial" (some group held), "unobservable" (nothing updated)
   bool observable[kRefineGroups] = {false, false, false, false};
@@ -120,9 +150,13 @@ struct RefineResult {
 };
 
 // Refines one theta shared by all frames (same image size) from `start`.
+// Groups the window does not observe are not updated: they take `hold`'s
+// values (the believed theta, when the start is a net's guess; nullptr: the
+// start's), and so does the whole theta when nothing is observable.
 // The start's image size must be the frames'. Throws std::invalid_argument
 // for no frame or mismatched sizes, ConfigError for bad options.
-RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& start, const RefineOptions& options);
+RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& start, const RefineOptions& options,
+                    const Calibration* hold = nullptr);
 
 // Root mean square of the truncated distance [px] over the window's edge
 // points projected with theta (level `level` of the frames' caps); points

@@ -20,4 +20,7 @@ add_dependencies(test_calica_weights_badinput calica)
 add_dependencies(test_calica_labels calica)  # SyntheticDepthMatchesExr renders a frame with `calica sim`
 # Predictor against the inline per-frame path on a real KITTI frame.
 calica_add_test(calica predictor predictor_test.cc LIBS ${NET_TEST_LIBS})
+# calibrate --refine through the binary (RESULT.json stages, image-space errors).
+calica_add_test(calica calibrate_refine calibrate_refine_test.cc LIBS ${NET_TEST_LIBS} nlohmann_json::nlohmann_json)
+add_dependencies(test_calica_calibrate_refine calica)
 calica_add_test(calica predictor_badinput predictor_badinput_test.cc LIBS ${NET_TEST_LIBS} LABELS badinput)

@@ -71,10 +71,12 @@ Calibration Deviated(const Calibration& truth, const Eigen::Vector3d& rot_deg, c
 
 TEST(Refine, EdgePointsLieOnTheBoxesNotOnTheGroundOrWall) {
   const AnalyticScene s = RandomScene(3);
-  const std::vector<Eigen::Vector3d> pts = LidarEdgePoints(test_scene::Scan(s, -15.0, 5.0, 0.4), RefineOptions());
+  const std::vector<LidarEdgePoint> pts = LidarEdgePoints(test_scene::Scan(s, -15.0, 5.0, 0.4), RefineOptions());
   ASSERT_GT(pts.size(), 200u);
   int horizontal = 0;  // points on a box top (the across-row edges)
-  for (const Eigen::Vector3d& p : pts) {
+  for (const LidarEdgePoint& e : pts) {
+    const Eigen::Vector3d& p = e.point;
+    EXPECT_NEAR(e.across.norm(), p.norm(), 1e-9);
     // A near return lies on a box; the midpoint direction moves it by at
     // most half a beam spacing (0.2 deg at <= 22 m: < 0.08 m) off the box.
     double best = 1e9;
