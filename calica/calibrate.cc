@@ -91,6 +91,8 @@ Json RefineJson(const RefineResult& r) {
           {"edge_points", r.edge_points},
           {"cost_start_px", Finite(r.cost_start_px)},
           {"cost_final_px", Finite(r.cost_final_px)},
+          {"random_px", Finite(r.random_px)},
+          {"alignment_ratio", Finite(r.alignment_ratio)},
           {"iterations", r.iterations},
           {"ms", r.ms}};
 }

@@ -7,6 +7,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -32,8 +33,11 @@ std::string RefineOptions::Check() const {
   if (max_points_per_frame < 10) return "refine: max_points_per_frame must be >= 10";
   if (!(scan_g_range >= 0 && scan_g_range < 0.9 && scan_g_step > 0)) return "refine: need 0 <= scan_g_range < 0.9, scan_g_step > 0";
   if (!(scan_xi_max >= 0 && scan_xi_max <= 5 && scan_xi_step > 0)) return "refine: need 0 <= scan_xi_max <= 5, scan_xi_step > 0";
+  if (!(max_trans_offset_m > 0 && max_trans_offset_m <= 10)) return "refine: max_trans_offset_m must be in (0, 10]";
   if (!(scan_rot_deg >= 0 && scan_rot_deg <= 30 && scan_rot_step_deg > 0)) return "refine: need 0 <= scan_rot_deg <= 30, scan_rot_step_deg > 0";
+  if (global_candidates < 1 || global_candidates > 20) return "refine: global_candidates must be in [1, 20]";
   if (max_iterations < 1 || max_iterations > 1000) return "refine: max_iterations must be in [1, 1000]";
+  if (!(max_alignment_ratio > 0)) return "refine: max_alignment_ratio must be > 0";
   if (!(covariance_inflation >= 1)) return "refine: covariance_inflation must be >= 1";
   if (!(max_sigma_rot_deg > 0 && max_sigma_trans_m > 0 && max_sigma_g_rel > 0 && max_sigma_xi > 0))
     return "refine: the sigma limits must be > 0";
@@ -51,52 +55,64 @@ const char* RefineGroupName(int group) {
 // Lidar edge points.
 
 std::vector<LidarEdgePoint> LidarEdgePoints(const LidarCloud& cloud, const RefineOptions& o) {
+  // A dense (elevation row, azimuth column) grid of the nearest return per
+  // cell (-1: empty); rows span the sweep's elevations.
   const int n_az = static_cast<int>(std::ceil(360.0 / o.azimuth_bin_deg));
-  struct Cell {
-    int row, col, index;
-  };
-  // (row, col) -> nearest return. std::map keeps the output order fixed.
-  std::map<std::pair<int, int>, Cell> cell;
-  std::vector<double> range(cloud.size());
+  std::vector<double> range(cloud.size()), elevation(cloud.size());
+  std::vector<int> row_of(cloud.size(), 0), col_of(cloud.size(), -1);
+  int row_min = std::numeric_limits<int>::max(), row_max = std::numeric_limits<int>::min();
   for (size_t i = 0; i < cloud.size(); ++i) {
     const LidarPoint& p = cloud[i];
     range[i] = std::sqrt(double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z);
     if (!(range[i] > 0.5)) continue;  // self-returns and empty points
     const double az = std::atan2(double(p.y), double(p.x)) * 180.0 / M_PI + 180.0;  // [0, 360]
-    const double el = std::atan2(double(p.z), std::hypot(double(p.x), double(p.y))) * 180.0 / M_PI;
-    const int col = std::min(n_az - 1, static_cast<int>(az / o.azimuth_bin_deg));
-    const int row = static_cast<int>(std::floor(el / o.elevation_bin_deg));
-    auto [it, inserted] = cell.emplace(std::make_pair(row, col), Cell{row, col, static_cast<int>(i)});
-    if (!inserted && range[i] < range[it->second.index]) it->second.index = static_cast<int>(i);
+    elevation[i] = std::asin(std::clamp(double(p.z) / range[i], -1.0, 1.0)) * 180.0 / M_PI;
+    col_of[i] = std::min(n_az - 1, static_cast<int>(az / o.azimuth_bin_deg));
+    row_of[i] = static_cast<int>(std::floor(elevation[i] / o.elevation_bin_deg));
+    row_min = std::min(row_min, row_of[i]);
+    row_max = std::max(row_max, row_of[i]);
+  }
+  std::vector<LidarEdgePoint> out;
+  if (row_min > row_max) return out;
+  const int n_rows = row_max - row_min + 1;
+  std::vector<int> grid(static_cast<size_t>(n_rows) * n_az, -1);
+  auto cell = [&](int row, int col) -> int& { return grid[static_cast<size_t>(row - row_min) * n_az + col]; };
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    if (col_of[i] < 0) continue;
+    int& c = cell(row_of[i], col_of[i]);
+    if (c < 0 || range[i] < range[c]) c = static_cast<int>(i);
   }
   auto unit = [&](int i) -> Eigen::Vector3d { return cloud[i].position() / range[i]; };
   auto jump_of = [&](int near) { return std::max(o.min_jump_m, o.rel_jump * range[near]); };
-  std::vector<LidarEdgePoint> out;
   auto emit = [&](int near, int far) {
     out.push_back({range[near] * (unit(near) + unit(far)).normalized(), range[near] * unit(far)});
   };
-
   // Along rows: the nearest neighbouring return on each side decides.
-  for (const auto& [key, c] : cell) {
-    for (int side : {-1, 1}) {
-      for (int g = 1; g <= o.max_gap_bins; ++g) {
-        const auto it = cell.find({c.row, ((c.col + side * g) % n_az + n_az) % n_az});
-        if (it == cell.end()) continue;
-        if (range[it->second.index] - range[c.index] > jump_of(c.index)) emit(c.index, it->second.index);
-        break;
+  for (int row = row_min; row <= row_max; ++row) {
+    for (int col = 0; col < n_az; ++col) {
+      const int i = cell(row, col);
+      if (i < 0) continue;
+      for (int side : {-1, 1}) {
+        for (int g = 1; g <= o.max_gap_bins; ++g) {
+          const int k = cell(row, ((col + side * g) % n_az + n_az) % n_az);
+          if (k < 0) continue;
+          if (range[k] - range[i] > jump_of(i)) emit(i, k);
+          break;
+        }
       }
     }
   }
-  // Across rows: per column, cells in elevation order.
-  std::map<int, std::vector<int>> columns;  // col -> indices, rising elevation (map order is by row)
-  for (const auto& [key, c] : cell) columns[c.col].push_back(c.index);
-  auto elevation = [&](int i) { return std::asin(std::clamp(double(cloud[i].z) / range[i], -1.0, 1.0)) * 180.0 / M_PI; };
+  // Across rows: per column, the occupied cells in rising elevation.
   // Position in the column's vertical plane: (horizontal distance, height).
   auto planar = [&](int i) { return Eigen::Vector2d(std::hypot(double(cloud[i].x), double(cloud[i].y)), double(cloud[i].z)); };
-  for (const auto& [col, idx] : columns) {
+  std::vector<int> idx;
+  for (int col = 0; col < n_az; ++col) {
+    idx.clear();
+    for (int row = row_min; row <= row_max; ++row)
+      if (const int i = cell(row, col); i >= 0) idx.push_back(i);
     for (size_t k = 0; k + 1 < idx.size(); ++k) {
       const int a = idx[k], b = idx[k + 1];
-      if (elevation(b) - elevation(a) > o.max_row_gap_deg) continue;
+      if (elevation[b] - elevation[a] > o.max_row_gap_deg) continue;
       const bool a_near = range[a] < range[b];
       const int near = a_near ? a : b, far = a_near ? b : a;
       if (range[far] - range[near] <= jump_of(near)) continue;
@@ -104,15 +120,14 @@ std::vector<LidarEdgePoint> LidarEdgePoints(const LidarCloud& cloud, const Refin
       const long beyond_k = a_near ? long(k) - 1 : long(k) + 2;
       if (beyond_k < 0 || beyond_k >= long(idx.size())) continue;
       const int beyond = idx[beyond_k];
-      if (std::abs(elevation(beyond) - elevation(near)) > o.max_row_gap_deg) continue;
+      if (std::abs(elevation[beyond] - elevation[near]) > o.max_row_gap_deg) continue;
       // Distance of the far return from the line through near and beyond.
       const Eigen::Vector2d pn = planar(near), pb = planar(beyond), pf = planar(far);
       const Eigen::Vector2d dir = pn - pb;
       if (dir.norm() < 1e-6) continue;
       const Eigen::Vector2d d = dir.normalized();
       const Eigen::Vector2d w = pf - pn;
-      const double off_line = std::abs(w.x() * d.y() - w.y() * d.x());
-      if (off_line > jump_of(near)) emit(near, far);
+      if (std::abs(w.x() * d.y() - w.y() * d.x()) > jump_of(near)) emit(near, far);
     }
   }
   return out;
@@ -238,14 +253,34 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
   frame.width = image.cols;
   frame.height = image.rows;
   frame.image_edge_pixels = cv::countNonZero(edges);
+  {
+    std::vector<cv::Point> pixels;
+    if (frame.image_edge_pixels > 0) cv::findNonZero(edges, pixels);
+    const size_t stride = std::max<size_t>(1, (pixels.size() + 3999) / 4000);
+    for (size_t i = 0; i < pixels.size(); i += stride) frame.image_edge_samples.emplace_back(pixels[i].x, pixels[i].y);
+  }
   const std::array<cv::Mat, kRefineOrientationBins> distance =
       OrientedEdgeDistances(grey, edges, *std::max_element(options.caps_px.begin(), options.caps_px.end()));
   for (double cap : options.caps_px) {
     std::array<cv::Mat, kRefineOrientationBins> level;
     std::array<double, kRefineOrientationBins> outside;
     for (int b = 0; b < kRefineOrientationBins; ++b) {
-      cv::min(distance[b], cap, level[b]);
-      outside[b] = std::sqrt(cv::mean(level[b].mul(level[b]))[0]);
+      cv::Mat d;
+      cv::min(distance[b], cap, d);
+      const double global_rms = std::sqrt(cv::mean(d.mul(d))[0]);
+      {
+        // Local normalisation: D * (global RMS / local RMS), the local RMS
+        // over a (4 cap + 1)^2 box, the factor clamped to [1/5, 5].
+        cv::Mat local;
+        const int k = 2 * static_cast<int>(std::lround(2 * cap)) + 1;
+        cv::boxFilter(d.mul(d), local, CV_32F, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+        cv::sqrt(local, local);
+        cv::Mat factor = global_rms / cv::max(local, global_rms / 5.0);
+        cv::min(factor, 5.0, factor);
+        d = d.mul(factor);
+      }
+      level[b] = d;
+      outside[b] = global_rms;
     }
     frame.distance.push_back(level);
     frame.outside_px.push_back(outside);
@@ -415,44 +450,76 @@ Calibration Rotated(const Calibration& theta, int axis, double rad) {
   return t;
 }
 
-// Coarse grid scans on level 0: (g, xi), then (pitch, yaw), then (g, xi)
-// again. A subsample of the points keeps each evaluation cheap.
-Calibration GlobalStart(const std::vector<RefineFrame>& frames, const Level& level0, const Calibration& start,
-                        const RefineOptions& o) {
+// Coarse grid scans on level 0: (g, xi), then (pitch, yaw) at the best
+// (g, xi), then (g, xi) again at the best rotation. g runs on a log grid,
+// g_c exp(a), |a| <= scan_g_range. Returns the best `count` thetas of the
+// last scan that differ from each other by > 3 % in g or > 0.1 in xi (local
+// minima of the coarse cost, best first). A subsample of the points keeps
+// each evaluation cheap.
+std::vector<Calibration> GlobalCandidates(const std::vector<RefineFrame>& frames, const Level& level,
+                                          int li, const Calibration& start, const RefineOptions& o, int count) {
   size_t total = 0;
   for (const auto& f : frames) total += f.edge_points.size();
   const size_t stride = std::max<size_t>(1, total / 3000);
-  Calibration best = start;
-  double best_cost = SumSquares(frames, level0, 0, best, stride, nullptr);
-  auto try_theta = [&](const Calibration& t) {
-    const double c = SumSquares(frames, level0, 0, t, stride, nullptr);
-    if (c < best_cost) best_cost = c, best = t;
-  };
-  auto scan_intrinsics = [&] {
-    const Calibration centre = best;
+  auto cost = [&](const Calibration& t) { return SumSquares(frames, level, li, t, stride, nullptr); };
+  // The best `n` (g, xi) grid points within g_range (ln g) of centre's g
+  // that differ from each other by > 10 % in g or > 0.3 in xi.
+  auto scan_intrinsics = [&](const Calibration& centre, int n, double g_range) {
+    std::vector<std::pair<double, Calibration>> grid;
     const double g_c = centre.f / (1.0 + centre.xi);
-    const int na = static_cast<int>(std::floor(o.scan_g_range / o.scan_g_step + 1e-9));
+    const int na = static_cast<int>(std::floor(g_range / o.scan_g_step + 1e-9));
     const int nb = static_cast<int>(std::floor(o.scan_xi_max / o.scan_xi_step + 1e-9));
     for (int ia = -na; ia <= na; ++ia) {
       for (int ib = 0; ib <= nb; ++ib) {
         Calibration t = centre;
         t.xi = ib * o.scan_xi_step;
-        t.f = g_c * (1.0 + ia * o.scan_g_step) * (1.0 + t.xi);
-        try_theta(t);
+        t.f = g_c * std::exp(ia * o.scan_g_step) * (1.0 + t.xi);
+        grid.emplace_back(cost(t), t);
       }
     }
+    std::sort(grid.begin(), grid.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::vector<std::pair<double, Calibration>> out;
+    for (const auto& c : grid) {
+      bool distinct = true;
+      for (const auto& k : out)
+        distinct &= std::abs(std::log((c.second.f / (1 + c.second.xi)) / (k.second.f / (1 + k.second.xi)))) > 0.1 ||
+                    std::abs(c.second.xi - k.second.xi) > 0.3;
+      if (distinct) out.push_back(c);
+      if (static_cast<int>(out.size()) >= n) break;
+    }
+    return out;
   };
-  auto scan_rotation = [&] {
-    const Calibration centre = best;
+  auto scan_rotation = [&](const Calibration& centre) {
+    std::pair<double, Calibration> best{cost(centre), centre};
     const int n = static_cast<int>(std::floor(o.scan_rot_deg / o.scan_rot_step_deg + 1e-9));
     for (int ip = -n; ip <= n; ++ip)
-      for (int iy = -n; iy <= n; ++iy)
-        try_theta(Rotated(Rotated(centre, 0, ip * o.scan_rot_step_deg * M_PI / 180), 1, iy * o.scan_rot_step_deg * M_PI / 180));
+      for (int iy = -n; iy <= n; ++iy) {
+        const Calibration t =
+            Rotated(Rotated(centre, 0, ip * o.scan_rot_step_deg * M_PI / 180), 1, iy * o.scan_rot_step_deg * M_PI / 180);
+        const double c = cost(t);
+        if (c < best.first) best = {c, t};
+      }
+    // Roll (about the optical axis) alone at the best pitch and yaw.
+    const Calibration pitched = best.second;
+    for (int ir = -n; ir <= n; ++ir) {
+      const Calibration t = Rotated(pitched, 2, ir * o.scan_rot_step_deg * M_PI / 180);
+      const double c = cost(t);
+      if (c < best.first) best = {c, t};
+    }
+    return best;
   };
-  scan_intrinsics();
-  scan_rotation();
-  scan_intrinsics();
-  return best;
+  // Per intrinsics hypothesis of the first scan: the best rotation there,
+  // then the best intrinsics within 10 % of it at that rotation; the
+  // hypotheses ranked by cost.
+  std::vector<std::pair<double, Calibration>> ranked;
+  for (const auto& h : scan_intrinsics(start, count, o.scan_g_range)) {
+    const Calibration turned = scan_rotation(h.second).second;
+    ranked.push_back(scan_intrinsics(turned, 1, 0.1).front());
+  }
+  std::sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<Calibration> out;
+  for (const auto& r : ranked) out.push_back(r.second);
+  return out;
 }
 
 std::vector<std::vector<Eigen::Vector3d>> RotatedPoints(const std::vector<RefineFrame>& frames, const Eigen::Matrix3d& r) {
@@ -466,6 +533,10 @@ std::vector<std::vector<Eigen::Vector3d>> RotatedPoints(const std::vector<Refine
 // the parameter indices of x kept constant. Returns the iterations.
 int Solve(const std::vector<RefineFrame>& frames, const std::vector<Level>& levels, int first_level,
           const Parametrised& par, double* x, const std::vector<int>& held, const RefineOptions& o) {
+  // g within the scan's range around the start's (plus 5 %), xi within
+  // [0, scan_xi_max]: far outside, the edge cost falls again as the whole
+  // sweep is squeezed into the middle of the image.
+  const double g_start = par.base.f / (1.0 + par.base.xi);
   if (held.size() >= 8) return 0;
   int iterations = 0;
   const auto rotated = RotatedPoints(frames, par.r_start);
@@ -482,8 +553,20 @@ int Solve(const std::vector<RefineFrame>& frames, const std::vector<Level>& leve
     }
     if (problem.NumResidualBlocks() == 0) return iterations;
     if (!held.empty()) problem.SetManifold(x, new ceres::SubsetManifold(8, held));
-    problem.SetParameterLowerBound(x, 7, 0.0);  // xi >= 0
-    problem.SetParameterLowerBound(x, 6, 1.0);  // g > 0
+    problem.SetParameterLowerBound(x, 7, 0.0);
+    problem.SetParameterUpperBound(x, 7, std::max(o.scan_xi_max, x[7]));
+    // Extrinsics within the search box around the start (rotation vector
+    // components, translation per axis): beyond it lie the false minima of
+    // a sweep shifted by metres along the optical axis.
+    for (int i = 0; i < 3; ++i) {
+      const double r = o.scan_rot_deg * M_PI / 180 + 0.02, t = o.max_trans_offset_m;
+      problem.SetParameterLowerBound(x, i, std::min(x[i], -r));
+      problem.SetParameterUpperBound(x, i, std::max(x[i], r));
+      problem.SetParameterLowerBound(x, 3 + i, std::min(x[3 + i], par.base.cam_from_lidar.translation[i] - t));
+      problem.SetParameterUpperBound(x, 3 + i, std::max(x[3 + i], par.base.cam_from_lidar.translation[i] + t));
+    }
+    problem.SetParameterLowerBound(x, 6, std::min(x[6], g_start * std::exp(-o.scan_g_range - 0.05)));
+    problem.SetParameterUpperBound(x, 6, std::max(x[6], g_start * std::exp(o.scan_g_range + 0.05)));
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_QR;
     so.max_num_iterations = o.max_iterations;
@@ -565,6 +648,28 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
 
 }  // namespace
 
+double ReverseEdgeScore(const std::vector<RefineFrame>& frames, const Calibration& theta, double cap_px) {
+  double ss = 0;
+  size_t n = 0;
+  for (const RefineFrame& f : frames) {
+    cv::Mat zeros(f.height, f.width, CV_8U, cv::Scalar(255));
+    for (const LidarEdgePoint& e : f.edge_points) {
+      const auto uv = theta.ProjectLidarPoint(e.point);
+      if (!uv || !theta.InImage(*uv)) continue;
+      zeros.at<uint8_t>(std::clamp<int>(std::lround(uv->y()), 0, f.height - 1),
+                        std::clamp<int>(std::lround(uv->x()), 0, f.width - 1)) = 0;
+    }
+    cv::Mat d;
+    cv::distanceTransform(zeros, d, cv::DIST_L2, cv::DIST_MASK_3);
+    for (const Eigen::Vector2f& p : f.image_edge_samples) {
+      const double v = std::min<double>(cap_px, d.at<float>(static_cast<int>(p.y()), static_cast<int>(p.x())));
+      ss += v * v;
+      ++n;
+    }
+  }
+  return n ? std::sqrt(ss / n) : std::numeric_limits<double>::infinity();
+}
+
 double RefineCost(const std::vector<RefineFrame>& frames, const Calibration& theta, int level) {
   if (frames.empty()) throw std::invalid_argument("RefineCost: no frame");
   for (const auto& f : frames)
@@ -631,17 +736,42 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
     return finish("unobservable");
   }
 
-  const Calibration begin = o.global_start ? GlobalStart(frames, levels[0], start, o) : start;
-  res.start = begin;
+  // Local solves from the start and from the global scan's candidates; the
+  // lowest finest-level cost wins.
+  std::vector<Calibration> begins = {start};
+  if (o.global_start)
+    for (const Calibration& c : GlobalCandidates(frames, levels[finest], finest, start, o, o.global_candidates))
+      begins.push_back(c);
   const Parametrised par{start, start.cam_from_lidar.rotation.toRotationMatrix()};
   double x[8], x_hold[8];
-  XOf(begin, par.r_start, x);
   XOf(hold, par.r_start, x_hold);
   std::vector<int> held;
   if (!o.solve_intrinsics) held = {6, 7};
   else if (!o.solve_xi) held = {7};
-  for (int i : held) x[i] = x_hold[i];
-  res.iterations += Solve(frames, levels, 0, par, x, held, o);
+  double best_cost = std::numeric_limits<double>::infinity();
+  const double n_fixed = std::max<size_t>(1, [&] {
+    size_t n = 0;
+    for (const auto& f : frames) n += f.edge_points.size();
+    return n;
+  }());
+  for (const Calibration& b : begins) {
+    double xb[8];
+    XOf(b, par.r_start, xb);
+    for (int i : held) xb[i] = x_hold[i];
+    res.iterations += Solve(frames, levels, 0, par, xb, held, o);
+    const Calibration tb = ThetaOf(par, xb);
+    // Symmetric chamfer score: sweep-to-image (the solved cost, finest cap)
+    // plus image-to-sweep (ReverseEdgeScore, coarsest cap: at the finest it
+    // saturates for every wrong theta), both as mean squares.
+    const double forward = SumSquares(frames, levels[finest], finest, tb, 1, nullptr) / n_fixed;
+    const double reverse = begins.size() > 1 ? ReverseEdgeScore(frames_in, tb, frames[0].caps_px[0]) : 0.0;
+    const double c = forward + reverse * reverse;
+    if (c < best_cost) {
+      best_cost = c;
+      std::copy(xb, xb + 8, x);
+      res.start = b;
+    }
+  }
   Uncertainty u = Covariance(frames, levels[finest], finest, par, x, held, o);
 
   // Groups beyond their sigma limits go back to `hold` and are held; the
@@ -691,10 +821,21 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
                                                                           : std::numeric_limits<double>::infinity();
   bool any = false, all = true;
   for (int g = 0; g < kRefineGroups; ++g) any |= res.observable[g], all &= res.observable[g];
-  res.theta = any ? ThetaOf(par, x) : hold;
+  const Calibration solved = ThetaOf(par, x);
   int in_final = 0;
-  res.cost_final_px = std::sqrt(SumSquares(frames, levels[finest], finest, res.theta, 1, &in_final) * cost_scale);
+  res.cost_final_px = std::sqrt(SumSquares(frames, levels[finest], finest, solved, 1, &in_final) * cost_scale);
   res.edge_points = in_final;
+  double random2 = 0;
+  for (const RefineFrame& f : frames)
+    for (double v : f.outside_px[finest]) random2 += v * v;
+  res.random_px = std::sqrt(random2 / (frames.size() * kRefineOrientationBins));
+  res.alignment_ratio = res.random_px > 0 ? res.cost_final_px / res.random_px : std::numeric_limits<double>::infinity();
+  if (any && !(res.alignment_ratio <= o.max_alignment_ratio)) {
+    for (int g = 0; g < kRefineGroups; ++g) res.observable[g] = false;
+    res.theta = hold;
+    return finish("unaligned");
+  }
+  res.theta = any ? solved : hold;
   return finish(!any ? "unobservable" : all ? "converged" : "partial");
 }
 

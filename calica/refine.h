@@ -31,14 +31,22 @@
 //   direction is kept: projected beside the point it gives the direction
 //   across the silhouette in the image, i.e. the image gradient's expected
 //   orientation, which picks the point's bin (at the start of each level).
-//   Residual of an edge point: the interpolated distance of its bin at its
-//   projection.
-//   A point that does not project into the image gets the RMS of the
-//   distance map over all pixels (zero gradient): what a point at a random
-//   place in the image scores. With the cap instead, a theta that widens the
-//   field of view (a larger xi or a smaller f) is rewarded for every
-//   cluttered pixel it brings points onto, and the coarse cost's minimum
-//   moves far off the truth (measured on city: xi 1.4 off).
+//   Residual of an edge point: the interpolated value of its bin's map at
+//   its projection, the map being the distance D normalised by its local
+//   level, D * RMS(D) / RMS_local(D) (a (4 cap + 1)^2 box, the factor within
+//   [1/5, 5]): a point in the cluttered middle of the image scores no better
+//   than one elsewhere unless it lies on an edge. A point that does not
+//   project into the image scores the map's RMS, what a point at a random
+//   place scores. The points are those the start sees in the image, fixed
+//   for the solve. Each of the three (normalisation, fixed set, outside
+//   value) removes a way to lower the cost without aligning anything: bring
+//   more of the sweep into the image (a larger xi), squeeze it into the
+//   clutter (a smaller g), or push misaligned points out.
+//   Global start (RefineOptions::global_start): grid scans of (g, xi), then
+//   pitch/yaw and roll per (g, xi) hypothesis; local solves from the start
+//   and from each hypothesis; the winner has the lowest symmetric chamfer
+//   score (the solved cost plus ReverseEdgeScore, image edges to the sweep),
+//   which a squeezed sweep cannot fake.
 //
 // Parameters: x = (omega[3], t[3], g, xi) with
 //   cam_from_lidar = (Exp(omega) R_s, t),  f = g (1 + xi),
@@ -80,22 +88,25 @@ struct RefineOptions {
   int max_gap_bins = 2;              // along a row: look this far for the neighbouring return
   double max_row_gap_deg = 1.2;      // across rows: vertically adjacent cells at most this far apart
   int max_points_per_frame = 4000;   // edge points kept per frame (a fixed stride through them)
-  // Global start: grid scans before the local solve. Off by default: on the
-  // held-out synthetic sequences it ends farther from the truth than the
-  // local solve alone (docs/refine.md), the one-sided edge cost's coarse
-  // level preferring wrong wide-angle lenses.
-  bool global_start = false;
-  double scan_g_range = 0.15, scan_g_step = 0.01;    // relative, around the start's g
+  // Global start: grid scans of (g, xi) and (pitch, yaw) on the coarsest
+  // level; local solves from the start and from the scan's best distinct
+  // minima, the lowest finest-level cost kept. The label ranges' xi alone
+  // moves g by up to 40 %, beyond any local basin.
+  bool global_start = true;
+  int global_candidates = 6;                         // local solves from the best distinct scan minima
+  double scan_g_range = 0.6, scan_g_step = 0.01;     // ln g around the start's g (0.6: -45 % .. +82 %)
   double scan_xi_max = 1.5, scan_xi_step = 0.05;     // xi in [0, scan_xi_max]
-  double scan_rot_deg = 3.0, scan_rot_step_deg = 0.25;  // pitch and yaw of the camera, around the start
+  double scan_rot_deg = 3.0, scan_rot_step_deg = 0.25;  // pitch and yaw (then roll) of the camera, around the start
+  double max_trans_offset_m = 0.3;   // the local solve keeps t within this of the start (per axis); rotation within scan_rot_deg
   // Local solve.
   int max_iterations = 50;           // per pyramid level
   bool solve_intrinsics = true;      // false: f and xi held at the start
   bool solve_xi = true;              // false: xi held, g solved (f = g (1 + xi_start))
   // Observability (marginal 1-sigma limits) and honesty.
   double covariance_inflation = 3.0;
-  double max_sigma_rot_deg = 0.1, max_sigma_trans_m = 0.03, max_sigma_g_rel = 0.005, max_sigma_xi = 0.03;
+  double max_sigma_rot_deg = 0.1, max_sigma_trans_m = 0.03, max_sigma_g_rel = 0.005, max_sigma_xi = 0.05;
   int min_edge_points = 100;         // over the window, seen in the image at the start
+  double max_alignment_ratio = 0.85; // RefineResult::alignment_ratio above this: "unaligned", nothing updated
   int threads = 1;
   std::string Check() const;  // empty when valid
 };
@@ -118,6 +129,7 @@ struct RefineFrame {
   std::vector<std::array<double, kRefineOrientationBins>> outside_px;
   std::vector<LidarEdgePoint> edge_points;
   int image_edge_pixels = 0;
+  std::vector<Eigen::Vector2f> image_edge_samples;  // <= 4000 Canny pixels (a fixed stride), for the reverse score
 };
 
 // image: 8-bit, 1 or 3 channels (BGR). Throws ConfigError for bad options and
@@ -134,7 +146,7 @@ const char* RefineGroupName(int group);  // "rotation", "translation", "g", "xi"
 struct RefineResult {
   Calibration theta;        // the refined theta (`hold` values in unobservable groups)
   Calibration start;        // where the local solve began (after the global start, if any)
-  std::string status;       // "converged", "partial" (some group held), "unobservable" (nothing updated)
+  std::string status;       // "converged", "partial" (some group held), "unobservable" or "unaligned" (nothing updated)
   bool observable[kRefineGroups] = {false, false, false, false};
   // 1-sigma, from the (inflated) covariance; +inf where not computable.
   double sigma_rot_deg[3] = {0, 0, 0};  // camera-side rotation vector components
@@ -145,6 +157,14 @@ struct RefineResult {
   int frames = 0;
   double cost_start_px = 0; // RMS distance [px] at the finest cap, at the caller's start
   double cost_final_px = 0; // the same at the solution
+  // What a point at a random place scores at the finest cap (the maps' RMS
+  // over all pixels, mean over frames and bins), and cost_final / that: an
+  // aligned solution lies well below 1 (0.73 on a held-out city window whose
+  // solution was right, 0.92 on one whose solution was 1 deg off with
+  // sigmas of 0.02 deg); above max_alignment_ratio nothing is updated
+  // ("unaligned"), since the covariance cannot see a wrong basin.
+  double random_px = 0;
+  double alignment_ratio = 0;
   int iterations = 0;
   double ms = 0;
 };
@@ -157,6 +177,15 @@ struct RefineResult {
 // for no frame or mismatched sizes, ConfigError for bad options.
 RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& start, const RefineOptions& options,
                     const Calibration* hold = nullptr);
+
+// The reverse (image-to-sweep) half of a symmetric chamfer score: RMS over
+// the frames' image edge samples of their distance [px] to the nearest
+// projected Lidar edge point (all of the sweep's edge points, not only those
+// the start sees), truncated at cap_px. It ranks the global start's
+// solutions: the one-sided cost alone can be lowered by squeezing the whole
+// sweep into the middle of the image (a far too small g), which leaves the
+// image edges elsewhere unexplained.
+double ReverseEdgeScore(const std::vector<RefineFrame>& frames, const Calibration& theta, double cap_px);
 
 // Root mean square of the truncated distance [px] over the window's edge
 // points projected with theta (level `level` of the frames' caps); points

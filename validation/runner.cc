@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
@@ -14,6 +15,7 @@
 #include <set>
 
 #include "calica/predictor.h"
+#include "calica/refine.h"
 #include "calica/tracker.h"
 #include "core/calib_json.h"
 #include "core/dataset.h"
@@ -233,6 +235,33 @@ void CheckTracker(const Suite& suite, const Scenario& s) {
     throw ConfigError(suite.path + ":" + std::to_string(s.line) + ": scenario " + s.name + ": " + e);
 }
 
+// A refinement as a tracker measurement (tracker.h: z = CorrectionBetween of
+// the belief and the measured theta, R from the sigmas). A group the window
+// did not observe gets a sigma of 1e3 (rad, m, px, -): the tracker's
+// uncertainty gate leaves that group alone.
+Prediction MeasurementFromRefine(const RefineResult& r, const Calibration& belief) {
+  constexpr double kUnseen = 1e3;
+  Prediction m;
+  m.believed = belief;
+  m.predicted = r.theta;
+  m.correction = CorrectionBetween(belief, r.theta);
+  const Eigen::Vector3d s_rot(r.sigma_rot_deg[0], r.sigma_rot_deg[1], r.sigma_rot_deg[2]);
+  const Eigen::Vector3d s_t(r.sigma_trans_m[0], r.sigma_trans_m[1], r.sigma_trans_m[2]);
+  m.sigma_rot_rad = r.observable[kRefineRotation] ? s_rot.norm() * M_PI / 180.0 : kUnseen;  // RMS geodesic angle
+  m.sigma_trans_m = r.observable[kRefineTranslation] ? s_t.maxCoeff() : kUnseen;
+  const bool intrinsics = r.observable[kRefineG] && r.observable[kRefineXi];
+  m.sigma_f_px = intrinsics ? r.sigma_f_px : kUnseen;
+  m.sigma_xi = intrinsics ? r.sigma_xi : kUnseen;
+  m.sigma_ln_g = r.observable[kRefineG] ? r.sigma_g_px / (r.theta.f / (1.0 + r.theta.xi)) : kUnseen;
+  if (intrinsics && r.sigma_f_px > 0 && r.sigma_xi > 0) {
+    // cov(f, xi) with f = g (1 + xi): (1 + xi) cov(g, xi) + g var(xi).
+    const double g = r.theta.f / (1.0 + r.theta.xi);
+    const double cov = (1.0 + r.theta.xi) * r.covariance(6, 7) + g * r.covariance(7, 7);
+    m.corr_f_xi = std::clamp(cov / (r.sigma_f_px * r.sigma_xi), -0.999, 0.999);
+  }
+  return m;
+}
+
 Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor& predictor, const RunnerOptions& o,
                     Progress* progress, Totals* totals, std::vector<ReportImage>* images) {
   const auto start = Clock::now();
@@ -266,6 +295,15 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   cv::Mat last_bgr;
   LidarCloud last_cloud;
   bool predicts_intrinsics = true;
+  // Refinement in the loop (suite.h RefineLoop): a local solve from the
+  // belief (no global start: the belief is close), and, after a jump the
+  // net sees (> 0.3 deg from the belief), a second one from the net's theta.
+  RefineOptions refine_options;
+  refine_options.global_start = false;
+  refine_options.threads = o.threads;
+  std::deque<RefineFrame> window;
+  int refines = 0, refines_used = 0;
+  double refine_ms = 0;
   for (int i = 0; i < s.frames; ++i) {
     const Calibration& truth = thetas[static_cast<size_t>(i)];
     const auto t0 = Clock::now();
@@ -274,8 +312,31 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
     const cv::Mat bgr = RgbToBgr(image.rgb);
     const double frame_sim_ms = MsSince(t0);
     const Calibration input_belief = tracker.belief();
-    const Prediction p = predictor.Predict(bgr, cloud, input_belief, truth, nullptr, s.seed, i);
+    Prediction p = predictor.Predict(bgr, cloud, input_belief, truth, nullptr, s.seed, i);
     predicts_intrinsics = p.predicts_intrinsics;
+    if (s.refine.enabled) {
+      const auto tr = Clock::now();
+      window.push_back(MakeRefineFrame(bgr, cloud, refine_options));
+      if (static_cast<int>(window.size()) > s.refine.window) window.pop_front();
+      if (static_cast<int>(window.size()) == s.refine.window && (i + 1) % s.refine.every == 0) {
+        const std::vector<RefineFrame> frames(window.begin(), window.end());
+        RefineResult r = Refine(frames, input_belief, refine_options, &input_belief);
+        if (RotationAngle(CorrectionBetween(input_belief, p.predicted).delta.rotation) > 0.3 * M_PI / 180.0) {
+          const RefineResult from_net = Refine(frames, p.predicted, refine_options, &input_belief);
+          const auto used = [](const RefineResult& x) { return x.status == "converged" || x.status == "partial"; };
+          if (used(from_net) && (!used(r) || from_net.cost_final_px < r.cost_final_px)) r = from_net;
+        }
+        ++refines;
+        if (r.status == "converged" || r.status == "partial") {
+          Prediction m = MeasurementFromRefine(r, input_belief);
+          m.prep_ms = p.prep_ms, m.net_ms = p.net_ms;
+          m.sift_keypoints = p.sift_keypoints, m.iou = p.iou;
+          p = m;
+          ++refines_used;
+        }
+      }
+      refine_ms += MsSince(tr);
+    }
     const TrackerStep step = tracker.Update(p);
     FrameRecord r = MakeRecord(i, truth, input_belief, p, step);
     r.sim_ms = frame_sim_ms;
@@ -305,6 +366,9 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   j["drift_spec"] = DriftSpecYaml(s.drift);
   j["single_pass"] = score.single_pass;
   j["tracking"] = score.tracking;
+  if (s.refine.enabled)
+    j["refine"] = {{"window", s.refine.window}, {"every", s.refine.every}, {"solves", refines}, {"used", refines_used},
+                   {"ms_per_frame", refine_ms / std::max(1, s.frames)}};
   j["robustness"] = score.robustness;
   Json errors = Json::array();
   if (boards) {

@@ -141,6 +141,11 @@ void VisitCommon(Reader& r, const YAML::Node& node, Scenario* s) {
   }
   r.Section("scoring", [&] { VisitScoring(r, s->scoring); });
   r.Section("tracker", [&] { VisitTracker(r, s->tracker); });
+  r.Section("refine", [&] {
+    r.Field("enabled", s->refine.enabled);
+    r.Field("window", s->refine.window, 1, 100);
+    r.Field("every", s->refine.every, 1, 1000);
+  });
   r.MarkSeen("thresholds");
   if (const YAML::Node t = node["thresholds"]) ReadMetricMap(r, t, "thresholds", true, &s->thresholds);
 }

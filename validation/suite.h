@@ -85,6 +85,17 @@ struct InjectedDeviation {
 enum class ScenarioKind { kSim, kKitti };
 const char* ScenarioKindName(ScenarioKind kind);  // "sim", "kitti"
 
+// Geometric refinement in the loop (calica/refine.h): every `every` frames
+// the last `window` frames are refined from the tracker's belief, and that
+// solution, with its covariance, is the tracker's measurement; the net's
+// prediction is used on the other frames only where no refinement has been
+// accepted yet and, after a jump, as a second start. Suite key `refine`.
+struct RefineLoop {
+  bool enabled = false;
+  int window = 5;
+  int every = 5;
+};
+
 struct Scenario {
   std::string name;
   ScenarioKind kind = ScenarioKind::kSim;
@@ -108,6 +119,7 @@ struct Scenario {
 
   ScoringOptions scoring;
   TrackerOptions tracker;
+  RefineLoop refine;
   std::map<std::string, double> thresholds;  // "tracking.rot_rmse_deg" -> upper limit
 };
 

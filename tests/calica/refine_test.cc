@@ -105,7 +105,7 @@ TEST(Refine, RecoversAnInjectedThetaOverAWindow) {
   EXPECT_LT(e.field_rms_px, 1.0) << "start " << e0.field_rms_px;
   EXPECT_LT(e.overlay_rms_px, 1.0) << "start " << e0.overlay_rms_px;
   EXPECT_LT(r.cost_final_px, r.cost_start_px);
-  std::printf("refine: rot %.4f deg, trans %.4f m, f %.2f px, xi %.4f, field %.3f px, overlay %.3f px, %d it, %.0f ms\n",
+  std::printf("refine: %s (sigma xi %.4f, g %.3f px), rot %.4f deg, trans %.4f m, f %.2f px, xi %.4f, field %.3f px, overlay %.3f px, %d it, %.0f ms\n", r.status.c_str(), r.sigma_xi, r.sigma_g_px,
               e.rot_axis_mean_deg, e.trans_axis_mean_m, e.f_err_px, e.xi_err, e.field_rms_px, e.overlay_rms_px,
               r.iterations, r.ms);
 }
@@ -129,6 +129,30 @@ TEST(Refine, ATexturelessSceneIsReportedUnobservable) {
   wall.wall_x = 20.0;
   const std::vector<RefineFrame> flat = {MakeRefineFrame(test_scene::Render(truth, s), test_scene::Scan(wall), o)};
   EXPECT_EQ(Refine(flat, start, o).status, "unobservable");
+}
+
+TEST(Refine, AnImageOfAnotherSceneIsReportedUnaligned) {
+  // Each frame's image shows other boxes than its sweep (a painted wall, at
+  // the extreme): the solve finds some minimum, the covariance may be small,
+  // but the cost stays near what random placement scores, so nothing moves.
+  const Calibration truth = Truth();
+  RefineOptions o;
+  o.global_start = false;  // the gate, not the search, is under test
+  std::vector<RefineFrame> frames;
+  for (uint32_t i = 0; i < 3; ++i) {
+    const AnalyticScene seen = RandomScene(40 + i), swept = RandomScene(80 + i);
+    frames.push_back(MakeRefineFrame(test_scene::Render(truth, seen), test_scene::Scan(swept, -15.0, 5.0, 0.4), o));
+  }
+  const Calibration start = Deviated(truth, {0.3, -0.3, 0.3}, {0.03, 0.03, -0.03}, 8.0, 0.05);
+  const RefineResult r = Refine(frames, start, o);
+  EXPECT_TRUE(r.status == "unaligned" || r.status == "unobservable") << r.status << ", ratio " << r.alignment_ratio;
+  EXPECT_EQ(ComputeErrors(r.theta, start).rot_geodesic_deg, 0.0);
+  // The matching images align far below the threshold (the same check's
+  // other side): the ratio separates the two cases.
+  const RefineResult matched = Refine(Window(truth, 40, 3, o), start, o);
+  EXPECT_LT(matched.alignment_ratio, o.max_alignment_ratio) << matched.status;
+  std::printf("alignment ratio: other scene %.3f (%s), same scene %.3f (%s)\n", r.alignment_ratio, r.status.c_str(),
+              matched.alignment_ratio, matched.status.c_str());
 }
 
 TEST(Refine, CovarianceMatchesTheSpreadOverSeeds) {
