@@ -57,12 +57,13 @@ class Mean {
 };
 
 Json SinglePass(const std::vector<FrameRecord>& records) {
-  Mean rot_axis, rot_geo, trans_axis, trans_norm, f, xi;
+  Mean rot_axis, rot_geo, trans_axis, trans_norm, f, xi, field, overlay;
   for (const FrameRecord& r : records) {
     if (!r.has_prediction || !r.gates_passed) continue;
     const CalibrationErrors e = ComputeErrors(r.predicted, r.truth);
     rot_axis.Add(e.rot_axis_mean_deg), rot_geo.Add(e.rot_geodesic_deg), trans_axis.Add(e.trans_axis_mean_m);
     trans_norm.Add(e.trans_norm_m), f.Add(e.f_err_px), xi.Add(e.xi_err);
+    field.Add(e.field_rms_px), overlay.Add(e.overlay_rms_px);
   }
   const bool k = !rot_geo.empty();
   Json j;
@@ -72,6 +73,8 @@ Json SinglePass(const std::vector<FrameRecord>& records) {
   j["trans_norm_m"] = NumberOrNull(k, trans_norm.mean());
   j["f_err_px"] = NumberOrNull(k, f.mean());
   j["xi_err"] = NumberOrNull(k, xi.mean());
+  j["field_rms_px"] = NumberOrNull(k, field.mean());
+  j["overlay_rms_px"] = NumberOrNull(k, overlay.mean());
   j["reproj_rmse_px"] = nullptr;           // checkerboard scenarios fill these (runner.h)
   j["reproj_rmse_baseline_px"] = nullptr;
   j["frames_scored"] = rot_geo.count();
@@ -132,13 +135,14 @@ SequenceScore ScoreSequence(const std::vector<FrameRecord>& records, const Calib
   const std::vector<bool> scored = ScoredMask(n, shock_frames, o);
 
   // Tracking RMSEs and the same-frame single-pass means for the ratios.
-  Mean rot2, trans2, f2, xi2, sp_rot, sp_trans, tr_rot_g, tr_trans_g;
+  Mean rot2, trans2, f2, xi2, field2, overlay2, sp_rot, sp_trans, tr_rot_g, tr_trans_g;
   double max_rot = 0, max_trans = 0;
   for (int i = 0; i < n; ++i) {
     if (!scored[static_cast<size_t>(i)]) continue;
     const CalibrationErrors& e = err[static_cast<size_t>(i)];
     rot2.Add(e.rot_geodesic_deg * e.rot_geodesic_deg), trans2.Add(e.trans_norm_m * e.trans_norm_m);
     f2.Add(e.f_err_px * e.f_err_px), xi2.Add(e.xi_err * e.xi_err);
+    field2.Add(e.field_rms_px * e.field_rms_px), overlay2.Add(e.overlay_rms_px * e.overlay_rms_px);
     max_rot = std::max(max_rot, e.rot_geodesic_deg), max_trans = std::max(max_trans, e.trans_norm_m);
     const FrameRecord& r = records[static_cast<size_t>(i)];
     if (r.has_prediction && r.gates_passed) {
@@ -153,6 +157,8 @@ SequenceScore ScoreSequence(const std::vector<FrameRecord>& records, const Calib
   t["trans_rmse_m"] = NumberOrNull(k, trans2.rms());
   t["f_rmse_px"] = NumberOrNull(k, f2.rms());
   t["xi_rmse"] = NumberOrNull(k, xi2.rms());
+  t["field_rms_px"] = NumberOrNull(k, field2.rms());
+  t["overlay_rms_px"] = NumberOrNull(k, overlay2.rms());
   t["final_rot_err_deg"] = NumberOrNull(n > 0, n ? err.back().rot_geodesic_deg : 0.0);
   t["final_trans_err_m"] = NumberOrNull(n > 0, n ? err.back().trans_norm_m : 0.0);
 

@@ -119,10 +119,10 @@ TEST_F(Validate, OraclePassesAndSecondRunIsIdentical) {
   for (const char* k : {"name", "scene", "drift", "frames", "seed", "single_pass", "tracking", "per_frame", "pass", "failures"})
     EXPECT_TRUE(s.contains(k)) << k;
   for (const char* k : {"rot_axis_mean_deg", "rot_geodesic_deg", "trans_axis_mean_m", "trans_norm_m", "f_err_px", "xi_err",
-                        "reproj_rmse_px", "reproj_rmse_baseline_px"})
+                        "field_rms_px", "overlay_rms_px", "reproj_rmse_px", "reproj_rmse_baseline_px"})
     EXPECT_TRUE(s["single_pass"].contains(k)) << k;
-  for (const char* k : {"rot_rmse_deg", "trans_rmse_m", "f_rmse_px", "xi_rmse", "final_rot_err_deg", "final_trans_err_m",
-                        "settle_frames", "detect_delay_frames", "false_alarms"})
+  for (const char* k : {"rot_rmse_deg", "trans_rmse_m", "f_rmse_px", "xi_rmse", "field_rms_px", "overlay_rms_px",
+                        "final_rot_err_deg", "final_trans_err_m", "settle_frames", "detect_delay_frames", "false_alarms"})
     EXPECT_TRUE(s["tracking"].contains(k)) << k;
   ASSERT_EQ(s["per_frame"].size(), 14u);
   for (const char* k : {"frame", "true", "believed", "predicted", "accepted", "confidence"})
