@@ -106,7 +106,7 @@ struct RefineOptions {
   double covariance_inflation = 3.0;
   double max_sigma_rot_deg = 0.1, max_sigma_trans_m = 0.03, max_sigma_g_rel = 0.005, max_sigma_xi = 0.05;
   int min_edge_points = 100;         // over the window, seen in the image at the start
-  double max_alignment_ratio = 0.85; // RefineResult::alignment_ratio above this: "unaligned", nothing updated
+  double max_alignment_ratio = 0.80; // RefineResult::alignment_ratio above this: "unaligned", nothing updated
   int threads = 1;
   std::string Check() const;  // empty when valid
 };
@@ -159,10 +159,11 @@ struct RefineResult {
   double cost_final_px = 0; // the same at the solution
   // What a point at a random place scores at the finest cap (the maps' RMS
   // over all pixels, mean over frames and bins), and cost_final / that: an
-  // aligned solution lies well below 1 (0.73 on a held-out city window whose
-  // solution was right, 0.92 on one whose solution was 1 deg off with
-  // sigmas of 0.02 deg); above max_alignment_ratio nothing is updated
-  // ("unaligned"), since the covariance cannot see a wrong basin.
+  // aligned solution lies well below 1 (0.68-0.77 on the 18 held-out city
+  // and residential windows whose solution was right; 0.84-0.97 on 11 of
+  // the 12 wrong ones, whose sigmas were as small, 0.02 deg; one wrong
+  // highway window at 0.76); above max_alignment_ratio nothing is updated
+  // ("unaligned"): the covariance cannot see a wrong basin.
   double random_px = 0;
   double alignment_ratio = 0;
   int iterations = 0;
