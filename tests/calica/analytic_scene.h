@@ -31,6 +31,23 @@ struct AnalyticScene {
   uint8_t box_grey = 220, wall_grey = 60, ground_grey = 130;
 };
 
+// A USM rig at a test-sized resolution (640 x 240, xi 0.5, centre
+// magnification g = 400 px) looking along the Lidar's x axis, the camera
+// `translation` [m] from the Lidar in the camera frame.
+inline Calibration TestRig(const Eigen::Vector3d& translation) {
+  Calibration t;
+  t.width = 640;
+  t.height = 240;
+  t.xi = 0.5;
+  t.f = 400.0 * (1.0 + t.xi);
+  t.cx = 319.5;
+  t.cy = 119.5;
+  Eigen::Matrix3d r;  // camera x right, y down, z forward from the Lidar axes
+  r << 0, -1, 0, 0, 0, -1, 1, 0, 0;
+  t.cam_from_lidar = Rigid3d(Eigen::Quaterniond(r), translation);
+  return t;
+}
+
 enum Hit { kNothing = -1, kBox = 0, kWall = 1, kGround = 2 };
 
 // First hit along the unit ray d from `origin`; distance in *t_hit.

@@ -31,19 +31,7 @@ AnalyticScene Posts() {
   return s;
 }
 
-Calibration Truth() {
-  Calibration t;
-  t.width = 640;
-  t.height = 240;
-  t.xi = 0.5;
-  t.f = 400.0 * (1.0 + t.xi);  // centre magnification g = 400 px
-  t.cx = 319.5;
-  t.cy = 119.5;
-  Eigen::Matrix3d r;  // camera x right, y down, z forward from the Lidar axes
-  r << 0, -1, 0, 0, 0, -1, 1, 0, 0;
-  t.cam_from_lidar = Rigid3d(Eigen::Quaterniond(r), Eigen::Vector3d(0, 0.1, 0));
-  return t;
-}
+Calibration Truth() { return test_scene::TestRig(Eigen::Vector3d(0, 0.1, 0)); }
 
 class EdgeAlignment : public ::testing::Test {
  protected:

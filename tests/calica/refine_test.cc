@@ -18,20 +18,8 @@ using test_scene::AnalyticScene;
 
 constexpr double kDeg = M_PI / 180.0;
 
-// A rig like the default USM one, at a test-sized resolution.
-Calibration Truth() {
-  Calibration t;
-  t.width = 640;
-  t.height = 240;
-  t.xi = 0.5;
-  t.f = 400.0 * (1.0 + t.xi);  // centre magnification g = 400 px
-  t.cx = 319.5;
-  t.cy = 119.5;
-  Eigen::Matrix3d r;  // camera x right, y down, z forward from the Lidar axes
-  r << 0, -1, 0, 0, 0, -1, 1, 0, 0;
-  t.cam_from_lidar = Rigid3d(Eigen::Quaterniond(r), Eigen::Vector3d(0.06, -0.08, -0.27));
-  return t;
-}
+// The test rig with a KITTI-like lever arm.
+Calibration Truth() { return test_scene::TestRig(Eigen::Vector3d(0.06, -0.08, -0.27)); }
 
 // Boxes 0.4-2 m wide and 0.6-2.5 m tall at 6-20 m, spread over +-50 deg of
 // azimuth, standing on the ground 1.7 m below the Lidar; a wall at 35 m.

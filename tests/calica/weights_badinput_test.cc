@@ -9,19 +9,13 @@
 #include "calica/weights.h"
 #include "core/atomic_file.h"
 #include "tests/core/temp_dir.h"
+#include "tests/run_command.h"
 
 namespace calica::net {
 namespace {
 namespace fs = std::filesystem;
 
-std::pair<int, std::string> RunCommand(const std::string& cmd) {
-  std::string out;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  char buf[512];
-  while (fgets(buf, sizeof buf, p)) out += buf;
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using testing_util::RunCommand;
 
 TEST(WeightsBadInput, TruncatedModelExits2) {
   const std::string calica = std::string(CALICA_BINARY_DIR) + "/app/calica";
