@@ -7,14 +7,11 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <cmath>
 #include <limits>
-#include <map>
 #include <memory>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
-#include <unordered_map>
 
 #include "core/error.h"
 
@@ -328,15 +325,21 @@ Level MakeLevel(const std::vector<RefineFrame>& frames, int level) {
   return l;
 }
 
-// The orientation bin of every edge point of a frame at theta (-1 where the
-// point or its across-direction does not project).
+// The orientation bin of an edge point at theta, and its pixel in *uv; -1
+// where the point or its across-direction does not project.
+int BinAt(const Calibration& theta, const LidarEdgePoint& e, Eigen::Vector2d* uv) {
+  const auto a = theta.ProjectLidarPoint(e.point);
+  const auto b = theta.ProjectLidarPoint(e.across);
+  if (!a || !b || !((*b - *a).norm() > 1e-9)) return -1;
+  *uv = *a;
+  return NearestBin(b->x() - a->x(), b->y() - a->y());
+}
+
+// The orientation bin of every edge point of a frame at theta.
 std::vector<int> BinsAt(const RefineFrame& frame, const Calibration& theta) {
   std::vector<int> bins(frame.edge_points.size(), -1);
-  for (size_t i = 0; i < bins.size(); ++i) {
-    const auto a = theta.ProjectLidarPoint(frame.edge_points[i].point);
-    const auto b = theta.ProjectLidarPoint(frame.edge_points[i].across);
-    if (a && b && (*b - *a).norm() > 1e-9) bins[i] = NearestBin(b->x() - a->x(), b->y() - a->y());
-  }
+  Eigen::Vector2d uv;
+  for (size_t i = 0; i < bins.size(); ++i) bins[i] = BinAt(theta, frame.edge_points[i], &uv);
   return bins;
 }
 
@@ -413,27 +416,18 @@ void XOf(const Calibration& theta, const Eigen::Matrix3d& r_start, double* x) {
 // taken at theta.
 double SumSquares(const std::vector<RefineFrame>& frames, const Level& level, int li, const Calibration& theta,
                   size_t stride, int* in_image) {
-  const auto params = theta.UsmParams();
   double sum = 0;
   int n_in = 0;
   for (size_t fi = 0; fi < frames.size(); ++fi) {
     const auto& outside = frames[fi].outside_px[li];
     const auto& pts = frames[fi].edge_points;
     for (size_t i = 0; i < pts.size(); i += stride) {
-      double r = outside[0];
-      double uv[2];
-      const Eigen::Vector3d pc = theta.cam_from_lidar * pts[i].point;
-      if (UsmModel::Project(params.data(), pc.data(), uv)) {
-        const Eigen::Vector3d ac = theta.cam_from_lidar * pts[i].across;
-        double uva[2];
-        if (UsmModel::Project(params.data(), ac.data(), uva) && (uva[0] != uv[0] || uva[1] != uv[1])) {
-          const int bin = NearestBin(uva[0] - uv[0], uva[1] - uv[1]);
-          r = outside[bin];
-          if (uv[0] >= 0 && uv[0] <= theta.width - 1 && uv[1] >= 0 && uv[1] <= theta.height - 1) {
-            level.interps[fi][bin]->Evaluate(uv[1], uv[0], &r);
-            ++n_in;
-          }
-        }
+      Eigen::Vector2d uv;
+      const int bin = BinAt(theta, pts[i], &uv);
+      double r = outside[std::max(bin, 0)];
+      if (bin >= 0 && uv.x() >= 0 && uv.x() <= theta.width - 1 && uv.y() >= 0 && uv.y() <= theta.height - 1) {
+        level.interps[fi][bin]->Evaluate(uv.y(), uv.x(), &r);
+        ++n_in;
       }
       sum += r * r;
     }
@@ -450,12 +444,12 @@ Calibration Rotated(const Calibration& theta, int axis, double rad) {
   return t;
 }
 
-// Coarse grid scans on level 0: (g, xi), then (pitch, yaw) at the best
-// (g, xi), then (g, xi) again at the best rotation. g runs on a log grid,
-// g_c exp(a), |a| <= scan_g_range. Returns the best `count` thetas of the
-// last scan that differ from each other by > 3 % in g or > 0.1 in xi (local
-// minima of the coarse cost, best first). A subsample of the points keeps
-// each evaluation cheap.
+// Grid scans on `level` (the finest: at coarser caps the scan prefers a
+// squeezed sweep): (g, xi) on a log grid of g, g_c exp(a), |a| <=
+// scan_g_range, keeping the best `count` hypotheses that differ by > 10 % in
+// g or > 0.3 in xi; per hypothesis the best pitch/yaw, then roll, then the
+// best (g, xi) within 10 % at that rotation. Returns the hypotheses best
+// first. A subsample of the points keeps each evaluation cheap.
 std::vector<Calibration> GlobalCandidates(const std::vector<RefineFrame>& frames, const Level& level,
                                           int li, const Calibration& start, const RefineOptions& o, int count) {
   size_t total = 0;
@@ -529,17 +523,18 @@ std::vector<std::vector<Eigen::Vector3d>> RotatedPoints(const std::vector<Refine
   return rotated;
 }
 
-// Local Levenberg-Marquardt over the levels from `first_level`; `held` lists
-// the parameter indices of x kept constant. Returns the iterations.
+// Local Levenberg-Marquardt over the levels from `first_level`; `rotated`:
+// each frame's edge points turned by R_s; `held` lists the parameter indices
+// of x kept constant. Returns the iterations.
 int Solve(const std::vector<RefineFrame>& frames, const std::vector<Level>& levels, int first_level,
-          const Parametrised& par, double* x, const std::vector<int>& held, const RefineOptions& o) {
+          const Parametrised& par, const std::vector<std::vector<Eigen::Vector3d>>& rotated, double* x,
+          const std::vector<int>& held, const RefineOptions& o) {
   // g within the scan's range around the start's (plus 5 %), xi within
   // [0, scan_xi_max]: far outside, the edge cost falls again as the whole
   // sweep is squeezed into the middle of the image.
   const double g_start = par.base.f / (1.0 + par.base.xi);
   if (held.size() >= 8) return 0;
   int iterations = 0;
-  const auto rotated = RotatedPoints(frames, par.r_start);
   for (size_t li = first_level; li < levels.size(); ++li) {
     const Calibration at = ThetaOf(par, x);
     ceres::Problem problem;
@@ -590,9 +585,9 @@ struct Uncertainty {
 // Held parameters get sigma 0; a direction the Hessian does not see gets a
 // sigma of +inf.
 Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& finest, int li, const Parametrised& par,
-                       const double* x, const std::vector<int>& held, const RefineOptions& o) {
+                       const std::vector<std::vector<Eigen::Vector3d>>& rotated, const double* x,
+                       const std::vector<int>& held, const RefineOptions& o) {
   Uncertainty u;
-  const auto rotated = RotatedPoints(frames, par.r_start);
   const Calibration at = ThetaOf(par, x);
   Eigen::Matrix<double, 8, 8> h = Eigen::Matrix<double, 8, 8>::Zero();
   double ss = 0;
@@ -737,33 +732,29 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
   }
 
   // Local solves from the start and from the global scan's candidates; the
-  // lowest finest-level cost wins.
+  // lowest symmetric chamfer score wins.
   std::vector<Calibration> begins = {start};
   if (o.global_start)
     for (const Calibration& c : GlobalCandidates(frames, levels[finest], finest, start, o, o.global_candidates))
       begins.push_back(c);
   const Parametrised par{start, start.cam_from_lidar.rotation.toRotationMatrix()};
+  const std::vector<std::vector<Eigen::Vector3d>> rotated = RotatedPoints(frames, par.r_start);
   double x[8], x_hold[8];
   XOf(hold, par.r_start, x_hold);
   std::vector<int> held;
   if (!o.solve_intrinsics) held = {6, 7};
   else if (!o.solve_xi) held = {7};
   double best_cost = std::numeric_limits<double>::infinity();
-  const double n_fixed = std::max<size_t>(1, [&] {
-    size_t n = 0;
-    for (const auto& f : frames) n += f.edge_points.size();
-    return n;
-  }());
   for (const Calibration& b : begins) {
     double xb[8];
     XOf(b, par.r_start, xb);
     for (int i : held) xb[i] = x_hold[i];
-    res.iterations += Solve(frames, levels, 0, par, xb, held, o);
+    res.iterations += Solve(frames, levels, 0, par, rotated, xb, held, o);
     const Calibration tb = ThetaOf(par, xb);
     // Symmetric chamfer score: sweep-to-image (the solved cost, finest cap)
     // plus image-to-sweep (ReverseEdgeScore, coarsest cap: at the finest it
     // saturates for every wrong theta), both as mean squares.
-    const double forward = SumSquares(frames, levels[finest], finest, tb, 1, nullptr) / n_fixed;
+    const double forward = SumSquares(frames, levels[finest], finest, tb, 1, nullptr) * cost_scale;
     const double reverse = begins.size() > 1 ? ReverseEdgeScore(frames_in, tb, frames[0].caps_px[0]) : 0.0;
     const double c = forward + reverse * reverse;
     if (c < best_cost) {
@@ -772,7 +763,7 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
       res.start = b;
     }
   }
-  Uncertainty u = Covariance(frames, levels[finest], finest, par, x, held, o);
+  Uncertainty u = Covariance(frames, levels[finest], finest, par, rotated, x, held, o);
 
   // Groups beyond their sigma limits go back to `hold` and are held; the
   // rest is solved again on the finest level.
@@ -804,8 +795,8 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
   if (changed) {
     std::sort(held.begin(), held.end());
     held.erase(std::unique(held.begin(), held.end()), held.end());
-    res.iterations += Solve(frames, levels, finest, par, x, held, o);
-    u = Covariance(frames, levels[finest], finest, par, x, held, o);
+    res.iterations += Solve(frames, levels, finest, par, rotated, x, held, o);
+    u = Covariance(frames, levels[finest], finest, par, rotated, x, held, o);
   }
   res.covariance = u.covariance;
   for (int i = 0; i < 3; ++i) {

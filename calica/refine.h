@@ -56,15 +56,19 @@
 // from it see xi: the two are nearly independent, f and xi are not.
 // cx, cy and k stay at the start's values.
 //
-// Covariance: sigma^2 (J^T J)^-1 at the solution (ceres::Covariance), sigma^2
-// the residuals' variance over the points that see an edge (distance < cap),
-// times covariance_inflation: neighbouring edge points share an image edge,
+// Covariance: sigma^2 (J^T J)^-1 at the solution, J from the residuals'
+// autodiff Jacobian, the inverse taken over the diagonally normalised
+// Hessian's spectrum (directions below 1e-10 of its largest eigenvalue count
+// as unseen); sigma^2 the residuals' variance over the points with a
+// non-zero gradient and a residual below the level's cap; all times
+// covariance_inflation: neighbouring edge points share an image edge,
 // so their residuals are correlated and (J^T J)^-1 alone is too optimistic
 // (inflation measured against the spread of solutions over scenes: test
 // Refine.CovarianceMatchesTheSpreadOverSeeds).
 // A parameter group (rotation, translation, g, xi) whose marginal sigma
 // exceeds its limit, or whose part of the Hessian is rank-deficient, is
-// reported unobservable and held at the start while the rest is solved again.
+// reported unobservable and held at Refine's `hold` while the rest is solved
+// again.
 #pragma once
 
 #include <Eigen/Core>
@@ -155,7 +159,7 @@ struct RefineResult {
   Eigen::Matrix<double, 8, 8> covariance = Eigen::Matrix<double, 8, 8>::Zero();  // x = (omega, t, g, xi)
   int edge_points = 0;      // in the image at the solution, over the window
   int frames = 0;
-  double cost_start_px = 0; // RMS distance [px] at the finest cap, at the caller's start
+  double cost_start_px = 0; // RMS residual at the finest cap (RefineCost's), at the caller's start
   double cost_final_px = 0; // the same at the solution
   // What a point at a random place scores at the finest cap (the maps' RMS
   // over all pixels, mean over frames and bins), and cost_final / that: an
@@ -188,9 +192,10 @@ RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& s
 // image edges elsewhere unexplained.
 double ReverseEdgeScore(const std::vector<RefineFrame>& frames, const Calibration& theta, double cap_px);
 
-// Root mean square of the truncated distance [px] over the window's edge
-// points projected with theta (level `level` of the frames' caps); points
-// outside the image count as the cap. +inf without edge points.
+// Root mean square of the residual (the normalised distance of each point's
+// bin, see the header) over the window's edge points projected with theta,
+// on level `level` of the frames' caps; points outside the image score the
+// outside value. +inf without edge points.
 double RefineCost(const std::vector<RefineFrame>& frames, const Calibration& theta, int level);
 
 }  // namespace calica
