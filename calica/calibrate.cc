@@ -14,6 +14,7 @@
 #include "core/error.h"
 #include "core/point_cloud_io.h"
 #include "core/random.h"
+#include "core/timing.h"
 
 namespace calica {
 using namespace calica::net;
@@ -95,10 +96,6 @@ Json RefineJson(const RefineResult& r) {
           {"alignment_ratio", Finite(r.alignment_ratio)},
           {"iterations", r.iterations},
           {"ms", r.ms}};
-}
-
-double MsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
 }  // namespace

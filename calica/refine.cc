@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "core/error.h"
+#include "core/timing.h"
 
 namespace calica {
 
@@ -720,7 +721,7 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
                                : std::numeric_limits<double>::infinity();
   auto finish = [&](const std::string& status) {
     res.status = status;
-    res.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    res.ms = MsSince(t0);
     return res;
   };
   if (in_start < o.min_edge_points) {

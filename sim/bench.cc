@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "core/error.h"
+#include "core/timing.h"
 #include "sim/camera_renderer.h"
 #include "sim/embree_scene.h"
 #include "sim/lidar.h"
@@ -24,9 +25,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double MsSince(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
 
 template <typename F>
 double MedianMs(int warmup, int repetitions, F&& work) {

@@ -22,6 +22,7 @@
 #include "core/error.h"
 #include "core/point_cloud_io.h"
 #include "core/random.h"
+#include "core/timing.h"
 #include "core/version.h"
 #include "scenes/generate.h"
 #include "sim/camera_renderer.h"
@@ -48,7 +49,6 @@ using Clock = std::chrono::steady_clock;
 constexpr double kDegToRad = M_PI / 180.0;
 constexpr double kRadToDeg = 180.0 / M_PI;
 
-double MsSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 // Progress over the whole suite: a bar on a terminal, plain lines (every
 // ~10 % or 15 s) otherwise; rate and ETA from the frames done so far.
