@@ -29,6 +29,10 @@ void RegisterCalibrate(CLI::App& app, Runner& runner) {
                 "Geometric refinement (edges of image and sweep, Ceres) over windows of frames, started by the net "
                 "(or by the believed theta with --model none)");
   sub->add_option("--window", opts->window, "With --refine: frames per window, one theta each (default 10)");
+  sub->add_option("--refine-start", opts->refine_start,
+                  "With --refine: 'global' (default: scans of (g, xi) and rotation, then local solves) or 'local' "
+                  "(the local solve from the start alone, as the tracker's loop runs it)")
+      ->check(CLI::IsMember({"global", "local"}));
   sub->add_option("--threads", opts->threads, "Inference and refinement threads (default 2)");
   sub->callback([&runner, opts] { runner = [opts] { return RunCalibrate(*opts); }; });
 }

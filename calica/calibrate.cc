@@ -109,6 +109,7 @@ std::string CalibrateOptions::Check() const {
   if (!(inject_scale > 0 && inject_scale <= 1)) return "--inject-scale: must be in (0, 1]";
   if (model_path == "none" && !refine) return "--model none: needs --refine (nothing else would estimate theta)";
   if (refine && (window < 1 || window > 1000)) return "--window: must be in [1, 1000]";
+  if (refine_start != "global" && refine_start != "local") return "--refine-start: must be global or local";
   if (refine && inject_seed >= 0 && inject_into == "image")
     return "--refine: needs the images as recorded; use --inject-into believed with --inject-seed";
   return "";
@@ -130,6 +131,7 @@ int RunCalibrate(const CalibrateOptions& o) {
   ranges.trans_m *= o.inject_scale;
   RefineOptions refine_options;
   refine_options.threads = o.threads;
+  refine_options.global_start = o.refine_start == "global";
 
   Json result;
   result["model"] = predictor ? Json{{"path", o.model_path}, {"sha256", predictor->model_sha256()}}
@@ -269,6 +271,7 @@ int RunCalibrate(const CalibrateOptions& o) {
   summary["prep_ms_per_frame"] = prep_ms / frames.size();
   if (o.refine) {
     summary["window"] = o.window;
+    summary["refine_start"] = o.refine_start;
     summary["refine_ms_per_window"] = refine_ms / windows;
     summary["refine_ms_per_frame"] = refine_ms / frames.size();
   }

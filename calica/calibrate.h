@@ -35,6 +35,11 @@ struct CalibrateOptions {
   // on a car. Needs the images as recorded: not with --inject-into image.
   bool refine = false;
   int window = 10;
+  // "global": the (g, xi) and rotation scans before the local solves (a
+  // believed theta anywhere in the label ranges); "local": the local solve
+  // from the start alone, as the tracker's loop runs it (a start near the
+  // solution; about 30x faster).
+  std::string refine_start = "global";
   int threads = 2;
   std::string Check() const;
 };

@@ -6,12 +6,15 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <memory>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#include <thread>
 
 #include "core/error.h"
 #include "core/timing.h"
@@ -162,30 +165,25 @@ int NearestBin(double dx, double dy) {
   return best;
 }
 
-// Per orientation bin: the distance [px] of every pixel to the nearest
-// sub-pixel edge of that bin, CV_32F, <= cap.
+// A Canny pixel moved to its sub-pixel place: the edge passes through
+// `point` [px] across the unit gradient direction `normal`.
 // Canny marks the pixel on one side of a step, so its pixel centres sit
 // half a pixel off the true edge, always on the same side for a given
 // orientation: a rotation bias of 0.5 px / g (0.07 deg at g = 400 px). Each
 // edge pixel is moved along its gradient direction n to the vertex of the
-// parabola through the gradient magnitude at -n, 0, +n (|offset| <= 0.5 px),
-// and a pixel's distance is the one to a unit segment through that point
-// along the edge (perpendicular distance near the edge, smooth across it).
-// The nearest edge pixel of each pixel comes from cv::distanceTransform's
-// labels.
-std::array<cv::Mat, kRefineOrientationBins> OrientedEdgeDistances(const cv::Mat& grey, const cv::Mat& edges, double cap) {
-  std::array<cv::Mat, kRefineOrientationBins> out;
-  for (auto& m : out) m = cv::Mat(grey.size(), CV_32F, cv::Scalar(cap));
-  if (cv::countNonZero(edges) == 0 || grey.cols < 2 || grey.rows < 2) return out;
+// parabola through the gradient magnitude at -n, 0, +n (|offset| <= 0.5 px).
+struct EdgeLine {
+  int u, v;  // the Canny pixel
+  Eigen::Vector2d point, normal;
+};
+
+std::vector<EdgeLine> SubPixelEdges(const cv::Mat& grey, const cv::Mat& edges) {
+  std::vector<EdgeLine> lines;
+  if (grey.cols < 2 || grey.rows < 2) return lines;
   cv::Mat gx, gy, mag;
   cv::Sobel(grey, gx, CV_32F, 1, 0, 3);
   cv::Sobel(grey, gy, CV_32F, 0, 1, 3);
   cv::magnitude(gx, gy, mag);
-  struct EdgeLine {
-    int u, v;  // the Canny pixel
-    Eigen::Vector2d point, normal;
-  };
-  std::vector<EdgeLine> lines;
   for (int v = 0; v < edges.rows; ++v) {
     for (int u = 0; u < edges.cols; ++u) {
       if (!edges.at<uint8_t>(v, u)) continue;
@@ -200,41 +198,75 @@ std::array<cv::Mat, kRefineOrientationBins> OrientedEdgeDistances(const cv::Mat&
       lines.push_back(e);
     }
   }
-  for (int b = 0; b < kRefineOrientationBins; ++b) {
-    cv::Mat zeros(edges.size(), CV_8U, cv::Scalar(255));  // 0 at the bin's edge pixels
-    std::vector<const EdgeLine*> in_bin;
-    for (const EdgeLine& e : lines)
-      if (AngleToBin(std::atan2(e.normal.y(), e.normal.x()), b) <= kBinHalfWidth) {
-        zeros.at<uint8_t>(e.v, e.u) = 0;
-        in_bin.push_back(&e);
-      }
-    if (in_bin.empty()) continue;
-    cv::Mat approx, labels;
-    cv::distanceTransform(zeros, approx, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
-    // DIST_LABEL_PIXEL gives every zero pixel its own label; read each
-    // line's label at its pixel.
-    std::vector<int> line_of_label;
-    for (size_t k = 0; k < in_bin.size(); ++k) {
-      const int l = labels.at<int>(in_bin[k]->v, in_bin[k]->u);
-      if (l < 0) continue;
-      if (l >= static_cast<int>(line_of_label.size())) line_of_label.resize(l + 1, -1);
-      line_of_label[l] = static_cast<int>(k);
+  return lines;
+}
+
+// The distance [px] of every pixel to the nearest sub-pixel edge of
+// orientation bin `bin`, CV_32F, <= cap: the distance to a unit segment
+// through the edge's point along the edge (perpendicular distance near the
+// edge, smooth across it). The nearest edge pixel of each pixel comes from
+// cv::distanceTransform's labels.
+cv::Mat OrientedEdgeDistance(const std::vector<EdgeLine>& lines, cv::Size size, int bin, double cap) {
+  cv::Mat d_out(size, CV_32F, cv::Scalar(cap));
+  cv::Mat zeros(size, CV_8U, cv::Scalar(255));  // 0 at the bin's edge pixels
+  std::vector<const EdgeLine*> in_bin;
+  for (const EdgeLine& e : lines)
+    if (AngleToBin(std::atan2(e.normal.y(), e.normal.x()), bin) <= kBinHalfWidth) {
+      zeros.at<uint8_t>(e.v, e.u) = 0;
+      in_bin.push_back(&e);
     }
-    cv::Mat& d_out = out[b];
-    for (int v = 0; v < d_out.rows; ++v) {
-      for (int u = 0; u < d_out.cols; ++u) {
-        if (!(approx.at<float>(v, u) <= cap + 2)) continue;
-        const int l = labels.at<int>(v, u);
-        if (l < 0 || l >= static_cast<int>(line_of_label.size()) || line_of_label[l] < 0) continue;
-        const EdgeLine& e = *in_bin[line_of_label[l]];
-        const Eigen::Vector2d d = Eigen::Vector2d(u, v) - e.point;
-        const double dn = d.dot(e.normal);
-        const double dt = std::max(0.0, std::abs(d.x() * e.normal.y() - d.y() * e.normal.x()) - 0.5);
-        d_out.at<float>(v, u) = static_cast<float>(std::min(cap, std::sqrt(dn * dn + dt * dt)));
-      }
+  if (in_bin.empty()) return d_out;
+  cv::Mat approx, labels;
+  cv::distanceTransform(zeros, approx, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  // DIST_LABEL_PIXEL gives every zero pixel its own label; read each line's
+  // label at its pixel.
+  std::vector<int> line_of_label;
+  for (size_t k = 0; k < in_bin.size(); ++k) {
+    const int l = labels.at<int>(in_bin[k]->v, in_bin[k]->u);
+    if (l < 0) continue;
+    if (l >= static_cast<int>(line_of_label.size())) line_of_label.resize(l + 1, -1);
+    line_of_label[l] = static_cast<int>(k);
+  }
+  for (int v = 0; v < d_out.rows; ++v) {
+    const float* av = approx.ptr<float>(v);
+    const int* lv = labels.ptr<int>(v);
+    float* dv = d_out.ptr<float>(v);
+    for (int u = 0; u < d_out.cols; ++u) {
+      if (!(av[u] <= cap + 2)) continue;
+      const int l = lv[u];
+      if (l < 0 || l >= static_cast<int>(line_of_label.size()) || line_of_label[l] < 0) continue;
+      const EdgeLine& e = *in_bin[line_of_label[l]];
+      const double du = u - e.point.x(), dvv = v - e.point.y();
+      const double dn = du * e.normal.x() + dvv * e.normal.y();
+      const double dt = std::max(0.0, std::abs(du * e.normal.y() - dvv * e.normal.x()) - 0.5);
+      dv[u] = static_cast<float>(std::min(cap, std::sqrt(dn * dn + dt * dt)));
     }
   }
-  return out;
+  return d_out;
+}
+
+// The residual map of one bin and cap from the bin's distance map D (any
+// cap >= `cap`): min(D, cap) normalised by its local level, D * (global RMS /
+// local RMS), the local RMS over a (4 cap + 1)^2 box, the factor clamped to
+// [1/5, 5]. *global_rms: the truncated map's RMS over all pixels.
+cv::Mat NormalisedMap(const cv::Mat& distance, double cap, double* global_rms) {
+  cv::Mat d, local;
+  cv::min(distance, cap, d);
+  cv::multiply(d, d, local);
+  const double rms = std::sqrt(cv::mean(local)[0]);
+  *global_rms = rms;
+  if (!(rms > 0)) return d;  // an edge at every pixel: nothing to normalise
+  const int k = 2 * static_cast<int>(std::lround(2 * cap)) + 1;
+  cv::boxFilter(local, local, CV_32F, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  cv::max(local, rms * rms / 25.0, local);
+  cv::sqrt(local, local);
+  const float r = static_cast<float>(rms);
+  for (int v = 0; v < d.rows; ++v) {
+    float* dv = d.ptr<float>(v);
+    const float* lv = local.ptr<float>(v);
+    for (int u = 0; u < d.cols; ++u) dv[u] *= r / lv[u];
+  }
+  return d;
 }
 }  // namespace
 
@@ -250,6 +282,7 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
   RefineFrame frame;
   frame.width = image.cols;
   frame.height = image.rows;
+  frame.caps_px = options.caps_px;
   frame.image_edge_pixels = cv::countNonZero(edges);
   {
     std::vector<cv::Point> pixels;
@@ -257,33 +290,39 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
     const size_t stride = std::max<size_t>(1, (pixels.size() + 3999) / 4000);
     for (size_t i = 0; i < pixels.size(); i += stride) frame.image_edge_samples.emplace_back(pixels[i].x, pixels[i].y);
   }
-  const std::array<cv::Mat, kRefineOrientationBins> distance =
-      OrientedEdgeDistances(grey, edges, *std::max_element(options.caps_px.begin(), options.caps_px.end()));
-  for (double cap : options.caps_px) {
-    std::array<cv::Mat, kRefineOrientationBins> level;
-    std::array<double, kRefineOrientationBins> outside;
-    for (int b = 0; b < kRefineOrientationBins; ++b) {
-      cv::Mat d;
-      cv::min(distance[b], cap, d);
-      const double global_rms = std::sqrt(cv::mean(d.mul(d))[0]);
-      {
-        // Local normalisation: D * (global RMS / local RMS), the local RMS
-        // over a (4 cap + 1)^2 box, the factor clamped to [1/5, 5].
-        cv::Mat local;
-        const int k = 2 * static_cast<int>(std::lround(2 * cap)) + 1;
-        cv::boxFilter(d.mul(d), local, CV_32F, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
-        cv::sqrt(local, local);
-        cv::Mat factor = global_rms / cv::max(local, global_rms / 5.0);
-        cv::min(factor, 5.0, factor);
-        d = d.mul(factor);
-      }
-      level[b] = d;
-      outside[b] = global_rms;
-    }
-    frame.distance.push_back(level);
-    frame.outside_px.push_back(outside);
+  const std::vector<EdgeLine> lines = SubPixelEdges(grey, edges);
+  const size_t n_levels = options.caps_px.size();
+  frame.distance.resize(n_levels);
+  frame.outside_px.resize(n_levels);
+  const double max_cap = *std::max_element(options.caps_px.begin(), options.caps_px.end());
+  // The bins are independent: up to `threads` of them at once (each thread
+  // writes only its bin's maps).
+  auto bin_maps = [&](int b) {
+    const cv::Mat distance = OrientedEdgeDistance(lines, image.size(), b, max_cap);
+    for (size_t l = 0; l < n_levels; ++l)
+      frame.distance[l][b] = NormalisedMap(distance, options.caps_px[l], &frame.outside_px[l][b]);
+  };
+  const int workers = std::min(options.threads, kRefineOrientationBins);
+  if (workers <= 1) {
+    for (int b = 0; b < kRefineOrientationBins; ++b) bin_maps(b);
+  } else {
+    std::vector<std::thread> pool;
+    std::atomic<int> next{0};
+    std::exception_ptr failure[kRefineOrientationBins];
+    for (int w = 0; w < workers; ++w)
+      pool.emplace_back([&] {
+        for (int b; (b = next++) < kRefineOrientationBins;) {
+          try {
+            bin_maps(b);
+          } catch (...) {
+            failure[b] = std::current_exception();
+          }
+        }
+      });
+    for (auto& t : pool) t.join();
+    for (const auto& f : failure)
+      if (f) std::rethrow_exception(f);
   }
-  frame.caps_px = options.caps_px;
   const std::vector<LidarEdgePoint> points = LidarEdgePoints(cloud_in_lidar, options);
   // Only points in the Lidar's forward half-space can reach a forward
   // camera; the stride keeps the cost bounded.

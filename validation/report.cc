@@ -38,6 +38,8 @@ const std::vector<GateMetric>& GateMetrics() {
       {"single_pass.xi_err", 0.005, "mean |xi error| of single passes"},
       {"single_pass.field_rms_px", 0.5, "mean intrinsics-only image displacement of single passes (DESIGN.md) [px]"},
       {"single_pass.overlay_rms_px", 0.5, "mean whole-theta overlay displacement at 10 and 30 m of single passes [px]"},
+      {"single_pass.rot_over_no_correction", 0.05, "KITTI: mean per-axis rotation error / that of the believed theta"},
+      {"single_pass.trans_over_no_correction", 0.05, "KITTI: mean per-axis translation error / that of the believed theta"},
       {"single_pass.reproj_rmse_px", 0.1, "checkerboard reprojection RMSE with predicted intrinsics [px]"},
       {"single_pass.reproj_rmse_baseline_px", 0.05, "checkerboard reprojection RMSE of the baseline (eps0) [px]"},
       {"tracking.rot_rmse_deg", 0.02, "RMS geodesic rotation error of the belief (scored frames) [deg]"},
@@ -159,7 +161,9 @@ std::string PaperTable(const nlohmann::ordered_json& report) {
   const char* header = "%-34s %7s | %9s %6s %6s %6s | %9s %6s %6s %6s | %6s %6s\n";
   bool any = false;
   for (const Json& s : report["scenarios"]) {
-    if (s.value("kind", std::string()) != "kitti" || !s.contains("paper_table") || !s["paper_table"].is_object()) continue;
+    if (s.value("kind", std::string()) != "kitti" || s.value("protocol", std::string("paper")) != "paper" ||
+        !s.contains("paper_table") || !s["paper_table"].is_object())
+      continue;
     if (!any) {
       out << "KITTI, paper protocol (deviation injected within the label ranges, one pass per sample)\n";
       std::snprintf(line, sizeof line, header, "", "samples", "rot [deg]", "roll", "pitch", "yaw", "trans [m]", "x", "y",
@@ -175,15 +179,47 @@ std::string PaperTable(const nlohmann::ordered_json& report) {
                   v("f_err_px"), v("xi_err"));
     out << line;
   }
-  if (!any) return "";
-  // DESIGN.md "The paper in one paragraph": KITTI single pass.
+  if (any) {
+    // DESIGN.md "The paper in one paragraph": KITTI single pass.
   std::snprintf(line, sizeof line, "%-34s %7s | %9.3f %6s %6s %6s | %9.3f %6s %6s %6s | %6s %6s\n",
                 "CaLiCaNet (paper)", "-", 0.154, "-", "-", "-", 0.059, "-", "-", "-", "-", "-");
   out << line;
   std::snprintf(line, sizeof line, "%-34s %7s | %9.3f %6s %6s %6s | %9.3f %6s %6s %6s | %6s %6s\n",
                 "LCCNet trained in isolation (paper)", "-", 0.204, "-", "-", "-", 0.082, "-", "-", "-", "-", "-");
-  out << line;
-  return out.str();
+    out << line;
+  }
+  // The loop protocol: the believed theta (no correction), the net, and the
+  // final theta (refined where the scenario refines), per scenario.
+  bool loop_header = false;
+  for (const Json& s : report["scenarios"]) {
+    if (s.value("kind", std::string()) != "kitti" || s.value("protocol", std::string()) != "loop") continue;
+    if (!loop_header) {
+      out << (any ? "\n" : "") << "KITTI, loop protocol (believed theta deviated, image as recorded)\n";
+      std::snprintf(line, sizeof line, "%-34s %7s %-14s | %9s %9s %7s %6s | %9s %9s\n", "", "samples", "stage",
+                    "rot [deg]", "trans [m]", "f [px]", "xi", "field px", "overlay px");
+      out << line;
+      loop_header = true;
+    }
+    const bool refined = s.contains("refine");
+    for (const auto& [key, label] : std::vector<std::pair<std::string, std::string>>{
+             {"no_correction", "none"}, {"net", "net"}, {"single_pass", refined ? "refined" : "net"}}) {
+      if (!s.contains(key) || !s[key].is_object()) continue;
+      const Json& t = s[key];
+      auto v = [&](const char* k) { return t.contains(k) && t[k].is_number() ? t[k].get<double>() : 0.0; };
+      std::snprintf(line, sizeof line, "%-34s %7d %-14s | %9.3f %9.3f %7.2f %6.3f | %9.2f %9.2f\n",
+                    s.value("name", std::string("kitti")).c_str(), s.value("frames", 0), label.c_str(),
+                    v("rot_axis_mean_deg"), v("trans_axis_mean_m"), v("f_err_px"), v("xi_err"), v("field_rms_px"),
+                    v("overlay_rms_px"));
+      out << line;
+    }
+    if (refined && s["refine"].contains("statuses")) {
+      std::string st;
+      for (const auto& [k, n] : s["refine"]["statuses"].items()) st += (st.empty() ? "" : ", ") + k + " " + n.dump();
+      out << "  refine statuses: " << st << "\n";
+    }
+  }
+  any |= loop_header;
+  return any ? out.str() : "";
 }
 
 

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <deque>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -437,6 +438,49 @@ Correction KittiDeviation(const Scenario& s, const DeviationRanges& ranges, cons
   return c;
 }
 
+// Means of CalibrationErrors over samples, as the report's keys.
+struct ErrorMeans {
+  double rot_axis = 0, trans_axis = 0, rot_geo = 0, trans_norm = 0, f_err = 0, xi_err = 0, field = 0, overlay = 0;
+  Eigen::Vector3d rot_axes = Eigen::Vector3d::Zero(), trans_axes = Eigen::Vector3d::Zero();
+  int n = 0;
+  void Add(const CalibrationErrors& e) {
+    rot_axis += e.rot_axis_mean_deg, trans_axis += e.trans_axis_mean_m, rot_geo += e.rot_geodesic_deg;
+    trans_norm += e.trans_norm_m, f_err += e.f_err_px, xi_err += e.xi_err;
+    field += e.field_rms_px, overlay += e.overlay_rms_px;
+    rot_axes += e.rot_axis_deg, trans_axes += e.trans_axis_m;
+    ++n;
+  }
+  double M(double sum) const { return sum / std::max(1, n); }
+  Json ToJson() const {
+    return {{"rot_axis_mean_deg", M(rot_axis)}, {"rot_geodesic_deg", M(rot_geo)}, {"trans_axis_mean_m", M(trans_axis)},
+            {"trans_norm_m", M(trans_norm)},    {"f_err_px", M(f_err)},          {"xi_err", M(xi_err)},
+            {"field_rms_px", M(field)},         {"overlay_rms_px", M(overlay)}};
+  }
+};
+
+Json ErrorsJson(const CalibrationErrors& e) {
+  return {{"rot_axis_mean_deg", e.rot_axis_mean_deg}, {"rot_geodesic_deg", e.rot_geodesic_deg},
+          {"trans_axis_mean_m", e.trans_axis_mean_m}, {"trans_norm_m", e.trans_norm_m},
+          {"f_err_px", e.f_err_px},                   {"xi_err", e.xi_err},
+          {"field_rms_px", e.field_rms_px},           {"overlay_rms_px", e.overlay_rms_px}};
+}
+
+// Samples (kitti) or frames (sim) of a scenario.
+int FramesOf(const Scenario& s) {
+  if (s.kind == ScenarioKind::kSim) return s.frames;
+  const int per_frame = !s.deviations.empty()        ? static_cast<int>(s.deviations.size())
+                        : s.deviation_scale == 0 ? 1
+                                                     : s.deviations_per_frame;
+  return static_cast<int>(s.kitti_frames.size()) * per_frame;
+}
+
+// KITTI frames, one sample per (frame, deviation). Protocol "paper": the
+// image re-distorted to truth = recorded + deviation, the net believing the
+// recorded calibration. Protocol "loop": truth = recorded, believed =
+// recorded + deviation, the image as recorded; with refine.enabled the frame
+// alone is refined from the net's theta (global start, as `calibrate
+// --refine --window 1`), groups it cannot see kept at the believed values.
+// `no_correction` holds the believed theta's errors, the start to beat.
 Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const RunnerOptions& o, Progress* progress,
                       Totals* totals) {
   const auto start = Clock::now();
@@ -444,13 +488,19 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
       !s.data.empty() ? s.data : DefaultKittiRoot(o.kitti_root.empty() ? CALICA_KITTI_DEFAULT_ROOT : o.kitti_root);
   if (!fs::is_directory(root))
     throw InputError(root, "", "KITTI root not found (scenario " + s.name + "; set data:, --kitti-root or KITTI_ROOT)");
-  const DeviationRanges ranges = predictor.label_ranges();
-  const int per_frame_count = s.deviations.empty() ? s.deviations_per_frame : static_cast<int>(s.deviations.size());
+  DeviationRanges ranges = predictor.label_ranges();
+  ranges.f_px *= s.deviation_scale, ranges.xi *= s.deviation_scale;
+  ranges.rot_deg *= s.deviation_scale, ranges.trans_m *= s.deviation_scale;
+  const bool no_deviation = s.deviations.empty() && s.deviation_scale == 0;
+  const int per_frame_count = FramesOf(s) / static_cast<int>(s.kitti_frames.size());
+  const bool loop = s.protocol == "loop";
+  RefineOptions refine_options;
+  refine_options.threads = o.threads;
 
-  double rot_axis = 0, trans_axis = 0, rot_geo = 0, trans_norm = 0, f_err = 0, xi_err = 0;
-  Eigen::Vector3d rot_axes = Eigen::Vector3d::Zero(), trans_axes = Eigen::Vector3d::Zero();
-  int samples = 0, gated = 0;
-  double prep_ms = 0, net_ms = 0;
+  ErrorMeans final_means, none_means, net_means;
+  int gated = 0;
+  double prep_ms = 0, net_ms = 0, refine_ms = 0;
+  std::map<std::string, int> refine_status;
   Json per_frame = Json::array();
   for (size_t fi = 0; fi < s.kitti_frames.size(); ++fi) {
     const DatasetFrame frame = FindKittiFrame(root, s.kitti_frames[fi], "02");
@@ -458,44 +508,75 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
     if (bgr.empty()) throw InputError(frame.image_path, "", "not a readable image");
     const LidarCloud cloud = ReadPointCloud(frame.cloud_path);
     const Calibration recorded = frame.truth ? *frame.truth : frame.nominal;
+    std::vector<RefineFrame> refine_frame;
+    if (s.refine.enabled) {
+      const auto t0 = Clock::now();
+      refine_frame.push_back(MakeRefineFrame(bgr, cloud, refine_options));
+      refine_ms += MsSince(t0);
+    }
     for (int k = 0; k < per_frame_count; ++k) {
-      const Calibration truth = ApplyCorrection(recorded, KittiDeviation(s, ranges, recorded, static_cast<int>(fi), k));
-      const Prediction p = predictor.Predict(bgr, cloud, recorded, truth, &recorded, s.seed, fi * 100000 + k);
-      const CalibrationErrors e = ComputeErrors(p.predicted, truth);
+      const Correction dev = no_deviation ? Correction{} : KittiDeviation(s, ranges, recorded, static_cast<int>(fi), k);
+      const Calibration deviated = ApplyCorrection(recorded, dev);
+      const Calibration truth = loop ? recorded : deviated;
+      const Calibration believed = loop ? deviated : recorded;
+      const Prediction p = loop ? predictor.Predict(bgr, cloud, believed, truth, nullptr, s.seed, fi * 100000 + k)
+                                : predictor.Predict(bgr, cloud, recorded, truth, &recorded, s.seed, fi * 100000 + k);
       prep_ms += p.prep_ms, net_ms += p.net_ms;
+      Calibration predicted = p.predicted;
       Json fj;
       fj["frame"] = s.kitti_frames[fi];
       fj["deviation"] = k;
       fj["true"] = CalibrationToJson(truth);
-      fj["believed"] = CalibrationToJson(recorded);
-      fj["predicted"] = CalibrationToJson(p.predicted);
+      fj["believed"] = CalibrationToJson(believed);
+      if (s.refine.enabled) {
+        const auto t0 = Clock::now();
+        const RefineResult r = Refine(refine_frame, p.predicted, refine_options, &believed);
+        refine_ms += MsSince(t0);
+        predicted = r.theta;
+        ++refine_status[r.status];
+        fj["net"] = CalibrationToJson(p.predicted);
+        fj["net_errors"] = ErrorsJson(ComputeErrors(p.predicted, truth));
+        net_means.Add(ComputeErrors(p.predicted, truth));
+        fj["refine"] = {{"status", r.status}, {"alignment_ratio", r.alignment_ratio}, {"ms", r.ms}};
+      }
+      const CalibrationErrors e = ComputeErrors(predicted, truth);
+      fj["predicted"] = CalibrationToJson(predicted);
       fj["accepted"] = p.passed_gates();
       fj["gates"] = {{"sift_keypoints", p.sift_keypoints}, {"iou", p.iou}, {"passed", p.passed_gates()}};
-      fj["errors"] = {{"rot_axis_mean_deg", e.rot_axis_mean_deg}, {"rot_geodesic_deg", e.rot_geodesic_deg},
-                      {"trans_axis_mean_m", e.trans_axis_mean_m}, {"trans_norm_m", e.trans_norm_m},
-                      {"f_err_px", e.f_err_px}, {"xi_err", e.xi_err}};
+      fj["errors"] = ErrorsJson(e);
+      fj["no_correction_errors"] = ErrorsJson(ComputeErrors(believed, truth));
       per_frame.push_back(fj);
       // The paper evaluates every injected sample (the gates are reported, not applied).
-      rot_axis += e.rot_axis_mean_deg, trans_axis += e.trans_axis_mean_m, rot_geo += e.rot_geodesic_deg;
-      trans_norm += e.trans_norm_m, f_err += e.f_err_px, xi_err += e.xi_err;
-      rot_axes += e.rot_axis_deg, trans_axes += e.trans_axis_m;
-      ++samples;
+      final_means.Add(e);
+      none_means.Add(ComputeErrors(believed, truth));
       gated += p.passed_gates() ? 1 : 0;
       progress->Step(s.name);
     }
   }
+  const int samples = final_means.n;
   const double n = std::max(1, samples);
   Json j;
   j["name"] = s.name;
   j["kind"] = ScenarioKindName(s.kind);
+  j["protocol"] = s.protocol;
+  j["deviation_scale"] = no_deviation ? 0.0 : s.deviation_scale;
   j["data"] = root;
   j["frames"] = samples;
   j["seed"] = s.seed;
-  j["single_pass"] = {{"rot_axis_mean_deg", rot_axis / n}, {"rot_geodesic_deg", rot_geo / n},
-                      {"trans_axis_mean_m", trans_axis / n}, {"trans_norm_m", trans_norm / n},
-                      {"f_err_px", f_err / n}, {"xi_err", xi_err / n},
-                      {"reproj_rmse_px", nullptr}, {"reproj_rmse_baseline_px", nullptr},
-                      {"frames_scored", samples}};
+  j["single_pass"] = final_means.ToJson();
+  j["single_pass"]["reproj_rmse_px"] = nullptr;
+  j["single_pass"]["reproj_rmse_baseline_px"] = nullptr;
+  j["single_pass"]["frames_scored"] = samples;
+  // Against no correction (the believed theta): < 1 is an improvement.
+  // Without a deviation there is nothing to improve and no ratio.
+  auto ratio = [](double a, double b) { return b > 0 ? Json(a / b) : Json(nullptr); };
+  j["single_pass"]["rot_over_no_correction"] = ratio(final_means.rot_axis, none_means.rot_axis);
+  j["single_pass"]["trans_over_no_correction"] = ratio(final_means.trans_axis, none_means.trans_axis);
+  j["no_correction"] = none_means.ToJson();
+  if (s.refine.enabled) {
+    j["net"] = net_means.ToJson();
+    j["refine"] = {{"statuses", refine_status}, {"ms_per_frame", refine_ms / std::max<size_t>(1, s.kitti_frames.size())}};
+  }
   Json tracking;
   for (const char* k : {"rot_rmse_deg", "trans_rmse_m", "f_rmse_px", "xi_rmse", "final_rot_err_deg", "final_trans_err_m",
                         "settle_frames", "detect_delay_frames", "false_alarms"})
@@ -503,28 +584,25 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
   j["tracking"] = tracking;
   j["paper_table"] = {{"samples", samples},
                       {"gates_passed", gated},
-                      {"rot_axis_mean_deg", rot_axis / n},
-                      {"roll_deg", rot_axes.x() / n},
-                      {"pitch_deg", rot_axes.y() / n},
-                      {"yaw_deg", rot_axes.z() / n},
-                      {"trans_axis_mean_m", trans_axis / n},
-                      {"x_m", trans_axes.x() / n},
-                      {"y_m", trans_axes.y() / n},
-                      {"z_m", trans_axes.z() / n},
-                      {"f_err_px", f_err / n},
-                      {"xi_err", xi_err / n},
+                      {"rot_axis_mean_deg", final_means.rot_axis / n},
+                      {"roll_deg", final_means.rot_axes.x() / n},
+                      {"pitch_deg", final_means.rot_axes.y() / n},
+                      {"yaw_deg", final_means.rot_axes.z() / n},
+                      {"trans_axis_mean_m", final_means.trans_axis / n},
+                      {"x_m", final_means.trans_axes.x() / n},
+                      {"y_m", final_means.trans_axes.y() / n},
+                      {"z_m", final_means.trans_axes.z() / n},
+                      {"f_err_px", final_means.f_err / n},
+                      {"xi_err", final_means.xi_err / n},
                       {"paper_rot_axis_mean_deg", 0.154},
                       {"paper_trans_axis_mean_m", 0.059}};
   j["per_frame"] = per_frame;
   j["timing"] = TimingJson(0, prep_ms, net_ms, samples, std::chrono::duration<double>(Clock::now() - start).count());
+  if (s.refine.enabled) j["timing"]["refine_ms"] = refine_ms;
   totals->prep_ms += prep_ms, totals->net_ms += net_ms, totals->frames += samples;
   return j;
 }
 
-int FramesOf(const Scenario& s) {
-  if (s.kind == ScenarioKind::kSim) return s.frames;
-  return static_cast<int>(s.kitti_frames.size()) * (s.deviations.empty() ? s.deviations_per_frame : static_cast<int>(s.deviations.size()));
-}
 
 }  // namespace
 

@@ -224,6 +224,11 @@ void ReadKittiKeys(Reader& r, const YAML::Node& item, const std::string& source,
       r.Throw(frames[i], key, "expected FOLDER/FRAME_ID relative to the KITTI root");
     s->kitti_frames.push_back(frames[i].Scalar());
   }
+  r.Field("protocol", s->protocol, {"paper", "loop"});
+  r.Field("deviation_scale", s->deviation_scale, 0.0, 1.0);
+  if (s->refine.enabled && s->protocol != "loop")
+    r.Throw(item["refine"] ? item["refine"] : item, "refine",
+            "refinement needs the images as recorded: set protocol: loop (the paper protocol re-distorts them)");
   r.MarkSeen("deviations");
   const YAML::Node dev = item["deviations"];
   if (!dev) return;

@@ -116,6 +116,14 @@ struct Scenario {
   std::vector<std::string> kitti_frames;     // "object/training/000000", ...
   int deviations_per_frame = 10;             // drawn when `deviations` is empty
   std::vector<InjectedDeviation> deviations; // explicit list (then used for every frame)
+  // "paper": the image re-distorted to the deviated truth, the net given the
+  // frame's KITTI calibration (the paper's protocol); "loop": the image as
+  // recorded, truth = the KITTI calibration, believed = it plus the
+  // deviation (what a tracker and a car see). Only "loop" can refine
+  // (`refine.enabled`: the frame alone, from the net's theta, with the
+  // global start; groups it cannot see keep the believed values).
+  std::string protocol = "paper";
+  double deviation_scale = 1.0;              // drawn deviations within this fraction of the label ranges; 0: none (1 sample per frame)
 
   ScoringOptions scoring;
   TrackerOptions tracker;

@@ -49,6 +49,20 @@ TEST(CalibrateRefine, WritesStagesAndImageSpaceErrorsAndStaysAtTheTruth) {
   }
   EXPECT_TRUE(r["summary"]["stages"].contains("refined"));
   EXPECT_GT(r["summary"]["refine_ms_per_window"].get<double>(), 0.0);
+  EXPECT_EQ(r["summary"]["refine_start"], "global");
+  // The loop's local solve alone (--refine-start local) from the truth: the
+  // same bounds.
+  const fs::path out_local = tmp.path() / "local.json";
+  std::tie(code, text) = RunCommand(calica + " calibrate --model none --refine --refine-start local --window 3 --data " +
+                                    seq.string() + " --out " + out_local.string());
+  ASSERT_EQ(code, 0) << text;
+  nlohmann::json l;
+  std::ifstream(out_local) >> l;
+  EXPECT_EQ(l["summary"]["refine_start"], "local");
+  for (const auto& f : l["frames"]) {
+    EXPECT_LT(f["errors"]["rot_axis_mean_deg"].get<double>(), 0.15);
+    EXPECT_LT(f["errors"]["field_rms_px"].get<double>(), 3.0);
+  }
 }
 
 TEST(CalibrateRefine, ModelNoneWithoutRefineIsBadUsage) {
@@ -60,6 +74,11 @@ TEST(CalibrateRefine, ModelNoneWithoutRefineIsBadUsage) {
   EXPECT_NE(text.find("--refine"), std::string::npos) << text;
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << text;
   EXPECT_FALSE(fs::exists(tmp.path() / "r.json"));
+  const auto [code2, text2] = RunCommand(calica + " calibrate --model none --refine --refine-start far --data " +
+                                         tmp.path().string() + " --out " + (tmp.path() / "r.json").string());
+  EXPECT_EQ(code2, 2) << text2;
+  EXPECT_NE(text2.find("--refine-start"), std::string::npos) << text2;
+  EXPECT_EQ(std::count(text2.begin(), text2.end(), '\n'), 1) << text2;
 }
 
 }  // namespace

@@ -58,17 +58,28 @@ TEST(Suite, DefaultSuiteHasTheScenariosOfIssue6) {
 
 TEST(Suite, KittiSuiteListsOnlyEvaluationFrames) {
   const Suite s = LoadSuite(kAssets + "/suites/kitti.yaml");
-  ASSERT_EQ(s.scenarios.size(), 1u);
-  const Scenario& k = s.scenarios[0];
-  EXPECT_EQ(k.kind, ScenarioKind::kKitti);
-  EXPECT_EQ(k.deviations_per_frame, 20);
-  // SPLITS.md: the evaluation-only frames; none of the 2011_09_26 object/training ones.
-  for (const std::string& f : k.kitti_frames) {
-    const bool eval = f == "object/training/000000" || f == "object/training/000006" ||
-                      f.rfind("object/testing/", 0) == 0 || f.find("drive_UNKNOWN_sync") != std::string::npos;
-    EXPECT_TRUE(eval) << f;
+  // The paper protocol, and the loop protocol from a quarter of the ranges
+  // and from KITTI's calibration itself, both refined.
+  ASSERT_EQ(s.scenarios.size(), 3u);
+  EXPECT_EQ(s.scenarios[0].protocol, "paper");
+  EXPECT_EQ(s.scenarios[0].deviations_per_frame, 20);
+  EXPECT_FALSE(s.scenarios[0].refine.enabled);
+  EXPECT_EQ(s.scenarios[1].protocol, "loop");
+  EXPECT_DOUBLE_EQ(s.scenarios[1].deviation_scale, 0.25);
+  EXPECT_TRUE(s.scenarios[1].refine.enabled);
+  EXPECT_EQ(s.scenarios[2].protocol, "loop");
+  EXPECT_DOUBLE_EQ(s.scenarios[2].deviation_scale, 0.0);
+  EXPECT_TRUE(s.scenarios[2].refine.enabled);
+  for (const Scenario& k : s.scenarios) {
+    EXPECT_EQ(k.kind, ScenarioKind::kKitti);
+    // SPLITS.md: the evaluation-only frames; none of the 2011_09_26 object/training ones.
+    for (const std::string& f : k.kitti_frames) {
+      const bool eval = f == "object/training/000000" || f == "object/training/000006" ||
+                        f.rfind("object/testing/", 0) == 0 || f.find("drive_UNKNOWN_sync") != std::string::npos;
+      EXPECT_TRUE(eval) << k.name << ": " << f;
+    }
+    EXPECT_EQ(k.kitti_frames.size(), 7u) << k.name;
   }
-  EXPECT_EQ(k.kitti_frames.size(), 7u);
 }
 
 TEST(Suite, ScenarioOverridesAndDropsDefaults) {
@@ -187,6 +198,12 @@ INSTANTIATE_TEST_SUITE_P(
                 "scenarios[0].kitti_frames[0]", "FOLDER/FRAME_ID"},
         BadCase{"scenarios:\n  - name: a\n    kind: kitti\n    kitti_frames: [o/1]\n    deviations: [{f_px: 1, q: 2}]\n",
                 "s.yaml:5:", "scenarios[0].deviations[0].q", "unknown key"},
+        BadCase{"scenarios:\n  - name: a\n    kind: kitti\n    kitti_frames: [o/1]\n    protocol: car\n", "s.yaml:5:",
+                "scenarios[0].protocol", "not one of"},
+        BadCase{"scenarios:\n  - name: a\n    kind: kitti\n    kitti_frames: [o/1]\n    deviation_scale: 2\n", "s.yaml:5:",
+                "scenarios[0].deviation_scale", "[0, 1]"},
+        BadCase{"scenarios:\n  - name: a\n    kind: kitti\n    kitti_frames: [o/1]\n    refine: {enabled: true}\n",
+                "s.yaml:5:", "scenarios[0].refine", "protocol: loop"},
         BadCase{"scenarios:\n  - name: a\n    kind: lab\n", "s.yaml:3:", "scenarios[0].kind", "not one of"},
         BadCase{"scenarios: []\n", "s.yaml:1:", "scenarios", "non-empty"},
         BadCase{"tolerances: {relative: 0.1, absolute: {tracking: {rot_rmse_deg: ~}}}\nscenarios: [{name: a, scene: city}]\n",

@@ -170,6 +170,47 @@ TEST_F(Validate, KittiScenarioScoresTheInjectedDeviation) {
   EXPECT_NEAR(t["trans_axis_mean_m"].get<double>(), 0.03, 1e-12);
 }
 
+// The loop protocol's plumbing: truth = KITTI's calibration, believed = it
+// plus the deviation; with the no-correction predictor and no refinement the
+// final errors are the believed theta's (ratio 1). With refinement every
+// sample gets a status; with deviation_scale 0 one sample per frame, at no
+// error before correction.
+TEST_F(Validate, KittiLoopProtocolScoresAgainstTheBelievedTheta) {
+  const std::string kitti = CALICA_KITTI_ROOT;
+  if (!fs::exists(fs::path(kitti) / "object" / "testing")) GTEST_SKIP() << "KITTI samples not at " << kitti;
+  const std::string suite = (dir_ / "kitti-loop.yaml").string();
+  std::ofstream(suite) << "scenarios:\n"
+                          "  - name: plain\n    kind: kitti\n    protocol: loop\n    data: "
+                       << kitti
+                       << "\n    kitti_frames: [object/testing/000000]\n"
+                          "    deviations: [{f_px: 0, xi: 0, rot_deg: [0.8, 0, 0], trans_m: [0.09, 0, 0]}]\n"
+                          "  - name: refined\n    kind: kitti\n    protocol: loop\n    refine: {enabled: true}\n    data: "
+                       << kitti
+                       << "\n    kitti_frames: [object/testing/000000]\n    deviation_scale: 0\n";
+  const fs::path out = dir_ / "kitti-loop";
+  const Result r = RunCalica("validate --suite " + suite + " --predictor none --out " + out.string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("KITTI, loop protocol"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("CaLiCaNet (paper)"), std::string::npos) << r.output;  // no paper-protocol scenario
+  const nlohmann::json j = ReadReport(out);
+  const auto& plain = j["scenarios"][0];
+  EXPECT_EQ(plain["protocol"], "loop");
+  EXPECT_NEAR(plain["no_correction"]["rot_axis_mean_deg"].get<double>(), 0.8 / 3, 1e-9);
+  EXPECT_NEAR(plain["no_correction"]["trans_axis_mean_m"].get<double>(), 0.03, 1e-12);
+  EXPECT_NEAR(plain["single_pass"]["rot_axis_mean_deg"].get<double>(), 0.8 / 3, 1e-9);
+  EXPECT_NEAR(plain["single_pass"]["rot_over_no_correction"].get<double>(), 1.0, 1e-12);
+  EXPECT_NEAR(plain["single_pass"]["trans_over_no_correction"].get<double>(), 1.0, 1e-12);
+  EXPECT_GT(plain["single_pass"]["overlay_rms_px"].get<double>(), 1.0);  // 0.8 deg at f ~ 720 px: ~10 px
+  const auto& refined = j["scenarios"][1];
+  EXPECT_EQ(refined["frames"].get<int>(), 1);
+  EXPECT_DOUBLE_EQ(refined["no_correction"]["rot_axis_mean_deg"].get<double>(), 0.0);
+  EXPECT_TRUE(refined["single_pass"]["rot_over_no_correction"].is_null());  // nothing to improve on
+  int statuses = 0;
+  for (const auto& [k, n] : refined["refine"]["statuses"].items()) statuses += n.get<int>();
+  EXPECT_EQ(statuses, 1);
+  EXPECT_TRUE(refined["per_frame"][0].contains("refine"));
+}
+
 TEST_F(Validate, BadInputIsExitTwoWithOneLine) {
   const fs::path out = dir_ / "bad";
   for (const std::string& args : {std::string("validate --suite ") + (dir_ / "missing.yaml").string(),
