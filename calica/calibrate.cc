@@ -94,6 +94,8 @@ Json RefineJson(const RefineResult& r) {
           {"cost_final_px", Finite(r.cost_final_px)},
           {"random_px", Finite(r.random_px)},
           {"alignment_ratio", Finite(r.alignment_ratio)},
+          {"nid_start", Finite(r.nid_start)},
+          {"nid_final", Finite(r.nid_final)},
           {"iterations", r.iterations},
           {"ms", r.ms}};
 }

@@ -44,6 +44,10 @@ std::string RefineOptions::Check() const {
     return "refine: the sigma limits must be > 0";
   if (min_edge_points < 1) return "refine: min_edge_points must be >= 1";
   if (threads < 1 || threads > 256) return "refine: threads must be in [1, 256]";
+  if (max_intensity_points < 100) return "refine: max_intensity_points must be >= 100";
+  if (!(min_nid_gain >= 0 && min_nid_gain < 1)) return "refine: min_nid_gain must be in [0, 1)";
+  if (!(nid_rot_deg > 0 && nid_rot_deg <= 10 && nid_g_range > 0 && nid_g_range < 0.9))
+    return "refine: need 0 < nid_rot_deg <= 10, 0 < nid_g_range < 0.9";
   return "";
 }
 
@@ -331,6 +335,15 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
     if (p.point.x() > 0) front.push_back(p);
   const size_t stride = std::max<size_t>(1, (front.size() + options.max_points_per_frame - 1) / options.max_points_per_frame);
   for (size_t i = 0; i < front.size(); i += stride) frame.edge_points.push_back(front[i]);
+  frame.grey = image.channels() == 3 ? cv::Mat() : image;
+  if (image.channels() == 3) cv::cvtColor(image, frame.grey, cv::COLOR_BGR2GRAY);
+  size_t n_front = 0;
+  for (const LidarPoint& p : cloud_in_lidar) n_front += p.x > 0.5;
+  const size_t istride = std::max<size_t>(1, (n_front + options.max_intensity_points - 1) / options.max_intensity_points);
+  size_t k = 0;
+  for (const LidarPoint& p : cloud_in_lidar)
+    if (p.x > 0.5 && k++ % istride == 0 && std::isfinite(p.reflectance))
+      frame.intensity_points.emplace_back(p.x, p.y, p.z, p.reflectance);
   return frame;
 }
 
@@ -716,6 +729,93 @@ double RefineCost(const std::vector<RefineFrame>& frames, const Calibration& the
   return std::sqrt(SumSquares(frames, l, level, theta, 1, nullptr) / n);
 }
 
+namespace {
+
+// Bin edges at the 16-quantiles of `v` (15 inner edges).
+std::vector<float> QuantileEdges(std::vector<float> v, int bins) {
+  std::vector<float> edges;
+  if (v.empty()) return edges;
+  std::sort(v.begin(), v.end());
+  for (int b = 1; b < bins; ++b) edges.push_back(v[std::min(v.size() - 1, v.size() * b / bins)]);
+  return edges;
+}
+
+int BinOf(const std::vector<float>& edges, float x) {
+  return static_cast<int>(std::upper_bound(edges.begin(), edges.end(), x) - edges.begin());
+}
+
+double Entropy(const std::vector<double>& h, double n) {
+  double e = 0;
+  for (double c : h)
+    if (c > 0) e -= c / n * std::log(c / n);
+  return e;
+}
+
+}  // namespace
+
+double IntensityNid(const std::vector<RefineFrame>& frames, const Calibration& theta) {
+  constexpr int kBins = 16;
+  std::vector<float> grey, refl;
+  for (const RefineFrame& f : frames) {
+    if (f.grey.empty()) continue;
+    for (const Eigen::Vector4f& p : f.intensity_points) {
+      const auto uv = theta.ProjectLidarPoint(p.head<3>().cast<double>());
+      if (!uv || !(uv->x() >= 0 && uv->x() <= f.width - 2 && uv->y() >= 0 && uv->y() <= f.height - 2)) continue;
+      const int u0 = static_cast<int>(uv->x()), v0 = static_cast<int>(uv->y());
+      const float a = static_cast<float>(uv->x() - u0), b = static_cast<float>(uv->y() - v0);
+      const uint8_t* r0 = f.grey.ptr<uint8_t>(v0);
+      const uint8_t* r1 = f.grey.ptr<uint8_t>(v0 + 1);
+      grey.push_back((1 - a) * (1 - b) * r0[u0] + a * (1 - b) * r0[u0 + 1] + (1 - a) * b * r1[u0] + a * b * r1[u0 + 1]);
+      refl.push_back(p[3]);
+    }
+  }
+  if (grey.size() < 100) return 1.0;
+  const std::vector<float> ge = QuantileEdges(grey, kBins), re = QuantileEdges(refl, kBins);
+  std::vector<double> joint(kBins * kBins, 0), hg(kBins, 0), hr(kBins, 0);
+  for (size_t i = 0; i < grey.size(); ++i) {
+    const int g = BinOf(ge, grey[i]), r = BinOf(re, refl[i]);
+    joint[g * kBins + r] += 1, hg[g] += 1, hr[r] += 1;
+  }
+  const double n = static_cast<double>(grey.size());
+  const double h_joint = Entropy(joint, n);
+  if (!(h_joint > 0)) return 1.0;
+  return 2.0 - (Entropy(hg, n) + Entropy(hr, n)) / h_joint;
+}
+
+namespace {
+
+// Coordinate descent of IntensityNid over (ln g, pitch, yaw, roll) around
+// `from` (xi, t held): per coordinate a line scan of +-range in `steps`
+// steps, three rounds at a third of the previous range each.
+Calibration NidDescent(const std::vector<RefineFrame>& frames, const Calibration& from, const RefineOptions& o, double* nid) {
+  Calibration best = from;
+  double best_nid = IntensityNid(frames, best);
+  double rot = o.nid_rot_deg, lng = o.nid_g_range;
+  for (int round = 0; round < 3; ++round, rot /= 3, lng /= 3) {
+    for (int coord = 0; coord < 4; ++coord) {
+      const Calibration centre = best;
+      constexpr int kSteps = 15;
+      for (int i = -kSteps; i <= kSteps; ++i) {
+        if (i == 0) continue;
+        Calibration t = centre;
+        if (coord == 0) {
+          const double g = centre.f / (1 + centre.xi) * std::exp(lng * i / kSteps);
+          t.f = g * (1 + centre.xi);
+        } else {  // camera-side rotation, t held (the solve's parameters: (Exp(omega) R, t))
+          const Eigen::Matrix3d r = Eigen::AngleAxisd(rot * i / kSteps * M_PI / 180, Eigen::Vector3d::Unit(coord - 1)).toRotationMatrix();
+          t.cam_from_lidar = Rigid3d(Eigen::Quaterniond(r) * centre.cam_from_lidar.rotation, centre.cam_from_lidar.translation);
+        }
+        const double v = IntensityNid(frames, t);
+        if (v < best_nid) best_nid = v, best = t;
+      }
+    }
+  }
+  *nid = best_nid;
+  return best;
+}
+
+}  // namespace
+
 RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration& start, const RefineOptions& o,
                     const Calibration* hold_in) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -864,6 +964,36 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
   if (any && !(res.alignment_ratio <= o.max_alignment_ratio)) {
     for (int g = 0; g < kRefineGroups; ++g) res.observable[g] = false;
     res.theta = hold;
+    // The intensity stage (RefineOptions::intensity_stage): from the start
+    // and from `hold`, accepted only below both by min_nid_gain and without
+    // a higher edge cost than the better of the two.
+    if (o.intensity_stage) {
+      // Both descents hold xi and t at `hold`'s values; the second begins at
+      // the start's rotation and g.
+      Calibration from_start = hold;
+      from_start.f = start.f / (1 + start.xi) * (1 + hold.xi);
+      from_start.cam_from_lidar = Rigid3d(start.cam_from_lidar.rotation, hold.cam_from_lidar.translation);
+      res.nid_start = std::min(IntensityNid(frames_in, hold), IntensityNid(frames_in, from_start));
+      if (res.nid_start < 1.0) {
+        double nid_a = 1, nid_b = 1;
+        const Calibration a = NidDescent(frames_in, hold, o, &nid_a);
+        const Calibration b = NidDescent(frames_in, from_start, o, &nid_b);
+        const Calibration& c = nid_a <= nid_b ? a : b;
+        res.nid_final = std::min(nid_a, nid_b);
+        const Level& fine = levels[finest];
+        auto edge = [&](const Calibration& t) { return SumSquares(frames, fine, finest, t, 1, nullptr); };
+        if (res.nid_final <= res.nid_start - o.min_nid_gain && edge(c) <= std::min(edge(hold), edge(from_start))) {
+          res.theta = c;
+          res.observable[kRefineRotation] = res.observable[kRefineG] = true;
+          // The descent has no covariance: every sigma unknown (+inf).
+          for (int i = 0; i < 3; ++i) res.sigma_rot_deg[i] = res.sigma_trans_m[i] = std::numeric_limits<double>::infinity();
+          res.sigma_g_px = res.sigma_f_px = res.sigma_xi = std::numeric_limits<double>::infinity();
+          res.covariance.setZero();
+          res.cost_final_px = std::sqrt(edge(c) * cost_scale);
+          return finish("intensity");
+        }
+      }
+    }
     return finish("unaligned");
   }
   res.theta = any ? solved : hold;

@@ -111,6 +111,25 @@ struct RefineOptions {
   double max_sigma_rot_deg = 0.1, max_sigma_trans_m = 0.03, max_sigma_g_rel = 0.005, max_sigma_xi = 0.05;
   int min_edge_points = 100;         // over the window, seen in the image at the start
   double max_alignment_ratio = 0.80; // RefineResult::alignment_ratio above this: "unaligned", nothing updated
+  // Intensity stage: where the edges do not align (status "unaligned"), a
+  // coordinate descent of the normalised information distance between the
+  // sweep's reflectance and the image grey (IntensityNid) over ln g, pitch,
+  // yaw and roll, xi and t held at `hold`'s values, from `hold` and from
+  // the start's rotation and g; accepted when it lowers the NID by at least
+  // min_nid_gain below both and the edge cost does not rise (status
+  // "intensity"; no covariance). On real KITTI frames the edge cost's
+  // minimum at KITTI's calibration is sharp but < 0.25 deg wide and rugged
+  // beyond, so it scores no better than random placement and the edge solve
+  // is rejected; the NID's basin is wide (monotone over +-2 deg and +-100 px
+  // of f on most frames). Box and gain chosen on the 11 KITTI training
+  // frames (2011_09_26) from a quarter of the label ranges: +-1.5 deg /
+  // +-0.3 in ln g made rotation worse (0.23 -> 0.29 deg), +-0.5 / +-0.1
+  // better (0.23 -> 0.20 deg, field 22.9 -> 18.7 px); a gain of 0.004
+  // accepted 6 of 33 samples instead of 20, with less effect.
+  bool intensity_stage = true;
+  int max_intensity_points = 30000;  // per frame
+  double min_nid_gain = 0.002;
+  double nid_rot_deg = 0.5, nid_g_range = 0.1;  // descent box around its begin (rotation per axis [deg]; ln g)
   int threads = 1;
   std::string Check() const;  // empty when valid
 };
@@ -134,6 +153,11 @@ struct RefineFrame {
   std::vector<LidarEdgePoint> edge_points;
   int image_edge_pixels = 0;
   std::vector<Eigen::Vector2f> image_edge_samples;  // <= 4000 Canny pixels (a fixed stride), for the reverse score
+  // Intensity cue (IntensityNid): the 8-bit grey image (before the blur)
+  // and the forward sweep's points with their reflectance (x, y, z [m],
+  // reflectance), <= RefineOptions::max_intensity_points (a fixed stride).
+  cv::Mat grey;
+  std::vector<Eigen::Vector4f> intensity_points;
 };
 
 // image: 8-bit, 1 or 3 channels (BGR). Throws ConfigError for bad options and
@@ -150,7 +174,9 @@ const char* RefineGroupName(int group);  // "rotation", "translation", "g", "xi"
 struct RefineResult {
   Calibration theta;        // the refined theta (`hold` values in unobservable groups)
   Calibration start;        // where the local solve began (after the global start, if any)
-  std::string status;       // "converged", "partial" (some group held), "unobservable" or "unaligned" (nothing updated)
+  std::string status;       // "converged", "partial" (some group held), "intensity" (the NID stage: rotation and g),
+                            // "unobservable" or "unaligned" (nothing updated)
+  double nid_start = 1, nid_final = 1;  // IntensityNid at the start and at the solution (when the stage ran)
   bool observable[kRefineGroups] = {false, false, false, false};
   // 1-sigma, from the (inflated) covariance; +inf where not computable.
   double sigma_rot_deg[3] = {0, 0, 0};  // camera-side rotation vector components
@@ -197,5 +223,13 @@ double ReverseEdgeScore(const std::vector<RefineFrame>& frames, const Calibratio
 // on level `level` of the frames' caps; points outside the image score the
 // outside value. +inf without edge points.
 double RefineCost(const std::vector<RefineFrame>& frames, const Calibration& theta, int level);
+
+// Normalised information distance between the reflectance of the frames'
+// intensity points and the image grey (bilinear) where theta projects them,
+// NID = (H(R, G) - I(R; G)) / H(R, G) in [0, 1], over one joint histogram
+// of 16 x 16 bins whose edges are the 16-quantiles of each signal (robust to
+// the sensors' scales). Lower is better aligned. 1 with fewer than 100
+// points in the image.
+double IntensityNid(const std::vector<RefineFrame>& frames, const Calibration& theta);
 
 }  // namespace calica

@@ -301,6 +301,8 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   // net sees (> 0.3 deg from the belief), a second one from the net's theta.
   RefineOptions refine_options;
   refine_options.global_start = false;
+  // The intensity stage has no covariance for the tracker's update.
+  refine_options.intensity_stage = false;
   refine_options.threads = o.threads;
   std::deque<RefineFrame> window;
   int refines = 0, refines_used = 0;
@@ -537,7 +539,8 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
         fj["net"] = CalibrationToJson(p.predicted);
         fj["net_errors"] = ErrorsJson(ComputeErrors(p.predicted, truth));
         net_means.Add(ComputeErrors(p.predicted, truth));
-        fj["refine"] = {{"status", r.status}, {"alignment_ratio", r.alignment_ratio}, {"ms", r.ms}};
+        fj["refine"] = {{"status", r.status}, {"alignment_ratio", r.alignment_ratio}, {"nid_start", r.nid_start},
+                        {"nid_final", r.nid_final}, {"ms", r.ms}};
       }
       const CalibrationErrors e = ComputeErrors(predicted, truth);
       fj["predicted"] = CalibrationToJson(predicted);

@@ -9,8 +9,9 @@
 #
 # Beside it, the loop protocol (protocol: loop): the image as recorded, truth =
 # the frame's KITTI calibration, believed = it plus a deviation, each frame
-# refined alone from the net's theta (calica/refine.h, global start), as
-# `calica calibrate --refine --window 1` does. kitti-loop-quarter: deviations
+# refined alone from the net's theta (calica/refine.h, global start; where the
+# edges do not align, the intensity stage), as `calica calibrate --refine
+# --window 1` does. kitti-loop-quarter: deviations
 # within a quarter of the label ranges; the refined theta must be no worse
 # than the believed one (10 %) and land within 5 px (field RMS).
 # kitti-loop-zero: believed = KITTI's calibration; the refinement must not

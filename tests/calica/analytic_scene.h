@@ -101,7 +101,8 @@ inline cv::Mat Render(const Calibration& theta, const AnalyticScene& s) {
 }
 
 // A spinning Lidar at the origin: elevations el_lo..el_hi by el_step,
-// azimuths -70..70 deg by 0.17 deg.
+// azimuths -70..70 deg by 0.17 deg. Reflectance: the hit surface's grey
+// level / 255 (the same albedo the camera sees).
 inline LidarCloud Scan(const AnalyticScene& s, double el_lo = -10.0, double el_hi = 10.0, double el_step = 0.4) {
   LidarCloud cloud;
   for (double el = el_lo; el <= el_hi + 1e-9; el += el_step) {
@@ -109,9 +110,11 @@ inline LidarCloud Scan(const AnalyticScene& s, double el_lo = -10.0, double el_h
       const double a = az * M_PI / 180, e = el * M_PI / 180;
       const Eigen::Vector3d d(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e));
       double t;
-      if (Cast(s, Eigen::Vector3d::Zero(), d, &t) == kNothing) continue;
+      const Hit what = Cast(s, Eigen::Vector3d::Zero(), d, &t);
+      if (what == kNothing) continue;
       const Eigen::Vector3d p = t * d;
-      cloud.push_back({float(p.x()), float(p.y()), float(p.z()), 0.5f});
+      const uint8_t grey[3] = {s.box_grey, s.wall_grey, s.ground_grey};
+      cloud.push_back({float(p.x()), float(p.y()), float(p.z()), grey[what] / 255.0f});
     }
   }
   return cloud;

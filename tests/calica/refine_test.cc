@@ -143,6 +143,57 @@ TEST(Refine, AnImageOfAnotherSceneIsReportedUnaligned) {
               matched.alignment_ratio, matched.status.c_str());
 }
 
+TEST(Refine, IntensityNidIsLowestAtTheTruth) {
+  // The sweep's reflectance is the surface's grey level (analytic_scene.h):
+  // at the truth each point samples its own surface in the image; moved by
+  // 1 deg, or by 10 % in g, points near the silhouettes sample the
+  // neighbouring surface and the joint histogram spreads.
+  const Calibration truth = Truth();
+  const std::vector<RefineFrame> frames = Window(truth, 5, 2, RefineOptions());
+  const double at_truth = IntensityNid(frames, truth);
+  EXPECT_LT(at_truth, 1.0);
+  for (int axis = 0; axis < 3; ++axis) {
+    Eigen::Vector3d r = Eigen::Vector3d::Zero();
+    r[axis] = 1.0;
+    EXPECT_GT(IntensityNid(frames, Deviated(truth, r, Eigen::Vector3d::Zero(), 0, 0)), at_truth) << "axis " << axis;
+  }
+  Calibration zoomed = truth;
+  zoomed.f *= 1.1;
+  EXPECT_GT(IntensityNid(frames, zoomed), at_truth);
+  // No point in the image (an empty window): the maximum distance.
+  std::vector<RefineFrame> empty = frames;
+  for (auto& f : empty) f.intensity_points.clear();
+  EXPECT_EQ(IntensityNid(empty, truth), 1.0);
+}
+
+TEST(Refine, TheIntensityStageCorrectsRotationAndGWhereEdgesAreRejected) {
+  // An alignment threshold no window meets sends every solve to the
+  // intensity stage; from 0.4 deg and 3 % in g off, with t and xi right, it
+  // must land closer to the truth than the start in rotation and in the
+  // field, hold t and xi, and say which groups it solved.
+  const Calibration truth = Truth();
+  RefineOptions o;
+  o.global_start = false;
+  o.max_alignment_ratio = 1e-3;
+  const std::vector<RefineFrame> frames = Window(truth, 6, 3, o);
+  Calibration start = Deviated(truth, {0.4, -0.3, 0.3}, Eigen::Vector3d::Zero(), 0, 0);
+  start.f *= 1.03;
+  const RefineResult r = Refine(frames, start, o);
+  ASSERT_EQ(r.status, "intensity") << "nid " << r.nid_start << " -> " << r.nid_final;
+  EXPECT_TRUE(r.observable[kRefineRotation] && r.observable[kRefineG]);
+  EXPECT_FALSE(r.observable[kRefineTranslation] || r.observable[kRefineXi]);
+  const CalibrationErrors before = ComputeErrors(start, truth), after = ComputeErrors(r.theta, truth);
+  EXPECT_LT(after.rot_geodesic_deg, 0.5 * before.rot_geodesic_deg);
+  EXPECT_LT(after.field_rms_px, 0.5 * before.field_rms_px);
+  EXPECT_EQ(r.theta.xi, start.xi);
+  EXPECT_EQ(r.theta.cam_from_lidar.translation, start.cam_from_lidar.translation);
+  std::printf("intensity stage: rot %.3f -> %.3f deg, field %.2f -> %.2f px, nid %.4f -> %.4f\n", before.rot_geodesic_deg,
+              after.rot_geodesic_deg, before.field_rms_px, after.field_rms_px, r.nid_start, r.nid_final);
+  // Switched off: nothing moves.
+  o.intensity_stage = false;
+  EXPECT_EQ(Refine(frames, start, o).status, "unaligned");
+}
+
 TEST(Refine, CovarianceMatchesTheSpreadOverSeeds) {
   // Over independent two-frame windows, the errors divided by the predicted
   // sigmas must have an RMS of order one: within [0.25, 2.5] for rotation and
