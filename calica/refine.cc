@@ -753,12 +753,16 @@ double Entropy(const std::vector<double>& h, double n) {
 
 }  // namespace
 
-double IntensityNid(const std::vector<RefineFrame>& frames, const Calibration& theta) {
+double IntensityNid(const std::vector<RefineFrame>& frames, const Calibration& theta, int max_points) {
   constexpr int kBins = 16;
+  size_t total = 0;
+  for (const RefineFrame& f : frames) total += f.grey.empty() ? 0 : f.intensity_points.size();
+  const size_t stride = max_points > 0 ? std::max<size_t>(1, (total + max_points - 1) / max_points) : 1;
   std::vector<float> grey, refl;
   for (const RefineFrame& f : frames) {
     if (f.grey.empty()) continue;
-    for (const Eigen::Vector4f& p : f.intensity_points) {
+    for (size_t i = 0; i < f.intensity_points.size(); i += stride) {
+      const Eigen::Vector4f& p = f.intensity_points[i];
       const auto uv = theta.ProjectLidarPoint(p.head<3>().cast<double>());
       if (!uv || !(uv->x() >= 0 && uv->x() <= f.width - 2 && uv->y() >= 0 && uv->y() <= f.height - 2)) continue;
       const int u0 = static_cast<int>(uv->x()), v0 = static_cast<int>(uv->y());

@@ -229,7 +229,8 @@ double RefineCost(const std::vector<RefineFrame>& frames, const Calibration& the
 // NID = (H(R, G) - I(R; G)) / H(R, G) in [0, 1], over one joint histogram
 // of 16 x 16 bins whose edges are the 16-quantiles of each signal (robust to
 // the sensors' scales). Lower is better aligned. 1 with fewer than 100
-// points in the image.
-double IntensityNid(const std::vector<RefineFrame>& frames, const Calibration& theta);
+// points in the image. At most max_points of the window's points (a fixed
+// stride through all frames; <= 0: all), so a window costs what a frame does.
+double IntensityNid(const std::vector<RefineFrame>& frames, const Calibration& theta, int max_points = 30000);
 
 }  // namespace calica
