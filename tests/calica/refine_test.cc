@@ -143,6 +143,25 @@ TEST(Refine, AnImageOfAnotherSceneIsReportedUnaligned) {
               matched.alignment_ratio, matched.status.c_str());
 }
 
+TEST(Refine, FramePreparationIsTheSameOnAnyNumberOfThreads) {
+  // The orientation bins are prepared in parallel (RefineOptions::threads);
+  // each thread writes only its bins, so the maps are bit-identical.
+  const AnalyticScene s = RandomScene(3);
+  const cv::Mat image = test_scene::Render(Truth(), s);
+  const LidarCloud cloud = test_scene::Scan(s, -15.0, 5.0, 0.4);
+  RefineOptions one, four;
+  four.threads = 4;
+  const RefineFrame a = MakeRefineFrame(image, cloud, one), b = MakeRefineFrame(image, cloud, four);
+  ASSERT_EQ(a.distance.size(), b.distance.size());
+  for (size_t l = 0; l < a.distance.size(); ++l)
+    for (int bin = 0; bin < kRefineOrientationBins; ++bin) {
+      EXPECT_EQ(cv::norm(a.distance[l][bin], b.distance[l][bin], cv::NORM_INF), 0.0) << "level " << l << " bin " << bin;
+      EXPECT_EQ(a.outside_px[l][bin], b.outside_px[l][bin]);
+    }
+  EXPECT_EQ(a.edge_points.size(), b.edge_points.size());
+  EXPECT_EQ(a.intensity_points.size(), b.intensity_points.size());
+}
+
 TEST(Refine, IntensityNidIsLowestAtTheTruth) {
   // The sweep's reflectance is the surface's grey level (analytic_scene.h):
   // at the truth each point samples its own surface in the image; moved by
