@@ -23,36 +23,6 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
-constexpr int kNumErrors = 8;
-const char* const kErrorKeys[kNumErrors] = {"rot_axis_mean_deg", "rot_geodesic_deg", "trans_axis_mean_m", "trans_norm_m",
-                                            "f_err_px",          "xi_err",           "field_rms_px",      "overlay_rms_px"};
-
-std::array<double, kNumErrors> ErrorValues(const CalibrationErrors& e) {
-  return {e.rot_axis_mean_deg, e.rot_geodesic_deg, e.trans_axis_mean_m, e.trans_norm_m,
-          e.f_err_px,          e.xi_err,           e.field_rms_px,      e.overlay_rms_px};
-}
-
-Json ErrorsJson(const CalibrationErrors& e) {
-  Json j;
-  const auto v = ErrorValues(e);
-  for (int i = 0; i < kNumErrors; ++i) j[kErrorKeys[i]] = v[i];
-  return j;
-}
-
-// Means of the errors of one stage over the frames with truth.
-struct ErrorSums {
-  std::array<double, kNumErrors> sum{};
-  int n = 0;
-  void Add(const CalibrationErrors& e) {
-    const auto v = ErrorValues(e);
-    for (int i = 0; i < kNumErrors; ++i) sum[i] += v[i];
-    ++n;
-  }
-  void WriteMeans(Json* j) const {
-    for (int i = 0; i < kNumErrors; ++i) (*j)[kErrorKeys[i]] = n ? Json(sum[i] / n) : Json(nullptr);
-  }
-};
-
 double Finite(double v) { return std::isfinite(v) ? v : -1.0; }
 
 // The window's start: the mean of the net's thetas (f, xi, t averaged; the
@@ -140,7 +110,7 @@ int RunCalibrate(const CalibrateOptions& o) {
                               : Json{{"path", "none"}, {"sha256", nullptr}};
   result["data"] = o.data_path;
   Json out_frames = Json::array();
-  ErrorSums final_sums, net_sums, refined_sums;
+  CalibrationErrorSums final_sums, net_sums, refined_sums;
   double net_ms = 0, prep_ms = 0, refine_ms = 0;
   int windows = 0;
   const size_t window = o.refine ? static_cast<size_t>(o.window) : 1;
@@ -222,19 +192,19 @@ int RunCalibrate(const CalibrateOptions& o) {
       fj["stages"] = stages;
       if (wk.truth) {
         const CalibrationErrors e = ComputeErrors(predicted, *wk.truth);
-        fj["errors"] = ErrorsJson(e);
+        fj["errors"] = CalibrationErrorsToJson(e);
         final_sums.Add(e);
         Json se;
         if (wk.has_net) {
           const CalibrationErrors en = ComputeErrors(wk.p.predicted, *wk.truth);
-          se["net"] = ErrorsJson(en);
+          se["net"] = CalibrationErrorsToJson(en);
           net_sums.Add(en);
         }
         if (refined) {
-          se["refined"] = ErrorsJson(e);
+          se["refined"] = CalibrationErrorsToJson(e);
           refined_sums.Add(e);
         }
-        se["none"] = ErrorsJson(ComputeErrors(wk.believed, *wk.truth));
+        se["none"] = CalibrationErrorsToJson(ComputeErrors(wk.believed, *wk.truth));
         fj["stage_errors"] = se;
       } else {
         fj["errors"] = nullptr;

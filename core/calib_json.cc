@@ -211,4 +211,39 @@ void WriteCalibrationTruthCsv(const std::string& path, const std::vector<TruthRo
   WriteFileAtomically(path, s);
 }
 
+nlohmann::ordered_json CalibrationErrorsToJson(const CalibrationErrors& e) {
+  return {{"rot_axis_mean_deg", e.rot_axis_mean_deg}, {"rot_geodesic_deg", e.rot_geodesic_deg},
+          {"trans_axis_mean_m", e.trans_axis_mean_m}, {"trans_norm_m", e.trans_norm_m},
+          {"f_err_px", e.f_err_px},                   {"xi_err", e.xi_err},
+          {"field_rms_px", e.field_rms_px},           {"overlay_rms_px", e.overlay_rms_px}};
+}
+
+void CalibrationErrorSums::Add(const CalibrationErrors& e) {
+  sum.rot_geodesic_deg += e.rot_geodesic_deg;
+  sum.rot_axis_deg += e.rot_axis_deg;
+  sum.rot_axis_mean_deg += e.rot_axis_mean_deg;
+  sum.trans_norm_m += e.trans_norm_m;
+  sum.trans_axis_m += e.trans_axis_m;
+  sum.trans_axis_mean_m += e.trans_axis_mean_m;
+  sum.f_err_px += e.f_err_px;
+  sum.xi_err += e.xi_err;
+  sum.field_rms_px += e.field_rms_px;
+  sum.overlay_rms_px += e.overlay_rms_px;
+  ++n;
+}
+
+CalibrationErrors CalibrationErrorSums::Mean() const {
+  if (n == 0) return CalibrationErrors();
+  CalibrationErrors m = sum;
+  m.rot_geodesic_deg /= n, m.rot_axis_deg /= n, m.rot_axis_mean_deg /= n;
+  m.trans_norm_m /= n, m.trans_axis_m /= n, m.trans_axis_mean_m /= n;
+  m.f_err_px /= n, m.xi_err /= n, m.field_rms_px /= n, m.overlay_rms_px /= n;
+  return m;
+}
+
+void CalibrationErrorSums::WriteMeans(nlohmann::ordered_json* j) const {
+  const nlohmann::ordered_json means = CalibrationErrorsToJson(Mean());
+  for (const auto& [key, value] : means.items()) (*j)[key] = n ? value : nlohmann::ordered_json(nullptr);
+}
+
 }  // namespace calica

@@ -31,6 +31,21 @@ Calibration CalibrationFromJson(const nlohmann::json& j, const std::string& path
 Calibration ReadCalibUsmJson(const std::string& path);
 void WriteCalibUsmJson(const std::string& path, const Calibration& theta);
 
+// ComputeErrors' result with DESIGN.md's error keys, in this order:
+// rot_axis_mean_deg, rot_geodesic_deg, trans_axis_mean_m, trans_norm_m,
+// f_err_px, xi_err, field_rms_px, overlay_rms_px (RESULT.json, report.json).
+nlohmann::ordered_json CalibrationErrorsToJson(const CalibrationErrors& e);
+
+// Sums of CalibrationErrors over samples (the per-axis vectors included).
+struct CalibrationErrorSums {
+  CalibrationErrors sum;
+  int n = 0;
+  void Add(const CalibrationErrors& e);
+  CalibrationErrors Mean() const;  // element-wise; all zero without a sample
+  // The means under CalibrationErrorsToJson's keys, set in *j (null without a sample).
+  void WriteMeans(nlohmann::ordered_json* j) const;
+};
+
 // One row of calibration_truth.csv:
 //   frame,time_s,f,xi,cx,cy,qw,qx,qy,qz,tx,ty,tz
 // camera, width, height and k are not in the table; the reader takes them from

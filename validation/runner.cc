@@ -440,33 +440,6 @@ Correction KittiDeviation(const Scenario& s, const DeviationRanges& ranges, cons
   return c;
 }
 
-// Means of CalibrationErrors over samples, as the report's keys.
-struct ErrorMeans {
-  double rot_axis = 0, trans_axis = 0, rot_geo = 0, trans_norm = 0, f_err = 0, xi_err = 0, field = 0, overlay = 0;
-  Eigen::Vector3d rot_axes = Eigen::Vector3d::Zero(), trans_axes = Eigen::Vector3d::Zero();
-  int n = 0;
-  void Add(const CalibrationErrors& e) {
-    rot_axis += e.rot_axis_mean_deg, trans_axis += e.trans_axis_mean_m, rot_geo += e.rot_geodesic_deg;
-    trans_norm += e.trans_norm_m, f_err += e.f_err_px, xi_err += e.xi_err;
-    field += e.field_rms_px, overlay += e.overlay_rms_px;
-    rot_axes += e.rot_axis_deg, trans_axes += e.trans_axis_m;
-    ++n;
-  }
-  double M(double sum) const { return sum / std::max(1, n); }
-  Json ToJson() const {
-    return {{"rot_axis_mean_deg", M(rot_axis)}, {"rot_geodesic_deg", M(rot_geo)}, {"trans_axis_mean_m", M(trans_axis)},
-            {"trans_norm_m", M(trans_norm)},    {"f_err_px", M(f_err)},          {"xi_err", M(xi_err)},
-            {"field_rms_px", M(field)},         {"overlay_rms_px", M(overlay)}};
-  }
-};
-
-Json ErrorsJson(const CalibrationErrors& e) {
-  return {{"rot_axis_mean_deg", e.rot_axis_mean_deg}, {"rot_geodesic_deg", e.rot_geodesic_deg},
-          {"trans_axis_mean_m", e.trans_axis_mean_m}, {"trans_norm_m", e.trans_norm_m},
-          {"f_err_px", e.f_err_px},                   {"xi_err", e.xi_err},
-          {"field_rms_px", e.field_rms_px},           {"overlay_rms_px", e.overlay_rms_px}};
-}
-
 // Samples (kitti) or frames (sim) of a scenario.
 int FramesOf(const Scenario& s) {
   if (s.kind == ScenarioKind::kSim) return s.frames;
@@ -499,7 +472,7 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
   RefineOptions refine_options;
   refine_options.threads = o.threads;
 
-  ErrorMeans final_means, none_means, net_means;
+  CalibrationErrorSums final_sums, none_sums, net_sums;
   int gated = 0;
   double prep_ms = 0, net_ms = 0, refine_ms = 0;
   std::map<std::string, int> refine_status;
@@ -537,8 +510,9 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
         predicted = r.theta;
         ++refine_status[r.status];
         fj["net"] = CalibrationToJson(p.predicted);
-        fj["net_errors"] = ErrorsJson(ComputeErrors(p.predicted, truth));
-        net_means.Add(ComputeErrors(p.predicted, truth));
+        const CalibrationErrors en = ComputeErrors(p.predicted, truth);
+        fj["net_errors"] = CalibrationErrorsToJson(en);
+        net_sums.Add(en);
         fj["refine"] = {{"status", r.status}, {"alignment_ratio", r.alignment_ratio}, {"nid_start", r.nid_start},
                         {"nid_final", r.nid_final}, {"ms", r.ms}};
       }
@@ -546,18 +520,19 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
       fj["predicted"] = CalibrationToJson(predicted);
       fj["accepted"] = p.passed_gates();
       fj["gates"] = {{"sift_keypoints", p.sift_keypoints}, {"iou", p.iou}, {"passed", p.passed_gates()}};
-      fj["errors"] = ErrorsJson(e);
-      fj["no_correction_errors"] = ErrorsJson(ComputeErrors(believed, truth));
+      const CalibrationErrors none = ComputeErrors(believed, truth);
+      fj["errors"] = CalibrationErrorsToJson(e);
+      fj["no_correction_errors"] = CalibrationErrorsToJson(none);
       per_frame.push_back(fj);
       // The paper evaluates every injected sample (the gates are reported, not applied).
-      final_means.Add(e);
-      none_means.Add(ComputeErrors(believed, truth));
+      final_sums.Add(e);
+      none_sums.Add(none);
       gated += p.passed_gates() ? 1 : 0;
       progress->Step(s.name);
     }
   }
-  const int samples = final_means.n;
-  const double n = std::max(1, samples);
+  const int samples = final_sums.n;
+  const CalibrationErrors mean = final_sums.Mean(), none_mean = none_sums.Mean();
   Json j;
   j["name"] = s.name;
   j["kind"] = ScenarioKindName(s.kind);
@@ -566,18 +541,18 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
   j["data"] = root;
   j["frames"] = samples;
   j["seed"] = s.seed;
-  j["single_pass"] = final_means.ToJson();
+  j["single_pass"] = CalibrationErrorsToJson(mean);
   j["single_pass"]["reproj_rmse_px"] = nullptr;
   j["single_pass"]["reproj_rmse_baseline_px"] = nullptr;
   j["single_pass"]["frames_scored"] = samples;
   // Against no correction (the believed theta): < 1 is an improvement.
   // Without a deviation there is nothing to improve and no ratio.
   auto ratio = [](double a, double b) { return b > 0 ? Json(a / b) : Json(nullptr); };
-  j["single_pass"]["rot_over_no_correction"] = ratio(final_means.rot_axis, none_means.rot_axis);
-  j["single_pass"]["trans_over_no_correction"] = ratio(final_means.trans_axis, none_means.trans_axis);
-  j["no_correction"] = none_means.ToJson();
+  j["single_pass"]["rot_over_no_correction"] = ratio(mean.rot_axis_mean_deg, none_mean.rot_axis_mean_deg);
+  j["single_pass"]["trans_over_no_correction"] = ratio(mean.trans_axis_mean_m, none_mean.trans_axis_mean_m);
+  j["no_correction"] = CalibrationErrorsToJson(none_mean);
   if (s.refine.enabled) {
-    j["net"] = net_means.ToJson();
+    j["net"] = CalibrationErrorsToJson(net_sums.Mean());
     j["refine"] = {{"statuses", refine_status}, {"ms_per_frame", refine_ms / std::max<size_t>(1, s.kitti_frames.size())}};
   }
   Json tracking;
@@ -587,16 +562,16 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
   j["tracking"] = tracking;
   j["paper_table"] = {{"samples", samples},
                       {"gates_passed", gated},
-                      {"rot_axis_mean_deg", final_means.rot_axis / n},
-                      {"roll_deg", final_means.rot_axes.x() / n},
-                      {"pitch_deg", final_means.rot_axes.y() / n},
-                      {"yaw_deg", final_means.rot_axes.z() / n},
-                      {"trans_axis_mean_m", final_means.trans_axis / n},
-                      {"x_m", final_means.trans_axes.x() / n},
-                      {"y_m", final_means.trans_axes.y() / n},
-                      {"z_m", final_means.trans_axes.z() / n},
-                      {"f_err_px", final_means.f_err / n},
-                      {"xi_err", final_means.xi_err / n},
+                      {"rot_axis_mean_deg", mean.rot_axis_mean_deg},
+                      {"roll_deg", mean.rot_axis_deg.x()},
+                      {"pitch_deg", mean.rot_axis_deg.y()},
+                      {"yaw_deg", mean.rot_axis_deg.z()},
+                      {"trans_axis_mean_m", mean.trans_axis_mean_m},
+                      {"x_m", mean.trans_axis_m.x()},
+                      {"y_m", mean.trans_axis_m.y()},
+                      {"z_m", mean.trans_axis_m.z()},
+                      {"f_err_px", mean.f_err_px},
+                      {"xi_err", mean.xi_err},
                       {"paper_rot_axis_mean_deg", 0.154},
                       {"paper_trans_axis_mean_m", 0.059}};
   j["per_frame"] = per_frame;
