@@ -278,12 +278,12 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
   if (std::string e = options.Check(); !e.empty()) throw ConfigError(e);
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw std::invalid_argument("MakeRefineFrame: need a non-empty 8-bit 1- or 3-channel image");
-  cv::Mat grey, edges;
-  if (image.channels() == 3) cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-  else grey = image.clone();
-  cv::GaussianBlur(grey, grey, cv::Size(3, 3), 0);
-  cv::Canny(grey, edges, options.canny_low, options.canny_high);
   RefineFrame frame;
+  if (image.channels() == 3) cv::cvtColor(image, frame.grey, cv::COLOR_BGR2GRAY);
+  else frame.grey = image;  // shared, read only
+  cv::Mat grey, edges;  // grey: blurred, for the edges
+  cv::GaussianBlur(frame.grey, grey, cv::Size(3, 3), 0);
+  cv::Canny(grey, edges, options.canny_low, options.canny_high);
   frame.width = image.cols;
   frame.height = image.rows;
   frame.caps_px = options.caps_px;
@@ -335,8 +335,6 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
     if (p.point.x() > 0) front.push_back(p);
   const size_t stride = std::max<size_t>(1, (front.size() + options.max_points_per_frame - 1) / options.max_points_per_frame);
   for (size_t i = 0; i < front.size(); i += stride) frame.edge_points.push_back(front[i]);
-  frame.grey = image.channels() == 3 ? cv::Mat() : image;
-  if (image.channels() == 3) cv::cvtColor(image, frame.grey, cv::COLOR_BGR2GRAY);
   size_t n_front = 0;
   for (const LidarPoint& p : cloud_in_lidar) n_front += p.x > 0.5;
   const size_t istride = std::max<size_t>(1, (n_front + options.max_intensity_points - 1) / options.max_intensity_points);
@@ -629,6 +627,14 @@ int Solve(const std::vector<RefineFrame>& frames, const std::vector<Level>& leve
   return iterations;
 }
 
+// Every sigma of r unknown (+inf), the covariance zero.
+void SetSigmasUnknown(RefineResult* r) {
+  const double inf = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 3; ++i) r->sigma_rot_deg[i] = r->sigma_trans_m[i] = inf;
+  r->sigma_g_px = r->sigma_f_px = r->sigma_xi = inf;
+  r->covariance.setZero();
+}
+
 struct Uncertainty {
   Eigen::Matrix<double, 8, 8> covariance = Eigen::Matrix<double, 8, 8>::Zero();
   double sigma[8];
@@ -818,6 +824,33 @@ Calibration NidDescent(const std::vector<RefineFrame>& frames, const Calibration
   return best;
 }
 
+// The intensity stage (RefineOptions::intensity_stage) on the window
+// (`frames_in`; `frames`: the points the start sees, `fine` their finest
+// level `li`): NID descents from `hold` and from the start's rotation and g,
+// both with xi and t at `hold`'s values. Accepted when the better one lies
+// min_nid_gain below both begins and its edge cost is no higher than the
+// lower of theirs; then r->theta is it, rotation and g observable, no
+// covariance. Sets r->nid_start and r->nid_final when it runs.
+bool IntensityStage(const std::vector<RefineFrame>& frames_in, const std::vector<RefineFrame>& frames, const Level& fine,
+                    int li, const Calibration& start, const Calibration& hold, const RefineOptions& o, RefineResult* r) {
+  Calibration from_start = hold;
+  from_start.f = start.f / (1 + start.xi) * (1 + hold.xi);
+  from_start.cam_from_lidar = Rigid3d(start.cam_from_lidar.rotation, hold.cam_from_lidar.translation);
+  r->nid_start = std::min(IntensityNid(frames_in, hold), IntensityNid(frames_in, from_start));
+  if (!(r->nid_start < 1.0)) return false;
+  double nid_a = 1, nid_b = 1;
+  const Calibration a = NidDescent(frames_in, hold, o, &nid_a);
+  const Calibration b = NidDescent(frames_in, from_start, o, &nid_b);
+  const Calibration& c = nid_a <= nid_b ? a : b;
+  r->nid_final = std::min(nid_a, nid_b);
+  auto edge = [&](const Calibration& t) { return SumSquares(frames, fine, li, t, 1, nullptr); };
+  if (!(r->nid_final <= r->nid_start - o.min_nid_gain && edge(c) <= std::min(edge(hold), edge(from_start)))) return false;
+  r->theta = c;
+  r->observable[kRefineRotation] = r->observable[kRefineG] = true;
+  SetSigmasUnknown(r);
+  return true;
+}
+
 }  // namespace
 
 RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration& start, const RefineOptions& o,
@@ -868,8 +901,7 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
     return res;
   };
   if (in_start < o.min_edge_points) {
-    for (int i = 0; i < 3; ++i) res.sigma_rot_deg[i] = res.sigma_trans_m[i] = std::numeric_limits<double>::infinity();
-    res.sigma_g_px = res.sigma_f_px = res.sigma_xi = std::numeric_limits<double>::infinity();
+    SetSigmasUnknown(&res);
     res.cost_final_px = res.cost_start_px;
     res.edge_points = in_start;
     return finish("unobservable");
@@ -968,35 +1000,9 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
   if (any && !(res.alignment_ratio <= o.max_alignment_ratio)) {
     for (int g = 0; g < kRefineGroups; ++g) res.observable[g] = false;
     res.theta = hold;
-    // The intensity stage (RefineOptions::intensity_stage): from the start
-    // and from `hold`, accepted only below both by min_nid_gain and without
-    // a higher edge cost than the better of the two.
-    if (o.intensity_stage) {
-      // Both descents hold xi and t at `hold`'s values; the second begins at
-      // the start's rotation and g.
-      Calibration from_start = hold;
-      from_start.f = start.f / (1 + start.xi) * (1 + hold.xi);
-      from_start.cam_from_lidar = Rigid3d(start.cam_from_lidar.rotation, hold.cam_from_lidar.translation);
-      res.nid_start = std::min(IntensityNid(frames_in, hold), IntensityNid(frames_in, from_start));
-      if (res.nid_start < 1.0) {
-        double nid_a = 1, nid_b = 1;
-        const Calibration a = NidDescent(frames_in, hold, o, &nid_a);
-        const Calibration b = NidDescent(frames_in, from_start, o, &nid_b);
-        const Calibration& c = nid_a <= nid_b ? a : b;
-        res.nid_final = std::min(nid_a, nid_b);
-        const Level& fine = levels[finest];
-        auto edge = [&](const Calibration& t) { return SumSquares(frames, fine, finest, t, 1, nullptr); };
-        if (res.nid_final <= res.nid_start - o.min_nid_gain && edge(c) <= std::min(edge(hold), edge(from_start))) {
-          res.theta = c;
-          res.observable[kRefineRotation] = res.observable[kRefineG] = true;
-          // The descent has no covariance: every sigma unknown (+inf).
-          for (int i = 0; i < 3; ++i) res.sigma_rot_deg[i] = res.sigma_trans_m[i] = std::numeric_limits<double>::infinity();
-          res.sigma_g_px = res.sigma_f_px = res.sigma_xi = std::numeric_limits<double>::infinity();
-          res.covariance.setZero();
-          res.cost_final_px = std::sqrt(edge(c) * cost_scale);
-          return finish("intensity");
-        }
-      }
+    if (o.intensity_stage && IntensityStage(frames_in, frames, levels[finest], finest, start, hold, o, &res)) {
+      res.cost_final_px = std::sqrt(SumSquares(frames, levels[finest], finest, res.theta, 1, nullptr) * cost_scale);
+      return finish("intensity");
     }
     return finish("unaligned");
   }
