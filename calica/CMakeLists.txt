@@ -12,7 +12,7 @@ target_include_directories(calica_tracker PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(calica_tracker PUBLIC calica_core PRIVATE Boost::headers opencv_imgproc)
 
 # Geometric refinement of theta over a window of frames (torch-free, Ceres).
-add_library(calica_refine refine.cc)
+add_library(calica_refine refine.cc nearest_site.cc)
 target_include_directories(calica_refine PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(calica_refine PUBLIC calica_core PRIVATE Ceres::ceres opencv_imgproc)
 

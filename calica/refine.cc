@@ -1,5 +1,7 @@
 #include "calica/refine.h"
 
+#include "calica/nearest_site.h"
+
 #include <ceres/ceres.h>
 #include <ceres/cubic_interpolation.h>
 #include <ceres/rotation.h>
@@ -10,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <future>
 #include <limits>
 #include <memory>
 #include <opencv2/imgproc.hpp>
@@ -208,38 +211,33 @@ std::vector<EdgeLine> SubPixelEdges(const cv::Mat& grey, const cv::Mat& edges) {
 // The distance [px] of every pixel to the nearest sub-pixel edge of
 // orientation bin `bin`, CV_32F, <= cap: the distance to a unit segment
 // through the edge's point along the edge (perpendicular distance near the
-// edge, smooth across it). The nearest edge pixel of each pixel comes from
-// cv::distanceTransform's labels.
+// edge, smooth across it). The nearest edge pixel of each pixel is the exact
+// Euclidean one (NearestSiteTransform).
 cv::Mat OrientedEdgeDistance(const std::vector<EdgeLine>& lines, cv::Size size, int bin, double cap) {
   cv::Mat d_out(size, CV_32F, cv::Scalar(cap));
-  cv::Mat zeros(size, CV_8U, cv::Scalar(255));  // 0 at the bin's edge pixels
-  std::vector<const EdgeLine*> in_bin;
-  for (const EdgeLine& e : lines)
-    if (AngleToBin(std::atan2(e.normal.y(), e.normal.x()), bin) <= kBinHalfWidth) {
-      zeros.at<uint8_t>(e.v, e.u) = 0;
-      in_bin.push_back(&e);
-    }
-  if (in_bin.empty()) return d_out;
-  cv::Mat approx, labels;
-  cv::distanceTransform(zeros, approx, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
-  // DIST_LABEL_PIXEL gives every zero pixel its own label; read each line's
-  // label at its pixel.
-  std::vector<int> line_of_label;
-  for (size_t k = 0; k < in_bin.size(); ++k) {
-    const int l = labels.at<int>(in_bin[k]->v, in_bin[k]->u);
-    if (l < 0) continue;
-    if (l >= static_cast<int>(line_of_label.size())) line_of_label.resize(l + 1, -1);
-    line_of_label[l] = static_cast<int>(k);
+  cv::Mat sites(size, CV_8U, cv::Scalar(0));  // the bin's edge pixels
+  cv::Mat line_at(size, CV_32S, cv::Scalar(-1));  // index into `lines` at those pixels
+  bool any = false;
+  for (size_t k = 0; k < lines.size(); ++k) {
+    const EdgeLine& e = lines[k];
+    if (AngleToBin(std::atan2(e.normal.y(), e.normal.x()), bin) > kBinHalfWidth) continue;
+    sites.at<uint8_t>(e.v, e.u) = 1;
+    line_at.at<int>(e.v, e.u) = static_cast<int>(k);
+    any = true;
   }
+  if (!any) return d_out;
+  // Each unit segment lies within sqrt(2) px of its pixel (its point <= 0.5 px
+  // across, its ends 0.5 px along), so every pixel within cap of a segment is
+  // within cap + 2 px of an edge pixel.
+  cv::Mat approx, nearest;
+  NearestSiteTransform(sites, static_cast<float>(cap + 2), &approx, &nearest);
+  const int* line_of = line_at.ptr<int>();
   for (int v = 0; v < d_out.rows; ++v) {
-    const float* av = approx.ptr<float>(v);
-    const int* lv = labels.ptr<int>(v);
+    const int* nv = nearest.ptr<int>(v);
     float* dv = d_out.ptr<float>(v);
     for (int u = 0; u < d_out.cols; ++u) {
-      if (!(av[u] <= cap + 2)) continue;
-      const int l = lv[u];
-      if (l < 0 || l >= static_cast<int>(line_of_label.size()) || line_of_label[l] < 0) continue;
-      const EdgeLine& e = *in_bin[line_of_label[l]];
+      if (nv[u] < 0) continue;
+      const EdgeLine& e = lines[line_of[nv[u]]];
       const double du = u - e.point.x(), dvv = v - e.point.y();
       const double dn = du * e.normal.x() + dvv * e.normal.y();
       const double dt = std::max(0.0, std::abs(du * e.normal.y() - dvv * e.normal.x()) - 0.5);
@@ -272,6 +270,27 @@ cv::Mat NormalisedMap(const cv::Mat& distance, double cap, double* global_rms) {
   }
   return d;
 }
+
+// The frame's Lidar side: edge points (strided to max_points_per_frame) and
+// intensity points (strided to max_intensity_points), both in front of the
+// Lidar. It reads nothing of the image.
+void LidarSide(const LidarCloud& cloud_in_lidar, const RefineOptions& options, RefineFrame* frame) {
+  const std::vector<LidarEdgePoint> points = LidarEdgePoints(cloud_in_lidar, options);
+  // Only points in the Lidar's forward half-space can reach a forward
+  // camera; the stride keeps the cost bounded.
+  std::vector<LidarEdgePoint> front;
+  for (const auto& p : points)
+    if (p.point.x() > 0) front.push_back(p);
+  const size_t stride = std::max<size_t>(1, (front.size() + options.max_points_per_frame - 1) / options.max_points_per_frame);
+  for (size_t i = 0; i < front.size(); i += stride) frame->edge_points.push_back(front[i]);
+  size_t n_front = 0;
+  for (const LidarPoint& p : cloud_in_lidar) n_front += p.x > 0.5;
+  const size_t istride = std::max<size_t>(1, (n_front + options.max_intensity_points - 1) / options.max_intensity_points);
+  size_t k = 0;
+  for (const LidarPoint& p : cloud_in_lidar)
+    if (p.x > 0.5 && k++ % istride == 0 && std::isfinite(p.reflectance))
+      frame->intensity_points.emplace_back(p.x, p.y, p.z, p.reflectance);
+}
 }  // namespace
 
 RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lidar, const RefineOptions& options) {
@@ -279,6 +298,11 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw std::invalid_argument("MakeRefineFrame: need a non-empty 8-bit 1- or 3-channel image");
   RefineFrame frame;
+  // With a second thread, the Lidar side runs beside the image side (they
+  // write disjoint fields of `frame`).
+  std::future<void> lidar_side;
+  if (options.threads > 1)
+    lidar_side = std::async(std::launch::async, [&] { LidarSide(cloud_in_lidar, options, &frame); });
   if (image.channels() == 3) cv::cvtColor(image, frame.grey, cv::COLOR_BGR2GRAY);
   else frame.grey = image;  // shared, read only
   cv::Mat grey, edges;  // grey: blurred, for the edges
@@ -327,21 +351,8 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
     for (const auto& f : failure)
       if (f) std::rethrow_exception(f);
   }
-  const std::vector<LidarEdgePoint> points = LidarEdgePoints(cloud_in_lidar, options);
-  // Only points in the Lidar's forward half-space can reach a forward
-  // camera; the stride keeps the cost bounded.
-  std::vector<LidarEdgePoint> front;
-  for (const auto& p : points)
-    if (p.point.x() > 0) front.push_back(p);
-  const size_t stride = std::max<size_t>(1, (front.size() + options.max_points_per_frame - 1) / options.max_points_per_frame);
-  for (size_t i = 0; i < front.size(); i += stride) frame.edge_points.push_back(front[i]);
-  size_t n_front = 0;
-  for (const LidarPoint& p : cloud_in_lidar) n_front += p.x > 0.5;
-  const size_t istride = std::max<size_t>(1, (n_front + options.max_intensity_points - 1) / options.max_intensity_points);
-  size_t k = 0;
-  for (const LidarPoint& p : cloud_in_lidar)
-    if (p.x > 0.5 && k++ % istride == 0 && std::isfinite(p.reflectance))
-      frame.intensity_points.emplace_back(p.x, p.y, p.z, p.reflectance);
+  if (lidar_side.valid()) lidar_side.get();
+  else LidarSide(cloud_in_lidar, options, &frame);
   return frame;
 }
 

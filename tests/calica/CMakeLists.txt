@@ -2,6 +2,7 @@
 calica_add_test(calica tracker tracker_test.cc LIBS calica_tracker)
 calica_add_test(calica edge_alignment edge_alignment_test.cc LIBS calica_tracker opencv_core)
 calica_add_test(calica refine refine_test.cc LIBS calica_refine opencv_core)
+calica_add_test(calica nearest_site nearest_site_test.cc LIBS calica_refine opencv_core opencv_imgproc)
 
 # CaLiCaNet tests (need libtorch; skipped with CALICA_BUILD_NET=OFF).
 if(NOT CALICA_BUILD_NET)
