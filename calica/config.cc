@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "scenes/yaml_fields.h"  // CheckNoDuplicateKeys
 
 namespace calica {
 namespace {
@@ -59,12 +60,16 @@ std::string NetConfig::Check() const {
   const auto& m = model;
   if (m.resnet_depth != 18 && m.resnet_depth != 34 && m.resnet_depth != 50) return "model.resnet_depth: must be 18, 34 or 50";
   if (!(m.width > 0.0 && m.width <= 4.0)) return "model.width: must be in (0, 4]";
-  if (m.input_width < 32 || m.input_height < 32) return "model.input_width/input_height: must be >= 32";
+  // At most 2048 px a side: KITTI frames (1242 x 375) are scaled down to the
+  // input; larger inputs only cost memory (activations grow with the area).
+  if (m.input_width < 32 || m.input_height < 32 || m.input_width > 2048 || m.input_height > 2048)
+    return "model.input_width/input_height: must be in [32, 2048]";
   if (m.trunk_stages < 1 || m.trunk_stages > 4) return "model.trunk_stages: must be 1..4";
   if (m.corr_max_disp < 0 || m.corr_max_disp > 8) return "model.corr_max_disp: must be 0..8";
   if (m.corr_fine && m.trunk_stages < 2) return "model.corr_fine: needs trunk_stages >= 2 (a stage before the last)";
-  if (m.head_channels < 1 || m.fc_width < 1) return "model.head_channels/fc_width: must be >= 1";
-  if (m.pool_h < 1 || m.pool_w < 1) return "model.pool_h/pool_w: must be >= 1";
+  if (m.head_channels < 1 || m.fc_width < 1 || m.head_channels > 4096 || m.fc_width > 65536)
+    return "model.head_channels/fc_width: must be in [1, 4096] / [1, 65536]";
+  if (m.pool_h < 1 || m.pool_w < 1 || m.pool_h > 64 || m.pool_w > 64) return "model.pool_h/pool_w: must be in [1, 64]";
   if (m.variant != "full" && m.variant != "intrinsic" && m.variant != "extrinsic")
     return "model.variant: must be full, intrinsic or extrinsic";
   if (m.freeze_rgb && m.freeze_depth && m.share_weights)
@@ -82,7 +87,7 @@ std::string NetConfig::Check() const {
   if (!(labels.rig_rot_deg >= 0 && labels.rig_rot_deg <= 10)) return "labels.rig_rot_deg: must be in [0, 10]";
   if (labels.image_margin_px < 0 || 2 * labels.image_margin_px >= std::min(model.input_width, model.input_height))
     return "labels.image_margin_px: must be >= 0 and leave part of the image";
-  if (labels.labels_per_frame < 1) return "labels.labels_per_frame: must be >= 1";
+  if (labels.labels_per_frame < 1 || labels.labels_per_frame > 10000) return "labels.labels_per_frame: must be in [1, 10000]";
   if (!(labels.believed_jitter_f_px >= 0 && labels.believed_jitter_f_px <= 500) ||
       !(labels.believed_jitter_xi >= 0 && labels.believed_jitter_xi <= 1))
     return "labels.believed_jitter: f_px must be in [0, 500] and xi in [0, 1]";
@@ -92,7 +97,7 @@ std::string NetConfig::Check() const {
   if (!(gates.iou_min >= 0 && gates.iou_min <= 1)) return "gates.iou_min: must be in [0, 1]";
   const auto& t = train;
   if (!(t.val_fraction >= 0 && t.val_fraction < 1)) return "train.val_fraction: must be in [0, 1)";
-  if (t.batch_size < 1) return "train.batch_size: must be >= 1";
+  if (t.batch_size < 1 || t.batch_size > 4096) return "train.batch_size: must be in [1, 4096]";
   if (t.epochs < 1) return "train.epochs: must be >= 1";
   if (t.max_steps < 0) return "train.max_steps: must be >= 0";
   if (!(t.lr > 0) || !std::isfinite(t.lr)) return "train.lr: must be > 0";
@@ -115,6 +120,7 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
   } catch (const YAML::Exception& e) {
     throw ConfigError(where + ":" + std::to_string(e.mark.line + 1) + ": YAML: " + e.msg);
   }
+  scenes_internal::CheckNoDuplicateKeys(root, where);
   NetConfig c;
   c.yaml = yaml_text;
   Reader r(root, "", where);

@@ -31,9 +31,9 @@ struct SafeTensorsFile {
 // Serialises (tensors in name order, 8-byte aligned header as the reference
 // implementation pads it with spaces). CHECKs that each payload size matches.
 std::string EncodeSafeTensors(const SafeTensorsFile& file);
-// Parses and validates: header size within the file, JSON object, known
-// dtypes, shape * dtype size == data_offsets span, offsets inside the data,
-// non-overlapping and covering it exactly. Throws InputError(path, "byte N", why).
+// Parses and validates with core/safetensors.h's DecodeSafetensorsHeader (the
+// reader `calica info` uses), then copies each tensor's bytes. Throws
+// InputError(path, "byte N" or "key NAME", why).
 SafeTensorsFile DecodeSafeTensors(const std::string& bytes, const std::string& path);
 
 void WriteSafeTensors(const std::string& path, const SafeTensorsFile& file);  // atomic

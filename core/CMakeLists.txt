@@ -8,6 +8,7 @@ add_library(calica_core
   point_cloud_io.cc
   image_io.cc
   calib_json.cc
+  json_io.cc
   safetensors.cc
   dataset.cc
   sha256.cc

@@ -8,6 +8,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/json_io.h"
 
 namespace calica {
 
@@ -121,19 +122,16 @@ Calibration CalibrationFromJson(const Json& j, const std::string& path, const st
   if (std::abs(quat.norm() - 1.0) > 1e-6)
     throw InputError(path, "key " + ext + ".q", "quaternion [w, x, y, z] must have unit norm (got " + Num(quat.norm()) + ")");
   theta.cam_from_lidar = Rigid3d(quat, Eigen::Vector3d(t[0], t[1], t[2]));
+  // The domain bounds (xi, f, image size) of core/calibration.h.
+  if (const std::string why = theta.Validate(); !why.empty())
+    throw InputError(path, where.empty() ? "" : "key " + where, "invalid calibration: " + why);
   return theta;
 }
 
 Calibration ReadCalibUsmJson(const std::string& path) {
   const std::string text = ReadFileBytes(path);
   if (Trim(text).empty()) throw InputError(path, "", "empty file, expected a calibration JSON object");
-  Json j;
-  try {
-    j = Json::parse(text);
-  } catch (const Json::parse_error& e) {
-    throw InputError(path, "byte " + std::to_string(e.byte), "invalid JSON");
-  }
-  return CalibrationFromJson(j, path);
+  return CalibrationFromJson(ParseJsonStrict(text, path), path);
 }
 
 void WriteCalibUsmJson(const std::string& path, const Calibration& theta) {

@@ -24,8 +24,16 @@ std::string Calibration::Validate() const {
     return "non-finite cam_from_lidar";
   if (std::abs(cam_from_lidar.rotation.norm() - 1.0) > 1e-6) return "cam_from_lidar quaternion is not unit";
   if (!(f > 0)) return "f must be > 0";
+  const auto bound = [](const char* what, double b) {
+    std::ostringstream s;
+    s << what << " must be <= " << b;
+    return s.str();
+  };
+  if (f > kMaxFocalPx) return bound("f [px]", kMaxFocalPx);
   if (xi < 0) return "xi must be >= 0";
+  if (xi > kMaxXi) return bound("xi", kMaxXi);
   if (width <= 0 || height <= 0) return "image size must be positive";
+  if (width > kMaxImageSidePx || height > kMaxImageSidePx) return bound("image sides [px]", kMaxImageSidePx);
   return "";
 }
 

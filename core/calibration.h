@@ -17,6 +17,16 @@
 
 namespace calica {
 
+// The domain of every theta calica reads, writes or predicts (Validate()).
+// Image sides up to 16384 px (the scene reader's bound); f up to 1e5 px (a
+// 16384 px image at f = 1e5 spans 9 deg: beyond any lens here). xi up to 3:
+// the USM needs xi >= 0, and xi > 1 already images more than a hemisphere
+// (fisheye calibrations with the Mei model give xi of about 1-2), so a larger
+// value is a typo or a corrupt file, not a lens.
+inline constexpr int kMaxImageSidePx = 16384;
+inline constexpr double kMaxFocalPx = 1e5;
+inline constexpr double kMaxXi = 3.0;
+
 struct Calibration {
   std::string camera = "02";  // KITTI camera id
   int width = 1242;
@@ -34,7 +44,9 @@ struct Calibration {
   bool InImage(const Eigen::Vector2d& uv) const {
     return uv.x() >= -0.5 && uv.y() >= -0.5 && uv.x() < width - 0.5 && uv.y() < height - 0.5;
   }
-  // Empty when valid, else the reason (non-finite value, f <= 0, xi < 0, ...).
+  // Empty when valid, else the reason: a non-finite value, a quaternion of
+  // norm off 1 by more than 1e-6, f outside (0, kMaxFocalPx], xi outside
+  // [0, kMaxXi], an image side outside [1, kMaxImageSidePx].
   std::string Validate() const;
 };
 

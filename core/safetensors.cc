@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/json_io.h"
 
 namespace calica {
 
@@ -33,33 +34,28 @@ int SafetensorsDtypeSize(const std::string& dtype) {
   return it == kSizes.end() ? 0 : it->second;
 }
 
-SafetensorsHeader ReadSafetensorsHeader(const std::string& path) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw InputError(path, "", "not a readable file");
-  SafetensorsHeader out;
-  out.file_bytes = fs::file_size(path, ec);
-  if (ec) throw InputError(path, "", "cannot read file size");
-  if (out.file_bytes < 8)
-    throw InputError(path, "byte 0", "file of " + std::to_string(out.file_bytes) + " bytes is too short for a safetensors header");
-  std::ifstream in(path, std::ios::binary);
-  unsigned char len[8];
-  in.read(reinterpret_cast<char*>(len), 8);
-  if (!in) throw InputError(path, "byte 0", "cannot read header length");
+namespace {
+
+uint64_t HeaderLength(const std::string& bytes) {
   uint64_t n = 0;
-  for (int i = 7; i >= 0; --i) n = (n << 8) | len[i];  // little-endian, independent of the host
-  if (n < 2 || n > out.file_bytes - 8)
+  for (int i = 7; i >= 0; --i) n = (n << 8) | static_cast<unsigned char>(bytes[i]);  // little-endian, host-independent
+  return n;
+}
+
+}  // namespace
+
+SafetensorsHeader DecodeSafetensorsHeader(const std::string& bytes, uint64_t file_bytes, const std::string& path) {
+  SafetensorsHeader out;
+  out.file_bytes = file_bytes;
+  if (file_bytes < 8 || bytes.size() < 8)
+    throw InputError(path, "byte 0", "file of " + std::to_string(file_bytes) + " bytes is too short for a safetensors header");
+  const uint64_t n = HeaderLength(bytes);
+  if (n < 2 || n > file_bytes - 8)
     throw InputError(path, "byte 0", "header length " + std::to_string(n) + " does not fit in a file of " +
-                                         std::to_string(out.file_bytes) + " bytes");
+                                         std::to_string(file_bytes) + " bytes");
+  if (bytes.size() < 8 + n) throw InputError(path, "byte 8", "short read of the JSON header");
   out.header_bytes = n;
-  std::string text(static_cast<size_t>(n), '\0');
-  in.read(text.data(), static_cast<std::streamsize>(n));
-  if (!in) throw InputError(path, "byte 8", "short read of the JSON header");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(path, "byte " + std::to_string(8 + e.byte), "header is not valid JSON");
-  }
+  const nlohmann::json j = ParseJsonStrict(bytes.substr(8, static_cast<size_t>(n)), path, 8);
   if (!j.is_object()) throw InputError(path, "byte 8", "header is not a JSON object");
   const uint64_t buffer = out.file_bytes - 8 - n;
   for (const auto& [name, value] : j.items()) {
@@ -108,7 +104,33 @@ SafetensorsHeader ReadSafetensorsHeader(const std::string& path) {
   for (size_t i = 1; i < out.tensors.size(); ++i)
     if (out.tensors[i].begin < out.tensors[i - 1].end)
       throw InputError(path, "key " + out.tensors[i].name, "data overlaps tensor " + out.tensors[i - 1].name);
+  // The format's rule: the buffer is indexed entirely, without holes.
+  uint64_t cursor = 0;
+  for (const SafetensorsTensor& t : out.tensors) {
+    if (t.begin != cursor)
+      throw InputError(path, "byte " + std::to_string(8 + n + cursor), "gap in the data buffer before tensor " + t.name);
+    cursor = t.end;
+  }
+  if (cursor != buffer)
+    throw InputError(path, "byte " + std::to_string(8 + n + cursor),
+                     std::to_string(buffer - cursor) + " trailing bytes after the last tensor");
   return out;
+}
+
+SafetensorsHeader ReadSafetensorsHeader(const std::string& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw InputError(path, "", "not a readable file");
+  const uint64_t file_bytes = fs::file_size(path, ec);
+  if (ec) throw InputError(path, "", "cannot read file size");
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes(8, '\0');
+  if (file_bytes >= 8 && !in.read(bytes.data(), 8)) throw InputError(path, "byte 0", "cannot read header length");
+  const uint64_t n = file_bytes >= 8 ? HeaderLength(bytes) : 0;
+  if (file_bytes >= 8 && n >= 2 && n <= file_bytes - 8) {  // otherwise Decode says why
+    bytes.resize(8 + n);
+    if (!in.read(bytes.data() + 8, static_cast<std::streamsize>(n))) throw InputError(path, "byte 8", "short read of the JSON header");
+  }
+  return DecodeSafetensorsHeader(bytes, file_bytes, path);
 }
 
 }  // namespace calica

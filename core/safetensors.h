@@ -4,10 +4,12 @@
 //            "data_offsets": [begin, end]}, ..., "__metadata__": {str: str}}
 //   rest:    the byte buffer; offsets are relative to its start.
 // Only the header is read here (the tensors belong to the network module).
-// Validation: N fits in the file, the JSON parses, each tensor has a known
-// dtype, a shape of non-negative integers, end - begin = numel * dtype size,
-// end <= buffer size, and no two tensors overlap. Anything else throws
-// InputError naming the file and the offending key or byte offset.
+// Validation (the one reader: `calica info` and the model loader give the same
+// verdict): N fits in the file, the JSON parses with no duplicate key, each
+// tensor has a known dtype, a shape of non-negative integers, end - begin =
+// numel * dtype size, and the tensors cover the buffer exactly (no overlap,
+// gap or trailing bytes: the format's rule). Anything else throws InputError
+// naming the file and the offending key or byte offset.
 #pragma once
 
 #include <cstdint>
@@ -36,6 +38,9 @@ struct SafetensorsHeader {
 // Bytes per element of a safetensors dtype, 0 if unknown.
 int SafetensorsDtypeSize(const std::string& dtype);
 
+// `bytes`: at least the first 8 + N bytes of a file of `file_bytes` bytes.
+SafetensorsHeader DecodeSafetensorsHeader(const std::string& bytes, uint64_t file_bytes, const std::string& path);
+// Reads only the header of the file at `path`.
 SafetensorsHeader ReadSafetensorsHeader(const std::string& path);
 
 }  // namespace calica

@@ -27,16 +27,19 @@ using scenes_internal::LoadYamlMap;
 using scenes_internal::Reader;
 using scenes_internal::Writer;
 
+constexpr double kMinTreeSpacingM = 2.0;  // [m]
+constexpr double kMinPoleSpacingM = 5.0;  // [m]
+
 // ---------------------------------------------------------------------------
 // One list of keys, defaults and ranges, walked by both the reader and the
 // writer (so the two cannot disagree).
 
 template <typename V>
 void VisitCamera(V& v, Calibration& c) {
-  v.Field("width", c.width, 16, 16384);
-  v.Field("height", c.height, 16, 16384);
-  v.Field("f", c.f, 1.0, 1e5);
-  v.Field("xi", c.xi, 0.0, 5.0);
+  v.Field("width", c.width, 16, kMaxImageSidePx);
+  v.Field("height", c.height, 16, kMaxImageSidePx);
+  v.Field("f", c.f, 1.0, kMaxFocalPx);
+  v.Field("xi", c.xi, 0.0, kMaxXi);
   v.Field("cx", c.cx, -1e5, 1e5);
   v.Field("cy", c.cy, -1e5, 1e5);
   v.Field("k", c.k, -10.0, 10.0);
@@ -108,6 +111,10 @@ void VisitCity(V& v, CityParams& p) {
   v.Field("tree_spacing_m", p.tree_spacing_m, 0.0, 500.0);
   v.Field("pole_spacing_m", p.pole_spacing_m, 0.0, 500.0);
   v.Field("sign_probability", p.sign_probability, 0.0, 1.0);
+  // Spacings bound the object count (a 5 km road, both sides: <= 5000 trees,
+  // 2000 poles); 0 turns the object off.
+  if (p.tree_spacing_m > 0 && p.tree_spacing_m < kMinTreeSpacingM) v.Fail("tree_spacing_m", "must be 0 (no trees) or >= 2 m");
+  if (p.pole_spacing_m > 0 && p.pole_spacing_m < kMinPoleSpacingM) v.Fail("pole_spacing_m", "must be 0 (no poles) or >= 5 m");
 }
 
 template <typename V>
@@ -131,6 +138,7 @@ void VisitHighway(V& v, HighwayParams& p) {
   v.Field("median_width_m", p.median_width_m, 0.5, 50.0);
   v.Field("guard_rails", p.guard_rails);
   v.Field("pole_spacing_m", p.pole_spacing_m, 0.0, 1000.0);
+  if (p.pole_spacing_m > 0 && p.pole_spacing_m < kMinPoleSpacingM) v.Fail("pole_spacing_m", "must be 0 (no poles) or >= 5 m");
   v.Field("terrain_distance_m", p.terrain_distance_m, 30.0, 2000.0);
   v.Field("terrain_height_m", p.terrain_height_m, 0.0, 300.0);
   v.Field("grass_width_m", p.grass_width_m, 0.0, 500.0);

@@ -42,6 +42,26 @@ inline std::string FormatDouble(double x) {
   return s;
 }
 
+// Throws InputError(source, LINE, ...) at the first map (at any depth) that
+// holds a key twice: YAML forbids it, and yaml-cpp would keep both and look up
+// the first.
+inline void CheckNoDuplicateKeys(const YAML::Node& node, const std::string& source, const std::string& prefix = "") {
+  if (node.IsMap()) {
+    std::set<std::string> keys;
+    for (const auto& kv : node) {
+      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "?";
+      if (!keys.insert(key).second) {
+        const int line = kv.first.Mark().line;
+        throw InputError(source, line >= 0 ? std::to_string(line + 1) : "", "key '" + prefix + key + "': duplicate key");
+      }
+      CheckNoDuplicateKeys(kv.second, source, prefix + key + ".");
+    }
+  } else if (node.IsSequence()) {
+    for (size_t i = 0; i < node.size(); ++i)
+      CheckNoDuplicateKeys(node[i], source, prefix.substr(0, prefix.empty() ? 0 : prefix.size() - 1) + "[" + std::to_string(i) + "].");
+  }
+}
+
 // Parses YAML text that must be a map: a syntax error or another kind of
 // document is an InputError naming `source` (and the line, when known);
 // `expected` completes "expected a YAML map with ...".
@@ -53,6 +73,7 @@ inline YAML::Node LoadYamlMap(const std::string& text, const std::string& source
     throw InputError(source, e.mark.line >= 0 ? std::to_string(e.mark.line + 1) : "", "YAML syntax: " + e.msg);
   }
   if (!root.IsMap()) throw InputError(source, "", "expected a YAML map with " + expected);
+  CheckNoDuplicateKeys(root, source);
   return root;
 }
 

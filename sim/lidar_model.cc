@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "core/error.h"
+#include "scenes/yaml_fields.h"  // CheckNoDuplicateKeys
 
 namespace calica {
 
@@ -84,6 +85,7 @@ LidarModel LoadLidarModel(const std::string& path) {
     throw InputError(path, "line " + std::to_string(e.mark.line + 1), e.msg);
   }
   if (!root.IsMap()) throw InputError(path, "", "a Lidar table must be a YAML map");
+  scenes_internal::CheckNoDuplicateKeys(root, path);
   LidarModel m;
   m.name = Get<std::string>(root, "name", path, true, "");
   m.columns_per_revolution = Get<int>(root, "columns_per_revolution", path, true, 0);

@@ -9,6 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/json_io.h"
 
 namespace calica {
 
@@ -135,12 +136,7 @@ GateResult ApplyGate(nlohmann::ordered_json* report, const Suite& suite, const n
 
 nlohmann::json ReadReportJson(const std::string& path) {
   const std::string bytes = ReadFileBytes(path);
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(bytes);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(path, "byte " + std::to_string(e.byte), "not valid JSON");
-  }
+  const nlohmann::json j = ParseJsonStrict(bytes, path);
   if (!j.is_object() || !j.contains("scenarios") || !j["scenarios"].is_array())
     throw InputError(path, "", "not a calica report (no \"scenarios\" list)");
   return j;

@@ -177,6 +177,19 @@ TEST(Calibration, ValidateRejectsBadValues) {
   c = KittiLike();
   c.xi = -0.1;
   EXPECT_NE(c.Validate(), "");
+  // The domain bounds: xi 3 is the last valid value, 5 is not; f and the
+  // image sides have upper bounds too.
+  c = KittiLike();
+  c.xi = kMaxXi;
+  EXPECT_EQ(c.Validate(), "");
+  c.xi = 5;
+  EXPECT_EQ(c.Validate(), "xi must be <= 3");
+  c = KittiLike();
+  c.f = 2e5;
+  EXPECT_NE(c.Validate(), "");
+  c = KittiLike();
+  c.width = kMaxImageSidePx + 1;
+  EXPECT_NE(c.Validate(), "");
 }
 
 }  // namespace

@@ -138,6 +138,32 @@ TEST(KittiCalibIo, ErrorsNameFileLineAndKey) {
   EXPECT_NE(ErrorOf([&] { ThetaFromKittiRaw(cam, velo, "02"); }).find("h.txt:key P_rect_02: fx != fy"), std::string::npos);
 }
 
+TEST(KittiCalibIo, RotationsMustBeRotations) {
+  // A zero, a scaled and a reflected matrix where KITTI has rotations; each
+  // would otherwise become some rotation through the quaternion conversion.
+  const std::string p2 = "P2: 700 0 600 0 0 700 180 0 0 0 1 0\n";
+  const std::string eye = "1 0 0 0 1 0 0 0 1";
+  const std::string tr_eye = "1 0 0 0 0 1 0 0 0 0 1 0";
+  struct Case { std::string r0, tr, key; };
+  const std::vector<Case> cases = {
+      {eye, "0 0 0 0 0 0 0 0 0 0 0 0", "Tr_velo_to_cam"},
+      {"0 0 0 0 0 0 0 0 0", tr_eye, "R0_rect"},
+      {"1.01 0 0 0 1.01 0 0 0 1.01", tr_eye, "R0_rect"},
+      {eye, "-1 0 0 0 0 1 0 0 0 0 1 0", "Tr_velo_to_cam"},  // det -1
+  };
+  for (const Case& c : cases) {
+    const auto f = KittiCalibFile::Parse(p2 + "R0_rect: " + c.r0 + "\nTr_velo_to_cam: " + c.tr + "\n", "o.txt");
+    const std::string e = ErrorOf([&] { ThetaFromKittiObject(f, "02", 1242, 375); });
+    EXPECT_EQ(e.rfind("o.txt:key " + c.key + ": not a rotation matrix", 0), 0u) << e;
+  }
+  // Raw: R_rect_00 and velo_to_cam's R.
+  const auto cam = KittiCalibFile::Parse("P_rect_02: 700 0 600 0 0 700 180 0 0 0 1 0\nR_rect_00: " + eye +
+                                             "\nS_rect_02: 1242 375\n", "c.txt");
+  const auto velo = KittiCalibFile::Parse("R: 0 0 0 0 0 0 0 0 0\nT: 0 0 0\n", "v.txt");
+  EXPECT_EQ(ErrorOf([&] { ThetaFromKittiRaw(cam, velo, "02"); }).rfind("v.txt:key R: not a rotation matrix", 0), 0u);
+  // KITTI's own files (7 significant digits) pass: KittiData.EveryCalibrationFileLoads.
+}
+
 // ---------------------------------------------------------------------------
 // Poses
 
@@ -362,6 +388,20 @@ TEST(CalibJson, ErrorsNameFileAndKey) {
   EXPECT_EQ(ErrorOf([&] { ReadCalibUsmJson(dir / "b.json"); }), dir / "b.json" + ":key f: missing key f");
   WriteText(dir / "c.json", "{\"camera\": ");
   EXPECT_NE(ErrorOf([&] { ReadCalibUsmJson(dir / "c.json"); }).find("invalid JSON"), std::string::npos);
+  // A key twice (nlohmann keeps the last silently), a number beyond the
+  // double range, and xi outside the model's domain: each names the file.
+  const std::string good = R"("camera": "02", "width": 10, "height": 10, "f": 1, "cx": 1, "cy": 1,
+                               "cam_from_lidar": {"q": [1, 0, 0, 0], "t": [0, 0, 0]})";
+  WriteText(dir / "dup.json", "{" + good + R"(, "xi": 0, "xi": 0.5})");
+  EXPECT_EQ(ErrorOf([&] { ReadCalibUsmJson(dir / "dup.json"); }),
+            dir / "dup.json" + ": invalid JSON: duplicate key \"xi\" in one object");
+  WriteText(dir / "dup2.json", R"({"camera": "02", "width": 10, "height": 10, "f": 1, "xi": 0, "cx": 1, "cy": 1,
+                                    "cam_from_lidar": {"q": [1, 0, 0, 0], "t": [0, 0, 0], "t": [1, 0, 0]}})");
+  EXPECT_NE(ErrorOf([&] { ReadCalibUsmJson(dir / "dup2.json"); }).find("duplicate key \"t\""), std::string::npos);
+  WriteText(dir / "big.json", "{" + good + R"(, "xi": 1e400})");
+  EXPECT_EQ(ErrorOf([&] { ReadCalibUsmJson(dir / "big.json"); }).rfind(dir / "big.json" + ": invalid JSON", 0), 0u);
+  WriteText(dir / "xi.json", "{" + good + R"(, "xi": 5})");
+  EXPECT_EQ(ErrorOf([&] { ReadCalibUsmJson(dir / "xi.json"); }), dir / "xi.json" + ": invalid calibration: xi must be <= 3");
   Calibration bad = RandomTheta(1);
   bad.cx = NAN;
   EXPECT_THROW(WriteCalibUsmJson(dir / "d.json", bad), ConfigError);

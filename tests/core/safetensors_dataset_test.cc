@@ -78,7 +78,11 @@ TEST(Safetensors, CorruptFilesAreInputErrors) {
   }
   EXPECT_NE(ErrorOf([&] { ReadSafetensorsHeader(p); }).find(p + ":byte 0: header length 127 does not fit"), std::string::npos);
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {R"({"w": {"dtype": "F32", "shape": [2)", "not valid JSON"},
+      {R"({"w": {"dtype": "F32", "shape": [2)", "invalid JSON"},
+      {R"({"w": {"dtype": "F32", "shape": [2], "data_offsets": [0, 8]}, "w": {"dtype": "F32", "shape": [2], "data_offsets": [8, 16]}})",
+       "duplicate key \"w\""},
+      {R"({"w": {"dtype": "F32", "shape": [2], "data_offsets": [0, 8]}})", "8 trailing bytes after the last tensor"},
+      {R"({"w": {"dtype": "F32", "shape": [2], "data_offsets": [8, 16]}})", "gap in the data buffer before tensor w"},
       {R"({"w": {"dtype": "F32", "shape": [2], "data_offsets": [0, 80]}})", "outside the data buffer"},
       {R"({"w": {"dtype": "F32", "shape": [3], "data_offsets": [0, 8]}})", "shape and dtype need 12"},
       {R"({"w": {"dtype": "Q4", "shape": [2], "data_offsets": [0, 8]}})", "unknown dtype"},

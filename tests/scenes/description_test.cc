@@ -90,6 +90,21 @@ TEST(SceneDescription, BadValuesNameFileLineAndKey) {
   EXPECT_NE(e.find("test.yaml:1:"), std::string::npos) << e;
   e = ErrorOf("scene: city\nroad: [unclosed\n");
   EXPECT_NE(e.find("test.yaml:"), std::string::npos) << e;
+  // A spacing that would build millions of objects (1e-9 m: 7 GB, then
+  // bad_alloc): 0 (off) or at least 2 m for trees, 5 m for poles.
+  e = ErrorOf("scene: city\ncity:\n  tree_spacing_m: 1e-9\n");
+  EXPECT_NE(e.find("test.yaml:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("city.tree_spacing_m"), std::string::npos) << e;
+  e = ErrorOf("scene: highway\nhighway:\n  pole_spacing_m: 0.5\n");
+  EXPECT_NE(e.find("highway.pole_spacing_m"), std::string::npos) << e;
+  EXPECT_NO_THROW(ParseSceneDescription("scene: city\ncity:\n  tree_spacing_m: 0\n  pole_spacing_m: 0\n", "t.yaml"));
+  // A key twice in one map (yaml-cpp would keep both and read the first).
+  e = ErrorOf("scene: city\nroad:\n  length_m: 100\n  length_m: 200\n");
+  EXPECT_NE(e.find("test.yaml:4:"), std::string::npos) << e;
+  EXPECT_NE(e.find("road.length_m': duplicate key"), std::string::npos) << e;
+  // The camera's xi within the model's domain.
+  e = ErrorOf("scene: city\nrig:\n  camera: {xi: 5}\n");
+  EXPECT_NE(e.find("rig.camera.xi"), std::string::npos) << e;
 }
 
 TEST(SceneDescription, UnknownNameAndMissingFile) {
