@@ -17,6 +17,9 @@
 #include "core/kitti_io.h"
 #include "core/point_cloud_io.h"
 #include "core/safetensors.h"
+#ifdef CALICA_HAVE_NET
+#include "calica/config.h"  // a model's config, checked as the loader does
+#endif
 
 namespace calica::app {
 namespace {
@@ -101,6 +104,16 @@ int InfoCalibTxt(const std::string& path) {
 
 int InfoModel(const std::string& path) {
   const SafetensorsHeader h = ReadSafetensorsHeader(path);
+#ifdef CALICA_HAVE_NET
+  // A calica model's config is checked as the loader checks it (same verdict).
+  if (const auto yaml = h.metadata.find("config_yaml"); yaml != h.metadata.end()) {
+    try {
+      ParseNetConfig(yaml->second, path + ":__metadata__.config_yaml");
+    } catch (const ConfigError& e) {
+      throw InputError(path, "__metadata__.config_yaml", e.what());
+    }
+  }
+#endif
   std::printf("kind: safetensors\nfile size [bytes]: %llu\ntensors: %zu\nparameters: %lld\n",
               static_cast<unsigned long long>(h.file_bytes), h.tensors.size(), static_cast<long long>(h.NumParameters()));
   for (const auto& [k, v] : h.metadata) std::printf("metadata %s: %s\n", k.c_str(), v.c_str());

@@ -2,16 +2,19 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
 #include "calica/data.h"
 #include "calica/weights.h"
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/random.h"
 
@@ -162,6 +165,24 @@ void RecalibrateBatchNorm(CalicaNet& model, const std::vector<BaseFrame>& frames
   model->eval();
 }
 
+// A run killed after its last checkpoint may have written metrics.csv rows
+// for later steps (the last one perhaps cut short); the resumed run writes
+// them again. Keeps the header and the complete rows (as many columns as the
+// header) of steps <= `step` (column 2), rewritten atomically.
+void DropMetricsAfter(const std::string& csv, int64_t step) {
+  std::ifstream in(csv);
+  std::string header;
+  if (!in || !std::getline(in, header)) return;
+  const auto columns = std::count(header.begin(), header.end(), ',');
+  std::string kept = header + "\n", line;
+  while (std::getline(in, line)) {
+    if (std::count(line.begin(), line.end(), ',') != columns) continue;
+    const auto a = line.find(',');
+    if (std::atoll(line.c_str() + a + 1) <= step) kept += line + "\n";
+  }
+  WriteFileAtomically(csv, kept);
+}
+
 void SaveCheckpoint(const std::string& path, CalicaNet& model, torch::optim::Adam& opt, int64_t step,
                     const std::string& yaml) {
   torch::serialize::OutputArchive a;
@@ -262,6 +283,7 @@ int RunTrain(const TrainOptions& options) {
   int64_t step = 0;
   if (options.resume && fs::exists(ckpt)) {
     step = LoadCheckpoint(ckpt, model, opt, config.yaml);
+    DropMetricsAfter(csv, step);
     std::fprintf(stderr, "calica train: resumed from %s at step %lld\n", ckpt.c_str(), static_cast<long long>(step));
   } else {
     if (!options.init_path.empty()) {

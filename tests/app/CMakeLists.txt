@@ -1,4 +1,5 @@
 # tests of app/ (ctest names app/...)
 calica_add_test(app info info_test.cc LIBS calica_core LABELS badinput)
-target_compile_definitions(test_app_info PRIVATE CALICA_EXE="$<TARGET_FILE:calica>")
+target_compile_definitions(test_app_info PRIVATE CALICA_EXE="$<TARGET_FILE:calica>"
+  CALICA_TEST_HAVE_NET=$<BOOL:${CALICA_BUILD_NET}>)
 add_dependencies(test_app_info calica)

@@ -3,6 +3,7 @@
 // line that names the offending file (DESIGN.md "Errors"). Labelled
 // `badinput` so CI also runs it under ASan/UBSan.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -168,6 +169,24 @@ TEST_F(InfoTest, CorruptSafetensors) {
   const Result r = Info(Path("good.safetensors"));
   EXPECT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("tensors: 1\nparameters: 4\n"), std::string::npos) << r.out;
+}
+
+// A model whose config asks for a 1e9 px input: `calibrate` would ask libtorch
+// for hundreds of GB; `info` rejects it as the loader does (needs the net).
+TEST_F(InfoTest, ModelConfigOutOfBoundsIsRejectedAsTheLoaderDoes) {
+#if !CALICA_TEST_HAVE_NET
+  GTEST_SKIP() << "built without the network";
+#else
+  nlohmann::json header;
+  header["w"] = {{"dtype", "F32"}, {"shape", {1}}, {"data_offsets", {0, 4}}};
+  header["__metadata__"] = {{"format", "calica-net/1"}, {"config_yaml", "name: x\nmodel:\n  input_width: 1000000000\n"}};
+  std::string json = header.dump();
+  std::string bytes(8, '\0');
+  for (int i = 0; i < 8; ++i) bytes[i] = static_cast<char>((json.size() >> (8 * i)) & 0xff);
+  bytes += json + std::string(4, '\0');
+  Write("huge.safetensors", bytes);
+  ExpectBadInput(Path("huge.safetensors"), Path("huge.safetensors"), "model.input_width/input_height: must be in [32, 2048]");
+#endif
 }
 
 TEST_F(InfoTest, MissingPath) { ExpectBadInput(Path("no_such_thing"), Path("no_such_thing"), "no such file or folder"); }

@@ -2,6 +2,11 @@
 // one step; --resume continues a run exactly.
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -142,6 +147,57 @@ TEST(Train, ResumeContinuesExactly) {
   int rows = 0;
   while (std::getline(csv, line)) ++rows;
   EXPECT_GE(rows, 2);  // header + at least one epoch row
+}
+
+// Crash safety: `calica train` killed (SIGKILL, no chance to clean up) at
+// several points of a run that checkpoints every step, then resumed, ends
+// with the same weights as the run that was never killed. The kill lands
+// while a step computes or while the checkpoint or the model is written: both
+// are written to a temporary and renamed, so a kill leaves the previous ones.
+TEST(Train, KilledAtAnyPointAndResumedGivesTheSameWeights) {
+  if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
+  const testing_util::TempDir tmp("calica_kill_test_");
+  const fs::path dir = tmp.path();
+  const std::string cfg = WriteKittiConfig(
+      dir, 2, "val_labels: 4, batch_size: 4, epochs: 1, schedule: constant, warmup_steps: 0, checkpoint_every: 1");
+  const std::string exe = CALICA_EXE;
+  const auto run = [&](const std::string& out, const std::string& extra) {
+    return std::system((exe + " train --config " + cfg + " --out " + out + " --max-steps 10 " + extra + " 2>/dev/null").c_str());
+  };
+  ASSERT_EQ(run((dir / "straight.safetensors").string(), ""), 0);
+  const SafeTensorsFile straight = ReadSafeTensors((dir / "straight.safetensors").string());
+  for (const int delay_ms : {0, 50, 150}) {
+    const std::string out = (dir / ("k" + std::to_string(delay_ms) + ".safetensors")).string();
+    const fs::path ckpt = out + ".run/checkpoint.pt";
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      execl(exe.c_str(), exe.c_str(), "train", "--config", cfg.c_str(), "--out", out.c_str(), "--max-steps", "10",
+            static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    // Kill once the first checkpoint exists (plus the delay), or at once if
+    // the run has already finished.
+    int status = 0;
+    bool done = false;
+    for (int i = 0; i < 6000 && !fs::exists(ckpt); ++i) {
+      if (waitpid(pid, &status, WNOHANG) == pid) {
+        done = true;
+        break;
+      }
+      usleep(10000);
+    }
+    if (!done) {
+      usleep(delay_ms * 1000);
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+    }
+    ASSERT_EQ(run(out, "--resume"), 0) << "delay " << delay_ms;
+    const SafeTensorsFile resumed = ReadSafeTensors(out);
+    ASSERT_EQ(resumed.tensors.size(), straight.tensors.size());
+    for (const auto& [name, t] : straight.tensors)
+      EXPECT_EQ(t.bytes, resumed.tensors.at(name).bytes) << name << " after a kill at +" << delay_ms << " ms";
+  }
 }
 
 // --init starts a run from given weights: with a learning rate of 1e-9 one
