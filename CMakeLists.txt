@@ -18,6 +18,7 @@ option(CALICA_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(CALICA_BUILD_TESTS "Build the gtest suites" ON)
 option(CALICA_BUILD_BENCH "Build the benchmarks" ON)
 option(CALICA_BUILD_NET "Build calica/ CaLiCaNet (needs libtorch)" ON)
+option(CALICA_FUZZ "Build the libFuzzer targets in fuzz/ (clang; scripts/fuzz.sh)" OFF)
 
 if(CALICA_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -25,6 +26,9 @@ if(CALICA_SANITIZE)
 endif()
 
 add_compile_options(-Wall -Wextra)
+if(CALICA_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)  # coverage for libFuzzer in every library
+endif()
 
 # Compiler cache: scripts/setup.sh points CCACHE_BASEDIR at the repo root and
 # keeps the cache outside the clone, so a fresh clone (CI) reuses objects.
@@ -64,4 +68,7 @@ if(CALICA_BUILD_TESTS)
 endif()
 if(CALICA_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(CALICA_FUZZ)
+  add_subdirectory(fuzz)
 endif()

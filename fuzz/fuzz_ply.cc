@@ -1,0 +1,7 @@
+// PLY : ReadPointCloud -> ReadPly.
+#include "fuzz/fuzz_point_cloud.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  calica::fuzz::FuzzPointCloud(data, size, "cloud.ply");
+  return 0;
+}
