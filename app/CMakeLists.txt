@@ -8,8 +8,11 @@ add_executable(calica
   cmd_calibrate.cc
   cmd_checkerboard.cc
   cmd_validate.cc
+  logging.cc
+  threads_option.cc
 )
-target_link_libraries(calica PRIVATE calica_core CLI11::CLI11)
+find_package(glog CONFIG REQUIRED)  # Ceres' and libtorch's logger (app/logging.cc routes it)
+target_link_libraries(calica PRIVATE calica_core CLI11::CLI11 glog::glog)
 target_link_libraries(calica PRIVATE calica_sim)  # sim (sequence writer)
 target_link_libraries(calica PRIVATE calica_net)  # train, calibrate (CALICA_HAVE_NET when built)
 target_link_libraries(calica PRIVATE calica_validation)  # checkerboard

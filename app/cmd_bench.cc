@@ -70,7 +70,9 @@ void RegisterBench(CLI::App& app, Runner& runner) {
   cmd->add_option("--repetitions", args->repetitions, "Timed runs per measurement (the median is reported)")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
-  cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 1024))->capture_default_str();
+  cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")
+      ->check(ThreadCount(/*zero_means_default=*/true))
+      ->capture_default_str();
   cmd->add_option("--frame", args->frame, "Scene frame whose poses are used")->check(CLI::Range(0, 100000))->capture_default_str();
   cmd->add_option("--window", args->window, "Frames per window for `bench refine`")->check(CLI::Range(1, 100))->capture_default_str();
   cmd->add_flag("!--no-sequence-frame", args->with_sequence_frame, "Skip the full `calica sim` frame line");

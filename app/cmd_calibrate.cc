@@ -33,7 +33,8 @@ void RegisterCalibrate(CLI::App& app, Runner& runner) {
                   "With --refine: 'global' (default: scans of (g, xi) and rotation, then local solves) or 'local' "
                   "(the local solve from the start alone, as the tracker's loop runs it)")
       ->check(CLI::IsMember({"global", "local"}));
-  sub->add_option("--threads", opts->threads, "Inference and refinement threads (default 2)");
+  sub->add_option("--threads", opts->threads, "Inference and refinement threads (default 2)")
+      ->check(ThreadCount());
   sub->callback([&runner, opts] { runner = [opts] { return RunCalibrate(*opts); }; });
 }
 #else

@@ -77,6 +77,7 @@ int InfoCalibTxt(const std::string& path) {
   if (file.Has("R") && file.Has("T") && !file.Has("P_rect_02")) {  // calib_velo_to_cam.txt
     const auto r = file.Matrix<3, 3>("R");
     const auto t = file.Matrix<3, 1>("T");
+    CheckKittiRotation(file, "R", r);
     std::printf("kind: kitti_raw_velo_to_cam\ncam0_from_velo t [m]: %.6f %.6f %.6f\n", t.x(), t.y(), t.z());
     std::printf("rotation orthonormality error: %.2e\n", (r * r.transpose() - Eigen::Matrix3d::Identity()).norm());
     return 0;

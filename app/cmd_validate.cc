@@ -75,7 +75,7 @@ void RegisterValidate(CLI::App& app, Runner& runner) {
   sub->add_option("--out", a->out, "Report folder (report.json, report.html); default: calica-report");
   sub->add_option("--scenario", a->scenarios, "Run only this scenario (repeatable)");
   sub->add_option("--kitti-root", a->kitti_root, "KITTI root for kitti scenarios without data: (else $KITTI_ROOT)");
-  sub->add_option("--threads", a->threads, "Inference threads (default 2)");
+  sub->add_option("--threads", a->threads, "Inference threads (default 2)")->check(ThreadCount());
   sub->add_option("--predictor", a->predictor,
                   "Debugging: net (default), none (no correction: a broken model), oracle (truth + noise)");
   sub->add_flag("--no-images", a->no_images, "Leave the overlay images out of report.html");

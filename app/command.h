@@ -30,4 +30,14 @@ void RegisterInfo(CLI::App& app, Runner& runner);
 void RegisterUnavailable(CLI::App& app, Runner& runner, const std::string& name, const std::string& summary,
                          const std::string& usage, const std::string& issue);
 
+// Validator of a --threads option: an integer in [1, MaxThreads()]
+// (core/threads.h), or 0 too with zero_means_default.
+CLI::Validator ThreadCount(bool zero_means_default = false);
+
+// Third-party diagnostics (glog: Ceres, libtorch's c10 warnings) through
+// calica's logger (core/log.h); call once at the start of main. Off until
+// SetThirdPartyVerbose(true) (the global --verbose flag).
+void InitThirdPartyLogging(const char* argv0);
+void SetThirdPartyVerbose(bool verbose);
+
 }  // namespace calica::app

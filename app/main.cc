@@ -5,8 +5,22 @@
 #include "core/error.h"
 #include "core/version.h"
 
+namespace {
+
+// --verbose, accepted before or after the sub-command (`calica --verbose sim
+// ...`, `calica sim ... --verbose`): third-party diagnostics and plain
+// progress lines on stderr through calica's logger (core/log.h).
+void AddVerboseFlag(CLI::App& app, bool* verbose) {
+  const char* help = "Diagnostics on stderr: libraries' messages (libpng, Ceres/glog, libtorch) and progress lines";
+  app.add_flag("--verbose", *verbose, help);
+  for (CLI::App* sub : app.get_subcommands({})) sub->add_flag("--verbose", *verbose, help);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace calica;
+  app::InitThirdPartyLogging(argv[0]);
   CLI::App app{"calica: Lidar-camera self-calibration with simulation in the loop (CaLiCaNet)", "calica"};
   app.set_version_flag("--version", std::string(kCalicaVersion));
   app.require_subcommand(1);
@@ -19,6 +33,8 @@ int main(int argc, char** argv) {
   app::RegisterCheckerboard(app, runner);
   app::RegisterBench(app, runner);
   app::RegisterInfo(app, runner);
+  bool verbose = false;
+  AddVerboseFlag(app, &verbose);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -33,6 +49,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!runner) return 2;
+  app::SetThirdPartyVerbose(verbose);
   try {
     return runner();
   } catch (const InputError& e) {

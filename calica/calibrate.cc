@@ -12,6 +12,7 @@
 #include "core/atomic_file.h"
 #include "core/calib_json.h"
 #include "core/error.h"
+#include "core/threads.h"
 #include "core/point_cloud_io.h"
 #include "core/random.h"
 #include "core/timing.h"
@@ -76,7 +77,7 @@ std::string CalibrateOptions::Check() const {
   if (model_path.empty()) return "--model: required";
   if (data_path.empty()) return "--data: required";
   if (out_path.empty()) return "--out: required";
-  if (threads < 1 || threads > 64) return "--threads: must be in [1, 64]";
+  if (std::string e = CheckThreadCount("--threads", threads); !e.empty()) return e;
   if (inject_into != "image" && inject_into != "believed") return "--inject-into: must be image or believed";
   if (!(inject_scale > 0 && inject_scale <= 1)) return "--inject-scale: must be in (0, 1]";
   if (model_path == "none" && !refine) return "--model none: needs --refine (nothing else would estimate theta)";
@@ -255,7 +256,7 @@ int RunCalibrate(const CalibrateOptions& o) {
   }
   result["summary"] = summary;
   WriteFileAtomically(o.out_path, result.dump(2) + "\n");
-  std::fprintf(stderr, "calica calibrate: %zu frames, %.1f ms/frame (net)%s, result %s\n", frames.size(),
+  std::printf("calica calibrate: %zu frames, %.1f ms/frame (net)%s, result %s\n", frames.size(),
                net_ms / frames.size(),
                o.refine ? (", " + std::to_string(static_cast<int>(refine_ms / windows)) + " ms/window (refine)").c_str() : "",
                o.out_path.c_str());

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/threads.h"
 #include "scenes/yaml_fields.h"  // CheckNoDuplicateKeys
 
 namespace calica {
@@ -39,7 +40,9 @@ class Reader {
   void RejectUnknown() const {
     if (!node_ || node_.IsNull()) return;
     for (const auto& kv : node_) {
-      const std::string key = kv.first.as<std::string>();
+      if (!kv.first.IsScalar())
+        Fail(prefix_ + "?", "a key must be a plain name (line " + std::to_string(kv.first.Mark().line + 1) + ")");
+      const std::string key = kv.first.Scalar();
       if (!seen_.count(key))
         Fail(prefix_ + key, "unknown option (line " + std::to_string(kv.first.Mark().line + 1) + ")");
     }
@@ -105,8 +108,9 @@ std::string NetConfig::Check() const {
   if (!(t.photometric_jitter >= 0 && t.photometric_jitter < 1)) return "train.photometric_jitter: must be in [0, 1)";
   if (t.schedule != "cosine" && t.schedule != "step" && t.schedule != "constant")
     return "train.schedule: must be cosine, step or constant";
-  if (t.warmup_steps < 0 || t.val_labels < 0 || t.threads < 1 || t.checkpoint_every < 1)
-    return "train.warmup_steps/val_labels/threads/checkpoint_every: out of range";
+  if (t.warmup_steps < 0 || t.val_labels < 0 || t.checkpoint_every < 1)
+    return "train.warmup_steps/val_labels/checkpoint_every: out of range";
+  if (std::string e = CheckThreadCount("train.threads", t.threads); !e.empty()) return e;
   if (!std::isfinite(t.believed_f_offset_px) || !std::isfinite(t.believed_xi_offset) ||
       std::abs(t.believed_f_offset_px) > 1000 || std::abs(t.believed_xi_offset) > 2)
     return "train.believed_lens_offset: f_px must be within +-1000 and xi within +-2";

@@ -16,6 +16,7 @@
 #include "calica/weights.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/log.h"
 #include "core/random.h"
 
 namespace calica {
@@ -255,7 +256,7 @@ int RunTrain(const TrainOptions& options) {
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   const std::string base_dir = fs::absolute(options.config_path).parent_path().string();
   TrainData data = BuildTrainData(config, base_dir, true);
-  std::fprintf(stderr, "calica train: %s (%.1f s)\n", data.report.Brief().c_str(), elapsed());
+  std::printf("calica train: %s (%.1f s)\n", data.report.Brief().c_str(), elapsed());
   if (data.train.empty()) throw InputError(options.config_path, "train.sources", "no training frames left after the gates");
 
   CalicaNet model(config);
@@ -266,7 +267,7 @@ int RunTrain(const TrainOptions& options) {
     const ValMetrics after = Validate(model, data.val, config);
     model->eval();
     SaveModel(options.out_path, model);
-    std::fprintf(stderr,
+    std::printf(
                  "calica train: BatchNorm statistics re-estimated over %d batches (%.0f s); validation rot %.3f -> %.3f deg, "
                  "trans %.4f -> %.4f m, f %.2f -> %.2f px, xi %.4f -> %.4f; model %s\n",
                  options.recalibrate_bn, elapsed(), before.rot_deg, after.rot_deg, before.trans_m, after.trans_m, before.f_px,
@@ -284,16 +285,16 @@ int RunTrain(const TrainOptions& options) {
   if (options.resume && fs::exists(ckpt)) {
     step = LoadCheckpoint(ckpt, model, opt, config.yaml);
     DropMetricsAfter(csv, step);
-    std::fprintf(stderr, "calica train: resumed from %s at step %lld\n", ckpt.c_str(), static_cast<long long>(step));
+    std::printf("calica train: resumed from %s at step %lld\n", ckpt.c_str(), static_cast<long long>(step));
   } else {
     if (!options.init_path.empty()) {
       const std::vector<std::string> grown = LoadTensorsInto(model, ReadSafeTensors(options.init_path), options.init_path,
                                                              /*depth_bn_from_shared=*/true, options.init_grow);
-      std::fprintf(stderr, "calica train: weights initialised from %s\n", options.init_path.c_str());
+      std::printf("calica train: weights initialised from %s\n", options.init_path.c_str());
       if (!grown.empty()) {
         std::string names;
         for (const std::string& n : grown) names += (names.empty() ? "" : ", ") + n;
-        std::fprintf(stderr, "calica train: %zu tensors new or widened (the file lacks them): %s\n", grown.size(),
+        std::printf("calica train: %zu tensors new or widened (the file lacks them): %s\n", grown.size(),
                      names.c_str());
       }
     }
@@ -333,10 +334,15 @@ int RunTrain(const TrainOptions& options) {
     const double rate = samples / std::max(1e-9, now - t_start);
     const double eta = (total - step) * (now - t_start) / std::max<int64_t>(1, step - start_step);
     const int64_t epoch = this_step / schedule.steps_per_epoch();
+    // Progress: redrawn in place on a terminal; otherwise a line every 30 s
+    // through calica's logger (shown with --verbose).
     if (tty || now - last_line > 30 || step == total) {
-      std::fprintf(stderr, "%s[epoch %lld] step %lld/%lld loss %.4f lr %.2e %.1f samples/s ETA %s%s",
-                   tty ? "\r" : "", static_cast<long long>(epoch + 1), static_cast<long long>(step),
-                   static_cast<long long>(total), sum[0] / n_epoch_steps, lr, rate, Clock(eta).c_str(), tty ? "   " : "\n");
+      char line[200];
+      std::snprintf(line, sizeof(line), "[epoch %lld] step %lld/%lld loss %.4f lr %.2e %.1f samples/s ETA %s",
+                    static_cast<long long>(epoch + 1), static_cast<long long>(step), static_cast<long long>(total),
+                    sum[0] / n_epoch_steps, lr, rate, Clock(eta).c_str());
+      if (tty) std::fprintf(stderr, "\r%s   ", line);
+      else Log(LogLevel::kInfo, "calica train", line);
       last_line = now;
     }
     const bool epoch_end = step % schedule.steps_per_epoch() == 0 || step == total;
@@ -348,7 +354,7 @@ int RunTrain(const TrainOptions& options) {
       out << ',' << v.loss << ',' << v.rot_deg << ',' << v.trans_m << ',' << v.f_px << ',' << v.xi << ',' << now << ','
           << rate << '\n';
       if (tty) std::fprintf(stderr, "\n");
-      std::fprintf(stderr, "calica train: epoch %lld loss %.4f val_loss %.4f val rot %.3f deg trans %.4f m f %.2f px xi %.4f\n",
+      std::printf("calica train: epoch %lld loss %.4f val_loss %.4f val rot %.3f deg trans %.4f m f %.2f px xi %.4f\n",
                    static_cast<long long>(epoch + 1), sum[0] / n_epoch_steps, v.loss, v.rot_deg, v.trans_m, v.f_px, v.xi);
       std::fill(sum, sum + 6, 0.0);
       n_epoch_steps = 0;
@@ -370,7 +376,7 @@ int RunTrain(const TrainOptions& options) {
   if (code == 0) {
     model->eval();
     SaveModel(options.out_path, model);
-    std::fprintf(stderr, "calica train: done, %lld steps, %.0f s, model %s\n", static_cast<long long>(step), elapsed(),
+    std::printf("calica train: done, %lld steps, %.0f s, model %s\n", static_cast<long long>(step), elapsed(),
                  options.out_path.c_str());
   }
   return code;

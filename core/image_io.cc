@@ -8,8 +8,12 @@
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
 #include <ImfCompressionAttribute.h>
+#include <png.h>
 
 #include <cmath>
+#include <csetjmp>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -17,6 +21,8 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/exr_header.h"
+#include "core/log.h"
 
 namespace calica {
 
@@ -47,15 +53,143 @@ std::optional<Rigid3d> FromImath(const Imath::M44d& in) {
 
 }  // namespace
 
+namespace {
+
+// PNG files are decoded here with libpng rather than through cv::imread:
+// OpenCV 4.6's PNG decoder creates its libpng reader without error or
+// warning callbacks, so libpng prints "libpng error: ..." / "libpng
+// warning: ..." on stderr itself before calica's one-line error (or even on
+// success). Silencing that from outside would mean redirecting the process's
+// stderr (racy with other threads' output), and checking the file with
+// libpng first would still let OpenCV print the warnings again. So
+// DecodePng repeats OpenCV's own IMREAD_UNCHANGED decode (grfmt_png.cpp:
+// the same types and libpng transforms, hence the same cv::Mat) with
+// callbacks of calica's: errors become the InputError text, warnings go to
+// calica's logger (shown with --verbose).
+struct PngReader {
+  const std::string* path = nullptr;
+  const std::string* bytes = nullptr;
+  size_t offset = 0;
+  png_bytep* rows = nullptr;  // malloc'ed row table while decoding
+  char error[200] = "";
+};
+
+constexpr uint32_t kMaxPngSide = 1u << 15;       // pixels per side
+constexpr uint64_t kMaxPngPixels = 1ull << 27;   // width x height
+constexpr uintmax_t kMaxImageFileBytes = uintmax_t(1) << 30;
+
+void PngReadBytes(png_structp png, png_bytep out, png_size_t n) {
+  auto* r = static_cast<PngReader*>(png_get_io_ptr(png));
+  if (n > r->bytes->size() - r->offset) png_error(png, "unexpected end of file");
+  std::memcpy(out, r->bytes->data() + r->offset, n);
+  r->offset += n;
+}
+
+[[noreturn]] void PngError(png_structp png, png_const_charp message) {
+  auto* r = static_cast<PngReader*>(png_get_error_ptr(png));
+  std::snprintf(r->error, sizeof(r->error), "%s", message);
+  png_longjmp(png, 1);
+}
+
+void PngWarning(png_structp png, png_const_charp message) {
+  const auto* r = static_cast<const PngReader*>(png_get_error_ptr(png));
+  Log(LogLevel::kWarning, "libpng", *r->path + ": " + message);
+}
+
+// OpenCV's PngDecoder::readHeader: the cv::Mat type IMREAD_UNCHANGED gives.
+int PngMatType(png_structp png, png_infop info) {
+  const int color = png_get_color_type(png, info), depth = png_get_bit_depth(png, info);
+  int channels = 1;
+  if (color == PNG_COLOR_TYPE_RGB || color == PNG_COLOR_TYPE_PALETTE) {
+    png_bytep trans = nullptr;
+    int num_trans = 0;
+    png_color_16p trans_values = nullptr;
+    png_get_tRNS(png, info, &trans, &num_trans, &trans_values);
+    channels = num_trans > 0 ? 4 : 3;
+  } else if (color == PNG_COLOR_TYPE_GRAY_ALPHA || color == PNG_COLOR_TYPE_RGB_ALPHA) {
+    channels = 4;
+  }
+  return CV_MAKETYPE(depth == 16 ? CV_16U : CV_8U, channels);
+}
+
+// OpenCV's PngDecoder::readData transforms for a Mat of `type`.
+void SetPngTransforms(png_structp png, png_infop info, int type) {
+  const int color = png_get_color_type(png, info), depth = png_get_bit_depth(png, info);
+  const int channels = CV_MAT_CN(type);
+  if (depth == 16) png_set_swap(png);  // little-endian host
+  if (channels < 4) png_set_strip_alpha(png); else png_set_tRNS_to_alpha(png);
+  if (color == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
+  if ((color & PNG_COLOR_MASK_COLOR) == 0 && depth < 8) png_set_expand_gray_1_2_4_to_8(png);
+  if ((color & PNG_COLOR_MASK_COLOR) && channels > 1) png_set_bgr(png);
+  else if (channels > 1) png_set_gray_to_rgb(png);
+  png_set_interlace_handling(png);
+  png_read_update_info(png, info);
+}
+
+// Decodes into *image; false with r->error set on a libpng error. Only
+// trivially destructible locals live here and none changes after setjmp
+// (png_longjmp skips destructors and may lose such changes): the row table
+// is r->rows, *image belongs to the caller.
+bool DecodePngInto(PngReader* r, cv::Mat* image) {
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, r, PngError, PngWarning);
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (!info) {
+    png_destroy_read_struct(&png, nullptr, nullptr);
+    std::snprintf(r->error, sizeof(r->error), "out of memory");
+    return false;
+  }
+  if (setjmp(png_jmpbuf(png))) {
+    std::free(r->rows);
+    r->rows = nullptr;
+    png_destroy_read_struct(&png, &info, nullptr);
+    return false;
+  }
+  png_set_read_fn(png, r, PngReadBytes);
+  png_set_user_limits(png, kMaxPngSide, kMaxPngSide);
+  png_read_info(png, info);
+  const uint64_t pixels = uint64_t(png_get_image_width(png, info)) * png_get_image_height(png, info);
+  if (pixels > kMaxPngPixels) png_error(png, "image larger than 2^27 pixels");
+  const int type = PngMatType(png, info);
+  SetPngTransforms(png, info, type);
+  image->create(static_cast<int>(png_get_image_height(png, info)), static_cast<int>(png_get_image_width(png, info)), type);
+  r->rows = static_cast<png_bytep*>(std::malloc(sizeof(png_bytep) * image->rows));
+  if (!r->rows) png_error(png, "out of memory");
+  for (int y = 0; y < image->rows; ++y) r->rows[y] = image->ptr<png_byte>(y);
+  png_read_image(png, r->rows);
+  png_read_end(png, nullptr);
+  std::free(r->rows);
+  r->rows = nullptr;
+  png_destroy_read_struct(&png, &info, nullptr);
+  return true;
+}
+
+bool HasPngSignature(const std::string& bytes) {
+  return bytes.size() >= 8 && png_sig_cmp(reinterpret_cast<png_const_bytep>(bytes.data()), 0, 8) == 0;
+}
+
+}  // namespace
+
 cv::Mat ReadImage(const std::string& path, std::optional<cv::Size> expected_size) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw InputError(path, "", "not a readable file");
   if (fs::file_size(path, ec) == 0) throw InputError(path, "", "empty file, not a readable image");
+  if (fs::file_size(path, ec) > kMaxImageFileBytes) throw InputError(path, "", "larger than 1 GiB, not an image calica reads");
+  const std::string bytes = ReadFileBytes(path);
   cv::Mat image;
-  try {
-    image = cv::imread(path, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception&) {
-    image.release();
+  if (HasPngSignature(bytes)) {
+    PngReader reader;
+    reader.path = &path;
+    reader.bytes = &bytes;
+    if (!DecodePngInto(&reader, &image))
+      throw InputError(path, "", std::string("not a readable image (PNG: ") + reader.error + ")");
+  } else {
+    // Other formats (OpenCV sniffs them): calica writes and ships only PNG.
+    try {
+      image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())),
+                           cv::IMREAD_UNCHANGED);
+    } catch (const cv::Exception&) {
+      image.release();
+    }
   }
   if (image.empty()) throw InputError(path, "", "not a readable image");
   if (expected_size && image.size() != *expected_size)
@@ -136,6 +270,7 @@ void WriteExr(const std::string& path, const ExrImage& image) {
 ExrImage ReadExr(const std::string& path, const std::vector<std::string>& channels) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw InputError(path, "", "not a readable file");
+  CheckExrHeaderBounds(path);  // before OpenEXR allocates what the header declares
   ExrImage out;
   try {
     Imf::InputFile file(path.c_str());
@@ -175,6 +310,18 @@ ExrImage ReadExr(const std::string& path, const std::vector<std::string>& channe
     throw InputError(path, "", std::string("not a readable EXR file: ") + e.what());
   }
   return out;
+}
+
+cv::Mat ReadDepthExr(const std::string& path, ExrImage* header) {
+  ExrImage exr = ReadExr(path);  // a depth file holds one channel
+  auto it = exr.channels.find(kDepthChannel);
+  if (it == exr.channels.end()) it = exr.channels.find(kLegacyDepthChannel);
+  if (it == exr.channels.end())
+    throw InputError(path, "channel " + std::string(kDepthChannel),
+                     "missing depth channel '" + std::string(kDepthChannel) + "' (or '" + kLegacyDepthChannel + "')");
+  cv::Mat depth = it->second;
+  if (header) *header = std::move(exr);
+  return depth;
 }
 
 }  // namespace calica

@@ -22,9 +22,13 @@
 
 namespace calica {
 
-// imread(IMREAD_UNCHANGED). Throws InputError "not a readable image" when
-// OpenCV cannot decode the file, and, when `expected_size` is given
-// (width x height), an error naming got/expected sizes.
+// The cv::Mat that cv::imread(IMREAD_UNCHANGED) gives (BGR[A], 8 or 16
+// bit). PNG files are decoded with libpng directly (image_io.cc says why;
+// at most 32768 px a side and 2^27 pixels), so libpng never prints on
+// stderr; its warnings go to calica's logger (core/log.h). Throws InputError
+// "not a readable image" (with libpng's reason for a PNG) when the file
+// cannot be decoded, and, when `expected_size` is given (width x height), an
+// error naming got/expected sizes.
 cv::Mat ReadImage(const std::string& path, std::optional<cv::Size> expected_size = std::nullopt);
 // Width and height from the PNG IHDR chunk without decoding the pixels.
 cv::Size ReadPngSize(const std::string& path);
@@ -53,5 +57,18 @@ void WriteExr(const std::string& path, const ExrImage& image);
 // one throws InputError naming the file and the channel. M44d attributes
 // whose rotation is not orthonormal (1e-6) are rejected.
 ExrImage ReadExr(const std::string& path, const std::vector<std::string>& channels = {});
+
+// Depth files (SEQ/depth_02/data/N.exr, DESIGN.md "Data layout"): one float
+// channel of camera z-depth [m], 0 where there is none. It is named "Y" so
+// that cv::imread(path, IMREAD_ANYDEPTH | IMREAD_ANYCOLOR) (and Python's cv2)
+// reads the depth in metres as a CV_32FC1 (OpenCV 4.6 reads a lone "Z"
+// channel as zeros); files written before that hold a "Z" channel.
+inline constexpr const char* kDepthChannel = "Y";
+inline constexpr const char* kLegacyDepthChannel = "Z";
+
+// The depth of a depth file (CV_32FC1, metres): its "Y" channel, else a
+// legacy "Z" channel. *header, when given, receives the whole file (poses,
+// strings, channels). InputError naming the file if it holds neither.
+cv::Mat ReadDepthExr(const std::string& path, ExrImage* header = nullptr);
 
 }  // namespace calica

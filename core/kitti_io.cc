@@ -106,21 +106,6 @@ Calibration ThetaFromProjection(const KittiCalibFile& file, const std::string& p
   return theta;
 }
 
-// KITTI prints its rotations to 7 significant digits, so R^T R = I and
-// det R = 1 hold to ~1e-6; 1e-4 leaves room for other tools' rounding and
-// still rejects a scaled, sheared or reflected matrix (a zero matrix would
-// otherwise become a 180 deg rotation through the quaternion conversion).
-constexpr double kRotationTolerance = 1e-4;
-
-void CheckRotation(const KittiCalibFile& file, const std::string& key, const Eigen::Matrix3d& r) {
-  const double orthonormal = (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  const double det = r.determinant();
-  if (!(orthonormal <= kRotationTolerance) || !(std::abs(det - 1.0) <= kRotationTolerance))
-    throw InputError(file.path(), "key " + key,
-                     "not a rotation matrix (max |R^T R - I| = " + Num(orthonormal) + ", det = " + Num(det) +
-                         "; tolerance 1e-4)");
-}
-
 int ImageSize(const KittiCalibFile& file, const std::string& key, int index) {
   const double v = file.Numbers(key, 2)[index];
   if (v < 1 || v > 1e6 || v != std::floor(v))
@@ -191,6 +176,21 @@ std::vector<double> KittiCalibFile::Numbers(const std::string& key, int count) c
   return values;
 }
 
+// KITTI prints its rotations to 7 significant digits, so R^T R = I and
+// det R = 1 hold to ~1e-6; 1e-4 leaves room for other tools' rounding and
+// still rejects a scaled, sheared or reflected matrix (a zero matrix would
+// otherwise become a 180 deg rotation through the quaternion conversion).
+constexpr double kRotationTolerance = 1e-4;
+
+void CheckKittiRotation(const KittiCalibFile& file, const std::string& key, const Eigen::Matrix3d& r) {
+  const double orthonormal = (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double det = r.determinant();
+  if (!(orthonormal <= kRotationTolerance) || !(std::abs(det - 1.0) <= kRotationTolerance))
+    throw InputError(file.path(), "key " + key,
+                     "not a rotation matrix (max |R^T R - I| = " + Num(orthonormal) + ", det = " + Num(det) +
+                         "; tolerance 1e-4)");
+}
+
 void CheckKittiCamera(const std::string& camera) {
   if (camera != "02" && camera != "03") throw ConfigError("camera must be \"02\" or \"03\", got \"" + camera + "\"");
 }
@@ -206,8 +206,8 @@ Calibration ThetaFromKittiRaw(const KittiCalibFile& cam_to_cam, const KittiCalib
   const Eigen::Matrix3d r_rect = cam_to_cam.Matrix<3, 3>("R_rect_00");
   const Eigen::Matrix3d r = velo_to_cam.Matrix<3, 3>("R");
   const Eigen::Vector3d t = velo_to_cam.Matrix<3, 1>("T");
-  CheckRotation(cam_to_cam, "R_rect_00", r_rect);
-  CheckRotation(velo_to_cam, "R", r);
+  CheckKittiRotation(cam_to_cam, "R_rect_00", r_rect);
+  CheckKittiRotation(velo_to_cam, "R", r);
   Calibration theta = ThetaFromProjection(cam_to_cam, p_key, p, r_rect, r, t);
   theta.camera = camera;
   theta.width = ImageSize(cam_to_cam, "S_rect_" + camera, 0);
@@ -228,8 +228,8 @@ Calibration ThetaFromKittiObject(const KittiCalibFile& calib, const std::string&
   const auto p = calib.Matrix<3, 4>(p_key);
   const Eigen::Matrix3d r_rect = calib.Matrix<3, 3>("R0_rect");
   const auto tr = calib.Matrix<3, 4>("Tr_velo_to_cam");
-  CheckRotation(calib, "R0_rect", r_rect);
-  CheckRotation(calib, "Tr_velo_to_cam", tr.leftCols<3>());
+  CheckKittiRotation(calib, "R0_rect", r_rect);
+  CheckKittiRotation(calib, "Tr_velo_to_cam", tr.leftCols<3>());
   Calibration theta = ThetaFromProjection(calib, p_key, p, r_rect, tr.leftCols<3>(), tr.col(3));
   theta.camera = camera;
   theta.width = width;

@@ -69,6 +69,10 @@ class KittiCalibFile {
 // KITTI camera id "02" or "03" (colour cameras); throws ConfigError otherwise.
 void CheckKittiCamera(const std::string& camera);
 
+// InputError(file, "key KEY", ...) unless r is a rotation: max |R^T R - I|
+// and |det R - 1| <= 1e-4 (KITTI prints 7 significant digits, ~1e-6).
+void CheckKittiRotation(const KittiCalibFile& file, const std::string& key, const Eigen::Matrix3d& r);
+
 // theta of `camera` from the raw day calibration. Width/height from S_rect_0X.
 // Throws InputError if P_rect_0X is not of the form K [I | b] with fx == fy
 // (relative 1e-9) or if a needed key is missing/malformed.

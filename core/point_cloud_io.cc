@@ -6,13 +6,13 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
-#include <cmath>
-#include <cstring>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/point_cloud_parse.h"
 
 namespace calica {
 
@@ -20,23 +20,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using point_cloud_internal::CheckFinite;
+using point_cloud_internal::IsLittleEndian;
+
 static_assert(sizeof(float) == 4, "KITTI .bin stores float32");
 constexpr size_t kBytesPerPoint = 16;
-
-bool IsLittleEndian() {
-  const uint32_t one = 1;
-  unsigned char b;
-  std::memcpy(&b, &one, 1);
-  return b == 1;
-}
-
-void CheckFinite(const LidarCloud& cloud, const std::string& path) {
-  for (size_t i = 0; i < cloud.size(); ++i) {
-    const LidarPoint& p = cloud[i];
-    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z) || !std::isfinite(p.reflectance))
-      throw InputError(path, "point " + std::to_string(i), "non-finite value (NaN or Inf) in point " + std::to_string(i));
-  }
-}
 
 size_t CheckedBinSize(const std::string& path) {
   std::error_code ec;
@@ -65,13 +53,6 @@ pcl::PointCloud<pcl::PointXYZI> ToPcl(const LidarCloud& cloud) {
   return out;
 }
 
-LidarCloud FromPcl(const pcl::PointCloud<pcl::PointXYZI>& in, const std::string& path) {
-  LidarCloud out(in.size());
-  for (size_t i = 0; i < in.size(); ++i) out[i] = {in[i].x, in[i].y, in[i].z, in[i].intensity};
-  CheckFinite(out, path);
-  return out;
-}
-
 // PCL prints its own diagnostics; the app promises one line per error.
 void QuietPcl() { pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); }
 
@@ -79,6 +60,20 @@ void CheckReadable(const std::string& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw InputError(path, "", "not a readable file");
   if (fs::file_size(path, ec) == 0) throw InputError(path, "", "empty file");
+}
+
+// The whole file (its own size is what it justifies, see point_cloud_parse.h);
+// InputError if it is not a readable, non-empty regular file.
+std::string ReadWholeFile(const std::string& path) {
+  CheckReadable(path);
+  std::error_code ec;
+  const uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw InputError(path, "", "cannot read file size");
+  std::string buf(static_cast<size_t>(size), '\0');
+  std::ifstream in(path, std::ios::binary);
+  in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+  if (!in || static_cast<size_t>(in.gcount()) != buf.size()) throw InputError(path, "", "short read");
+  return buf;
 }
 
 }  // namespace
@@ -103,49 +98,9 @@ void WriteVelodyneBin(const std::string& path, const LidarCloud& cloud) {
   WriteFileAtomically(path, std::string(reinterpret_cast<const char*>(cloud.data()), cloud.size() * kBytesPerPoint));
 }
 
-LidarCloud ReadPcd(const std::string& path) {
-  CheckReadable(path);
-  QuietPcl();
-  pcl::PointCloud<pcl::PointXYZI> cloud;
-  pcl::PCDReader reader;
-  // PCL 1.13's PCDReader::read dereferences an empty field list (segfault)
-  // when the header parses without FIELDS, e.g. for a text file that is not a
-  // PCD at all; check the header first (fields x y z, points, binary size).
-  {
-    pcl::PCLPointCloud2 header;
-    Eigen::Vector4f origin;
-    Eigen::Quaternionf orientation;
-    int version = 0, data_type = 0;
-    unsigned int data_offset = 0;
-    int rc = -1;
-    try {
-      rc = reader.readHeader(path, header, origin, orientation, version, data_type, data_offset);
-    } catch (const std::exception& e) {
-      throw InputError(path, "", std::string("not a readable PCD file: ") + e.what());
-    }
-    if (rc < 0) throw InputError(path, "", "not a readable PCD file (bad header)");
-    bool has_x = false, has_y = false, has_z = false;
-    for (const auto& f : header.fields) {
-      has_x |= f.name == "x";
-      has_y |= f.name == "y";
-      has_z |= f.name == "z";
-    }
-    if (!has_x || !has_y || !has_z) throw InputError(path, "", "not a PCD file with fields x y z");
-    const uint64_t points = uint64_t(header.width) * header.height;
-    if (points == 0) throw InputError(path, "", "PCD file has no points");
-    std::error_code ec;
-    if (data_type == 1 && fs::file_size(path, ec) < data_offset + points * header.point_step)
-      throw InputError(path, "byte " + std::to_string(data_offset), "PCD binary data shorter than its header says");
-  }
-  int rc = -1;
-  try {
-    rc = reader.read(path, cloud);
-  } catch (const std::exception& e) {  // PCL throws pcl::IOException for some malformed headers
-    throw InputError(path, "", std::string("not a readable PCD file: ") + e.what());
-  }
-  if (rc < 0) throw InputError(path, "", "not a readable PCD file with x y z intensity");
-  return FromPcl(cloud, path);
-}
+// The PCD / PLY readers are calica's own parsers (point_cloud_parse.h says
+// why not PCL's); the writers are PCL's.
+LidarCloud ReadPcd(const std::string& path) { return point_cloud_internal::ParsePcd(path, ReadWholeFile(path)); }
 
 void WritePcd(const std::string& path, const LidarCloud& cloud) {
   CheckFinite(cloud, path);
@@ -157,20 +112,7 @@ void WritePcd(const std::string& path, const LidarCloud& cloud) {
   });
 }
 
-LidarCloud ReadPly(const std::string& path) {
-  CheckReadable(path);
-  QuietPcl();
-  pcl::PointCloud<pcl::PointXYZI> cloud;
-  pcl::PLYReader reader;
-  int rc = -1;
-  try {
-    rc = reader.read(path, cloud);
-  } catch (const std::exception& e) {  // PCL throws pcl::IOException for some malformed headers
-    throw InputError(path, "", std::string("not a readable PLY file: ") + e.what());
-  }
-  if (rc < 0) throw InputError(path, "", "not a readable PLY file with x y z intensity");
-  return FromPcl(cloud, path);
-}
+LidarCloud ReadPly(const std::string& path) { return point_cloud_internal::ParsePly(path, ReadWholeFile(path)); }
 
 void WritePly(const std::string& path, const LidarCloud& cloud) {
   CheckFinite(cloud, path);

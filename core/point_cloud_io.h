@@ -1,4 +1,5 @@
-// Lidar point clouds: KITTI Velodyne .bin, PCD and PLY (through PCL).
+// Lidar point clouds: KITTI Velodyne .bin, PCD and PLY (read by calica's own
+// strict parsers, written through PCL).
 //
 // A LidarCloud holds points in the Lidar frame (x forward, y left, z up) in
 // metres, with the reflectance in [0, 1] as KITTI stores it. Every reader
@@ -30,6 +31,16 @@ void WriteVelodyneBin(const std::string& path, const LidarCloud& cloud);
 
 // PCD / PLY with fields x y z intensity (pcl::PointXYZI; intensity holds the
 // reflectance). PCD is written binary, PLY binary little-endian.
+// Readers: x, y, z (float or double, any order) are required, intensity is
+// optional (any numeric type, converted to float as is; absent -> 0), other
+// fields are skipped. PCD: DATA ascii, binary and binary_compressed (LZF);
+// POINTS must equal WIDTH*HEIGHT and be > 0. PLY: format ascii,
+// binary_little_endian and binary_big_endian 1.0; element vertex must be the
+// first element (later ones, e.g. face, are ignored) and has no list
+// properties; element vertex 0 reads as an empty cloud. A header or data that
+// disagrees with the file (too few bytes, values or lines), an unknown header
+// line, or a non-finite x/y/z/intensity is an InputError naming the line or
+// byte; nothing larger than the file is allocated on the header's word.
 LidarCloud ReadPcd(const std::string& path);
 void WritePcd(const std::string& path, const LidarCloud& cloud);
 LidarCloud ReadPly(const std::string& path);

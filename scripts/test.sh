@@ -15,4 +15,7 @@ cmake --build build-asan -j"$(nproc)"
 # LeakSanitizer reports; we check for crashes and UB, not those.
 ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan --output-on-failure --no-tests=error -L badinput
+# The libFuzzer targets (fuzz/, clang ASan/UBSan): a smoke run of 5 s per
+# target; scripts/fuzz.sh SECONDS for a long run (README, "Reliability").
+scripts/fuzz.sh 5
 echo "test: all tests passed"

@@ -1,7 +1,10 @@
 #include "sim/sequence_writer.h"
 
+#include <signal.h>
+#include <sys/types.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +19,7 @@
 #include "core/image_io.h"
 #include "core/kitti_io.h"
 #include "core/point_cloud_io.h"
+#include "core/progress.h"
 #include "scenes/description.h"
 #include "scenes/drift.h"
 #include "scenes/generate.h"
@@ -76,7 +80,7 @@ class FrameSource {
     cv::mixChannels(&image.rgb, 1, &r.bgr, 1, rgb_to_bgr, 3);
     r.depth.width = theta.width;
     r.depth.height = theta.height;
-    r.depth.channels["Z"] = image.depth;
+    r.depth.channels[kDepthChannel] = image.depth;
     const Rigid3d world_from_lidar = scene_.trajectory.At(TimeOf(frame));
     r.depth.poses["world_from_camera"] = world_from_lidar * theta.cam_from_lidar.Inverse();
     r.depth.poses["cam_from_lidar"] = theta.cam_from_lidar;
@@ -145,47 +149,9 @@ void WriteSharedFiles(const std::string& dir, const SceneDescription& descriptio
   WriteFileAtomically(dir + "/scene.yaml", yaml.str());
 }
 
-// A progress bar on a terminal, plain lines (every ~10% or 10 s) otherwise.
-class Progress {
- public:
-  Progress(bool enabled, int total, const std::string& label)
-      : enabled_(enabled), total_(total), label_(label), tty_(isatty(2) != 0), start_(Clock::now()),
-        last_line_(start_) {}
-  void Update(int done) {
-    if (!enabled_) return;
-    const double elapsed = Seconds(start_);
-    const double rate = elapsed > 0 ? done / elapsed : 0.0;
-    const double eta = rate > 0 ? (total_ - done) / rate : 0.0;
-    if (tty_) {
-      const int width = 30, filled = total_ > 0 ? width * done / total_ : width;
-      std::fprintf(stderr, "\r%s [%s%s] %d/%d frames  %.2f frames/s  ETA %.0f s ", label_.c_str(),
-                   std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(), done, total_, rate, eta);
-      if (done == total_) std::fprintf(stderr, "\n");
-      std::fflush(stderr);
-      return;
-    }
-    const int step = std::max(1, total_ / 10);
-    if (done == total_ || done % step == 0 || Seconds(last_line_) > 10.0) {
-      std::fprintf(stderr, "%s: %d/%d frames, %.2f frames/s, ETA %.0f s\n", label_.c_str(), done, total_, rate, eta);
-      last_line_ = Clock::now();
-    }
-  }
-
- private:
-  using Clock = std::chrono::steady_clock;
-  static double Seconds(Clock::time_point since) {
-    return std::chrono::duration<double>(Clock::now() - since).count();
-  }
-  bool enabled_;
-  int total_;
-  std::string label_;
-  bool tty_;
-  Clock::time_point start_, last_line_;
-};
-
 // Renders frames [begin, end) into `dir`; the encoding and writing of frame
 // i overlaps the rendering of frame i + 1.
-void RenderFrames(const FrameSource& source, int begin, int end, const std::string& dir, Progress* progress) {
+void RenderFrames(const FrameSource& source, int begin, int end, const std::string& dir, ProgressReporter* progress) {
   std::future<void> pending;
   for (int i = begin; i < end; ++i) {
     auto rendered = std::make_shared<FrameSource::Rendered>(source.Render(i));
@@ -197,6 +163,41 @@ void RenderFrames(const FrameSource& source, int begin, int end, const std::stri
   }
   if (pending.valid()) pending.get();
   progress->Update(end - begin);
+}
+
+// The names of the folders a single run keeps beside SEQ while it works:
+// ".NAME.tmp-PID" (the sequence being written) and ".NAME.old-PID" (the SEQ
+// it replaces, during the swap); NAME is SEQ's folder name, PID the writer's.
+fs::path WorkFolder(const fs::path& out, const char* kind, pid_t pid) {
+  return out.parent_path() / ("." + out.filename().string() + "." + kind + "-" + std::to_string(pid));
+}
+
+// The PID of `entry` when it is exactly ".NAME.tmp-PID" or ".NAME.old-PID"
+// (PID in canonical decimal, > 0); 0 otherwise.
+pid_t WorkFolderPid(const std::string& entry, const std::string& name) {
+  for (const char* kind : {".tmp-", ".old-"}) {
+    const std::string prefix = "." + name + kind;
+    if (entry.size() <= prefix.size() || entry.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string digits = entry.substr(prefix.size());
+    if (digits.size() > 9 || digits[0] == '0' || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    return static_cast<pid_t>(std::stol(digits));
+  }
+  return 0;
+}
+
+// Removes the work folders of runs into `out` that died (killed, power
+// loss): those whose PID is not a live process (kill(PID, 0) fails with
+// ESRCH; a process of another user counts as live). Only real folders
+// matching the names exactly; symlinks are neither followed nor removed.
+void RemoveStaleWorkFolders(const fs::path& out) {
+  std::error_code ec;
+  for (fs::directory_iterator it(out.parent_path(), ec), end; !ec && it != end; it.increment(ec)) {
+    const pid_t pid = WorkFolderPid(it->path().filename().string(), out.filename().string());
+    if (pid <= 0 || !fs::is_directory(it->symlink_status())) continue;
+    if (::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    std::error_code remove_ec;
+    fs::remove_all(it->path(), remove_ec);  // does not follow symlinks inside
+  }
 }
 
 bool LooksLikeSequence(const fs::path& p) {
@@ -256,7 +257,8 @@ SequenceSummary WriteSequence(const SequenceOptions& options) {
                             (options.shard_count > 1 ? " shard " + std::to_string(options.shard_index) + "/" +
                                                            std::to_string(options.shard_count)
                                                      : "");
-  Progress progress(options.progress, end - begin, label);
+  ProgressReporter progress(label, end - begin, "frames", options.progress);
+  RemoveStaleWorkFolders(out);
   if (options.shard_count > 1) {
     // Shards write straight into SEQ, file by file atomically.
     MakeFrameFolders(out.string());
@@ -267,14 +269,14 @@ SequenceSummary WriteSequence(const SequenceOptions& options) {
     if (fs::exists(out, ec) && !LooksLikeSequence(out))
       throw ConfigError("--out " + out.string() + " exists and is not a calica sequence; refusing to replace it");
     fs::create_directories(out.parent_path(), ec);
-    const fs::path tmp = out.parent_path() / ("." + out.filename().string() + ".tmp-" + std::to_string(getpid()));
+    const fs::path tmp = WorkFolder(out, "tmp", getpid());
     fs::remove_all(tmp, ec);
     try {
       MakeFrameFolders(tmp.string());
       WriteSharedFiles(tmp.string(), description, options, drift, source);
       RenderFrames(source, begin, end, tmp.string(), &progress);
       // Swap in: move an old SEQ aside, rename, then delete the old one.
-      const fs::path old = out.parent_path() / ("." + out.filename().string() + ".old-" + std::to_string(getpid()));
+      const fs::path old = WorkFolder(out, "old", getpid());
       const bool had_old = fs::exists(out, ec);
       if (had_old) fs::rename(out, old);
       fs::rename(tmp, out);

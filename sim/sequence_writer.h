@@ -10,7 +10,8 @@
 //   SEQ/velodyne_points/data/N.bin     float32 x y z reflectance, Lidar frame
 //                                      (ego-motion compensated to the frame time)
 //   SEQ/depth_02/data/N.exr            camera z-depth [m] of the centre ray, channel
-//                                      "Z" (0 = sky / invalid pixel); header pose
+//                                      "Y" (cv::imread reads it; 0 = sky / invalid pixel;
+//                                      older files: "Z", see ReadDepthExr); header pose
 //                                      "world_from_camera" and "cam_from_lidar" (true)
 //   SEQ/poses.txt                      world_from_lidar per frame (3x4 row-major)
 //   SEQ/scene.yaml                     the resolved scene description (re-runnable

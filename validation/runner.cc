@@ -1,7 +1,5 @@
 #include "validation/runner.h"
 
-#include <unistd.h>  // isatty
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -21,7 +19,9 @@
 #include "core/calib_json.h"
 #include "core/dataset.h"
 #include "core/error.h"
+#include "core/threads.h"
 #include "core/point_cloud_io.h"
+#include "core/progress.h"
 #include "core/random.h"
 #include "core/timing.h"
 #include "core/version.h"
@@ -51,40 +51,9 @@ constexpr double kDegToRad = M_PI / 180.0;
 constexpr double kRadToDeg = 180.0 / M_PI;
 
 
-// Progress over the whole suite: a bar on a terminal, plain lines (every
-// ~10 % or 15 s) otherwise; rate and ETA from the frames done so far.
-class Progress {
- public:
-  Progress(bool enabled, int total) : enabled_(enabled), total_(total), tty_(isatty(2) != 0) {}
-  void Step(const std::string& scenario) {
-    ++done_;
-    if (!enabled_) return;
-    const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-    const double rate = elapsed > 0 ? done_ / elapsed : 0.0;
-    const double eta = rate > 0 ? (total_ - done_) / rate : 0.0;
-    if (tty_) {
-      const int width = 30, filled = total_ > 0 ? width * done_ / total_ : width;
-      std::fprintf(stderr, "\rcalica validate [%s%s] %d/%d frames  %.2f frames/s  ETA %.0f s  %-24s", std::string(filled, '#').c_str(),
-                   std::string(width - filled, '.').c_str(), done_, total_, rate, eta, scenario.c_str());
-      if (done_ == total_) std::fprintf(stderr, "\n");
-      std::fflush(stderr);
-      return;
-    }
-    const int step = std::max(1, total_ / 10);
-    const double since_line = std::chrono::duration<double>(Clock::now() - last_line_).count();
-    if (done_ == total_ || done_ % step == 0 || since_line > 15.0) {
-      std::fprintf(stderr, "calica validate: %d/%d frames (%s), %.2f frames/s, ETA %.0f s\n", done_, total_,
-                   scenario.c_str(), rate, eta);
-      last_line_ = Clock::now();
-    }
-  }
-
- private:
-  bool enabled_;
-  int total_, done_ = 0;
-  bool tty_;
-  Clock::time_point start_ = Clock::now(), last_line_ = Clock::now();
-};
+// Progress over the whole suite (core/progress.h): one step per frame, the
+// scenario's name beside the count.
+using Progress = ProgressReporter;
 
 // The predictor under test, or a stand-in (runner.h).
 class FramePredictor {
@@ -602,7 +571,7 @@ const char* PredictorKindName(PredictorKind kind) {
 
 std::string RunnerOptions::Check() const {
   if (predictor == PredictorKind::kNet && model_path.empty()) return "--model: required with --predictor net";
-  if (threads < 1) return "--threads: must be >= 1";
+  if (std::string e = CheckThreadCount("--threads", threads); !e.empty()) return e;
   for (double s : {oracle_f_px, oracle_xi, oracle_rot_deg, oracle_trans_m})
     if (!(s >= 0) || !std::isfinite(s)) return "oracle noise: must be finite and >= 0";
   return "";
@@ -625,7 +594,7 @@ SuiteRun RunSuite(const Suite& suite, const RunnerOptions& o) {
   const FramePredictor predictor(o);
   int total = 0;
   for (const Scenario* s : chosen) total += FramesOf(*s);
-  Progress progress(o.progress, total);
+  Progress progress("calica validate", total, "frames", o.progress, 15.0);
 
   SuiteRun run;
   Json& report = run.report;

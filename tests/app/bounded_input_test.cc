@@ -102,6 +102,9 @@ TEST_F(BoundedInput, KittiCalibrationThatIsNotARotation) {
   ExpectBounded({"info", zero_tr}, {zero_tr, "Tr_velo_to_cam", "not a rotation matrix"});
   const std::string zero_r0 = Write("zero_r0.txt", p2 + "R0_rect: 0 0 0 0 0 0 0 0 0\nTr_velo_to_cam: 1 0 0 0 0 1 0 0 0 0 1 0\n");
   ExpectBounded({"info", zero_r0}, {zero_r0, "R0_rect", "not a rotation matrix"});
+  fs::create_directories(dir_ / "day");
+  const std::string velo = Write("day/calib_velo_to_cam.txt", "R: 0 0 0 0 0 0 0 0 0\nT: 0 0 0\n");
+  ExpectBounded({"info", velo}, {velo, "key R", "not a rotation matrix"});
 }
 
 TEST_F(BoundedInput, CalibJsonDuplicateKeyOverflowAndDomain) {

@@ -582,8 +582,7 @@ TEST(LabelData, SyntheticDepthMatchesExr) {
   const torch::Tensor depth = RenderDepth(TransformPoints(p, t.cam_from_lidar), t, /*z_depth=*/true)[0];
   const std::string exr = (fs::path(f.image_path).parent_path().parent_path().parent_path() / "depth_02" / "data" /
                            (f.id + ".exr")).string();
-  const ExrImage e = ReadExr(exr, {"Z"});
-  const cv::Mat& z = e.Channel("Z", exr);
+  const cv::Mat z = ReadDepthExr(exr);
   std::vector<double> rel;
   for (int v = 0; v < t.height; ++v)
     for (int u = 0; u < t.width; ++u) {

@@ -262,7 +262,8 @@ TEST(PointCloudIo, BadBinFilesNameFileAndReason) {
   EXPECT_THROW(WriteVelodyneBin(dir / "inf.bin", cloud), InputError);
   EXPECT_FALSE(fs::exists(dir / "inf.bin"));
   // Junk and truncated PCD/PLY: an InputError naming the file, never a crash
-  // (PCL 1.13 itself segfaults on the first one, see ReadPcd).
+  // (PCL 1.13's reader segfaults on the first one; calica's own readers and
+  // their malformed-input tests: point_cloud_io_test.cc).
   WriteText(dir / "junk.pcd", "not a pcd\n");
   EXPECT_NE(ErrorOf([&] { ReadPcd(dir / "junk.pcd"); }).find(dir / "junk.pcd"), std::string::npos);
   WritePcd(dir / "ok.pcd", RandomCloud(100));

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "core/atomic_file.h"
@@ -114,10 +116,26 @@ TEST_F(SequenceTest, LayoutReadsBackThroughTheCoreLoaders) {
   const cv::Mat image = ReadImage(data.frames[0].image_path, cv::Size(1242, 375));
   EXPECT_EQ(image.type(), CV_8UC3);
   EXPECT_GT(ReadVelodyneBin(data.frames[0].cloud_path).size(), 20000u);
-  const ExrImage depth = ReadExr(whole_ + "/depth_02/data/0000000000.exr", {"Z"});
-  EXPECT_EQ(depth.width, 1242);
+  const cv::Mat depth = ReadDepthExr(whole_ + "/depth_02/data/0000000000.exr");
+  EXPECT_EQ(depth.cols, 1242);
   // The scene description is re-runnable.
   EXPECT_NO_THROW(LoadSceneDescription(whole_ + "/scene.yaml"));
+}
+
+// DESIGN.md "Data layout": cv::imread (and so Python's cv2) reads the depth
+// in metres, the same values calica's reader gives.
+TEST_F(SequenceTest, DepthReadsThroughCvImread) {
+  const std::string path = whole_ + "/depth_02/data/0000000001.exr";
+  const cv::Mat ours = ReadDepthExr(path);
+  const cv::Mat opencv = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+  ASSERT_EQ(opencv.type(), CV_32FC1);
+  ASSERT_EQ(opencv.size(), ours.size());
+  EXPECT_EQ(cv::norm(opencv, ours, cv::NORM_INF), 0.0);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(opencv, &lo, &hi);
+  EXPECT_EQ(lo, 0.0);  // sky
+  EXPECT_GT(hi, 20.0);
+  EXPECT_GT(cv::countNonZero(opencv), opencv.total() / 4);
 }
 
 TEST_F(SequenceTest, TruthAlignsAndNominalDoesNotAfterTheShock) {
@@ -127,7 +145,7 @@ TEST_F(SequenceTest, TruthAlignsAndNominalDoesNotAfterTheShock) {
     char name[16];
     std::snprintf(name, sizeof(name), "%010d", frame);
     const LidarCloud cloud = ReadVelodyneBin(whole_ + "/velodyne_points/data/" + name + ".bin");
-    const cv::Mat depth = ReadExr(whole_ + "/depth_02/data/" + name + ".exr", {"Z"}).Channel("Z");
+    const cv::Mat depth = ReadDepthExr(whole_ + "/depth_02/data/" + name + ".exr");
     const double with_truth = Agreement(cloud, depth, truth[frame].theta);
     const double with_nominal = Agreement(cloud, depth, nominal);
     std::cout << "frame " << frame << ": agreement with truth " << with_truth << ", with nominal " << with_nominal << "\n";
@@ -191,6 +209,56 @@ TEST(Sequence, RefusesToReplaceAFolderThatIsNotASequence) {
   EXPECT_THROW(WriteSequence(o), ConfigError);
   EXPECT_TRUE(fs::exists(dir + "/thesis.tex"));
   fs::remove_all(fs::path(dir).parent_path());
+}
+
+// A PID that no process has: a child that has exited and been reaped.
+pid_t DeadPid() {
+  const pid_t pid = fork();
+  if (pid == 0) _exit(0);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return pid;
+}
+
+// A killed run leaves ".NAME.tmp-PID" (and during the swap ".NAME.old-PID")
+// beside SEQ: the next run into SEQ removes those of dead processes only,
+// and nothing that merely looks like them.
+TEST(Sequence, NextRunRemovesWorkFoldersOfDeadRunsOnly) {
+  const fs::path root = TempDir("stale");
+  fs::create_directories(root);
+  const std::string dead = std::to_string(DeadPid()), dead2 = std::to_string(DeadPid());
+  const std::string live = std::to_string(getppid());
+  const fs::path outside = root / "outside";
+  fs::create_directories(outside);
+  std::ofstream(outside / "keep.txt") << "not ours";
+  auto folder = [&](const std::string& name) {
+    fs::create_directories(root / name / "image_02/data");
+    std::ofstream(root / name / "image_02/data/0000000000.png") << "half a frame";
+    return root / name;
+  };
+  const std::vector<fs::path> removed = {folder(".seq.tmp-" + dead), folder(".seq.old-" + dead2)};
+  // An inner symlink of a stale folder is removed, not followed.
+  fs::create_directory_symlink(outside, removed[0] / "link");
+  const std::vector<fs::path> kept = {folder(".seq.tmp-" + live), folder(".seq.tmp-0" + dead),
+                                      folder(".seq.tmp-" + dead + "x"), folder(".other.tmp-" + dead),
+                                      folder("seq.tmp-" + dead), folder(".seq.tmp-"), folder(".seq.new-" + dead)};
+  const fs::path link = root / (".seq.tmp-" + std::to_string(DeadPid()));
+  fs::create_directory_symlink(outside, link);
+  std::ofstream(root / (".seq.old-" + dead)) << "a file, not a folder";
+
+  SequenceOptions o = Options((root / "seq").string());
+  o.frames = 1;
+  WriteSequence(o);
+  EXPECT_TRUE(fs::exists(root / "seq/calib_usm.json"));
+  for (const fs::path& p : removed) EXPECT_FALSE(fs::exists(fs::symlink_status(p))) << p;
+  for (const fs::path& p : kept) EXPECT_TRUE(fs::exists(p / "image_02/data/0000000000.png")) << p;
+  EXPECT_TRUE(fs::is_symlink(link));
+  EXPECT_TRUE(fs::exists(outside / "keep.txt"));
+  EXPECT_TRUE(fs::is_regular_file(root / (".seq.old-" + dead)));
+  // Nothing of this run's own is left beside SEQ.
+  for (const auto& e : fs::directory_iterator(root))
+    EXPECT_EQ(e.path().filename().string().find(".seq.tmp-" + std::to_string(getpid())), std::string::npos);
+  fs::remove_all(root.parent_path());
 }
 
 }  // namespace

@@ -131,6 +131,40 @@ TEST_F(Validate, OraclePassesAndSecondRunIsIdentical) {
   EXPECT_LT(s["tracking"]["rot_rmse_deg"].get<double>(), s["single_pass"]["rot_geodesic_deg"].get<double>());
 }
 
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// DESIGN.md "Errors": a validate killed at any moment leaves no half-written
+// report.json / report.html (each is absent, or whole); a run to the end
+// prints nothing on stderr (stderr is not a terminal: no progress lines).
+TEST_F(Validate, KilledLeavesNoHalfReportAndSuccessIsQuietOnStderr) {
+  const fs::path out = dir_ / "killed";
+  const std::string args = " validate --suite " + suite_ + " --predictor oracle --out " + out.string();
+  for (const char* delay : {"0.3", "1", "2", "3", "4", "6"}) {
+    const std::string cmd = "(exec " + std::string(CALICA_EXE) + args + " >/dev/null 2>&1) & pid=$!; sleep " + delay +
+                            "; kill -9 $pid 2>/dev/null; wait $pid";
+    std::system(cmd.c_str());
+    if (fs::exists(out / "report.json")) {
+      const nlohmann::json j = nlohmann::json::parse(Slurp(out / "report.json"), nullptr, /*allow_exceptions=*/false);
+      EXPECT_FALSE(j.is_discarded()) << "report.json not whole after " << delay << " s";
+      EXPECT_TRUE(j.contains("gate")) << delay;
+    }
+    if (fs::exists(out / "report.html")) {
+      const std::string html = Slurp(out / "report.html");
+      EXPECT_GE(html.size(), 8u);
+      EXPECT_EQ(html.substr(html.size() - 8), "</html>\n") << "report.html not whole after " << delay << " s";
+    }
+  }
+  const std::string cmd = std::string(CALICA_EXE) + args + " >/dev/null 2>" + (dir_ / "stderr").string();
+  const int status = std::system(cmd.c_str());
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  EXPECT_EQ(Slurp(dir_ / "stderr"), "");
+}
+
 // With a model (the shipped one or $CALICA_TEST_MODEL): the network path is
 // deterministic too.
 TEST_F(Validate, NetSecondRunIsIdentical) {

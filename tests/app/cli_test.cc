@@ -1,0 +1,87 @@
+// The command line's bad-input contract, through the real binary: --threads
+// beyond the one bound of core/threads.h is exit 2 with one stderr line
+// naming the flag and the bound; a bad PNG is one line with no libpng text
+// before it, and libpng's warnings appear only with --verbose (before or
+// after the sub-command). Labelled `badinput` (ASan/UBSan tree too).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <fstream>
+#include <string>
+#include <thread>
+
+#include "core/image_io.h"
+#include "core/threads.h"
+#include "calica_runner.h"
+
+namespace calica {
+namespace {
+
+using Cli = CalicaRunner;
+
+TEST(Threads, BoundIsFourTimesTheCoresAndAtLeastFour) {
+  const int cores = std::max(1u, std::thread::hardware_concurrency());
+  EXPECT_EQ(MaxThreads(), std::max(4, 4 * cores));
+  EXPECT_EQ(CheckThreadCount("--threads", 1), "");
+  EXPECT_EQ(CheckThreadCount("--threads", MaxThreads()), "");
+  EXPECT_EQ(CheckThreadCount("train.threads", 0, /*zero_means_default=*/true), "");
+  for (long long bad : {0LL, -1LL, MaxThreads() + 1LL, 100000LL}) {
+    const std::string why = CheckThreadCount("train.threads", bad);
+    EXPECT_EQ(why.rfind("train.threads: ", 0), 0u) << why;
+    EXPECT_NE(why.find(std::to_string(MaxThreads())), std::string::npos) << why;
+  }
+}
+
+TEST_F(Cli, ThreadsBeyondTheBoundAreExitTwoNamingFlagAndBound) {
+  const std::string bound = std::to_string(MaxThreads());
+  const std::string big = std::to_string(MaxThreads() + 1);
+  ExpectOneLineError("bench sim --threads 100000", {"--threads", "100000", bound});
+  ExpectOneLineError("bench sim --threads " + big, {"--threads", big, bound});
+  ExpectOneLineError("bench sim --threads -3", {"--threads"});
+#if CALICA_TEST_HAVE_NET
+  const std::string calibrate = "calibrate --model none --refine --data " + (dir_ / "seq") + " --out " + (dir_ / "r.json");
+  ExpectOneLineError(calibrate + " --threads 100000", {"--threads", "100000", bound});
+  ExpectOneLineError(calibrate + " --threads 0", {"--threads", bound});
+  ExpectOneLineError("validate --threads 100000 --out " + (dir_ / "report"), {"--threads", "100000", bound});
+  ExpectOneLineError("validate --threads " + big + " --out " + (dir_ / "report"), {"--threads", big, bound});
+  EXPECT_FALSE(fs::exists(dir_ / "report"));
+#endif
+}
+
+// A PNG whose IHDR is followed by an ancillary chunk with a wrong CRC:
+// libpng warns ("tEXt: CRC error") and decodes the image.
+std::string PngWithBadAncillaryCrc(const std::string& good) {
+  const std::string chunk = std::string("\0\0\0\x04tEXtabcd\xde\xad\xbe\xef", 16);
+  return good.substr(0, 33) + chunk + good.substr(33);
+}
+
+TEST_F(Cli, BadPngIsOneLineWithoutLibpngText) {
+  WritePng(dir_ / "good.png", cv::Mat(40, 60, CV_8UC3, cv::Scalar(10, 20, 30)));
+  const std::string good = Slurp(dir_ / "good.png");
+  std::ofstream(dir_ / "truncated.png", std::ios::binary) << good.substr(0, good.size() / 2);
+  std::string crc = good;
+  crc[crc.find("IDAT") + 6] ^= 0x55;  // compressed data no longer matches its CRC
+  std::ofstream(dir_ / "crc.png", std::ios::binary) << crc;
+  std::string wide = good;  // IHDR width 2^20 (and a CRC that no longer fits)
+  wide[16] = 0, wide[17] = 0x10, wide[18] = 0, wide[19] = 0;
+  std::ofstream(dir_ / "wide.png", std::ios::binary) << wide;
+  for (const char* name : {"truncated.png", "crc.png", "wide.png"})
+    ExpectOneLineError("info " + (dir_ / name), {dir_ / name, "not a readable image (PNG: "});
+}
+
+TEST_F(Cli, PngWarningsOnlyWithVerbose) {
+  WritePng(dir_ / "good.png", cv::Mat(40, 60, CV_8UC3, cv::Scalar(10, 20, 30)));
+  std::ofstream(dir_ / "warn.png", std::ios::binary) << PngWithBadAncillaryCrc(Slurp(dir_ / "good.png"));
+  const Result quiet = Calica("info " + (dir_ / "warn.png"));
+  EXPECT_EQ(quiet.rc, 0) << quiet.err;
+  EXPECT_EQ(quiet.err, "");
+  for (const std::string& args : {"--verbose info " + (dir_ / "warn.png"), "info " + (dir_ / "warn.png") + " --verbose"}) {
+    const Result verbose = Calica(args);
+    EXPECT_EQ(verbose.rc, 0) << verbose.err;
+    EXPECT_NE(verbose.err.find("libpng: " + (dir_ / "warn.png") + ": tEXt: CRC error"), std::string::npos) << verbose.err;
+    EXPECT_EQ(verbose.out, quiet.out);
+  }
+}
+
+}  // namespace
+}  // namespace calica

@@ -1,0 +1,79 @@
+// The EXR header bounds check (core/exr_header.h) on files OpenEXR wrote and
+// on those same files with an attribute size raised past the end of the file
+// (the fuzz_exr finding: OpenEXR 3.1 would allocate the declared size first).
+#include "core/exr_header.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/image_io.h"
+#include "tests/core/temp_dir.h"
+
+namespace calica {
+namespace {
+
+std::string Slurp(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string WriteSmallExr(const testing_util::TempDir& dir) {
+  ExrImage image;
+  image.width = 4;
+  image.height = 3;
+  image.channels["Y"] = cv::Mat(3, 4, CV_32F, cv::Scalar(2.5f));
+  image.strings["note"] = "calica";
+  const std::string p = dir / "a.exr";
+  WriteExr(p, image);
+  return p;
+}
+
+TEST(ExrHeader, FilesOpenExrWrotePass) {
+  const testing_util::TempDir dir("calica_exr_");
+  const std::string p = WriteSmallExr(dir);
+  EXPECT_NO_THROW(CheckExrHeaderBounds(p));
+  EXPECT_NO_THROW(ReadExr(p));
+}
+
+TEST(ExrHeader, AnAttributeLargerThanTheFileIsRejectedBeforeOpenExrReadsIt) {
+  const testing_util::TempDir dir("calica_exr_");
+  std::string bytes = Slurp(WriteSmallExr(dir));
+  // The first attribute: name\0 type\0 size. Its size field follows the
+  // second NUL after byte 8.
+  size_t pos = bytes.find('\0', 8);
+  pos = bytes.find('\0', pos + 1) + 1;
+  const std::string bad = dir / "bad.exr";
+  for (const uint32_t size : {0x7fffffffu, 0xffffffffu, static_cast<uint32_t>(bytes.size())}) {
+    std::memcpy(&bytes[pos], &size, 4);  // little-endian host (x86)
+    std::ofstream(bad, std::ios::binary) << bytes;
+    try {
+      CheckExrHeaderBounds(bad);
+      FAIL() << "size " << size << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(bad + ": not a readable EXR file: attribute", 0), 0u) << e.what();
+      EXPECT_NE(std::string(e.what()).find("(byte " + std::to_string(pos) + ")"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(ReadExr(bad), InputError);
+  }
+}
+
+TEST(ExrHeader, TruncatedAndForeignFilesAreRejected) {
+  const testing_util::TempDir dir("calica_exr_");
+  const std::string bytes = Slurp(WriteSmallExr(dir));
+  const std::string p = dir / "t.exr";
+  for (const size_t n : {0ul, 5ul, 12ul, 40ul}) {
+    std::ofstream(p, std::ios::binary) << bytes.substr(0, n);
+    EXPECT_THROW(CheckExrHeaderBounds(p), InputError) << n;
+  }
+  std::ofstream(p, std::ios::binary) << "\x89PNG\r\n\x1a\n0000";
+  EXPECT_THROW(CheckExrHeaderBounds(p), InputError);
+}
+
+}  // namespace
+}  // namespace calica

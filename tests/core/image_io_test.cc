@@ -1,0 +1,143 @@
+// core/image_io: PNG decoding with libpng (ReadImage) gives exactly the
+// cv::Mat of cv::imread(IMREAD_UNCHANGED) for every PNG kind calica meets and
+// fails (with libpng's reason, never on stderr) where OpenCV fails; depth
+// files (ReadDepthExr / WriteExr with kDepthChannel) read back through
+// cv::imread in metres, and legacy "Z" depth files still read. Labelled
+// `badinput` (corrupt PNGs under ASan/UBSan too).
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <random>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/image_io.h"
+#include "temp_dir.h"
+
+namespace calica {
+namespace {
+
+using testing_util::TempDir;
+
+// Equal pixels and type, or both empty (a failed cv::imread keeps a type).
+bool SameMat(const cv::Mat& a, const cv::Mat& b) {
+  if (a.empty() || b.empty()) return a.empty() && b.empty();
+  return a.type() == b.type() && a.size() == b.size() && cv::norm(a, b, cv::NORM_INF) == 0;
+}
+
+cv::Mat Pattern(int type) {
+  cv::Mat m(37, 53, type);
+  cv::randu(m, 0, CV_MAT_DEPTH(type) == CV_16U ? 65535 : 255);
+  return m;
+}
+
+std::string Error(const std::string& path) {
+  try {
+    ReadImage(path);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(ImageIo, PngDecodesAsCvImreadUnchanged) {
+  TempDir dir("calica_image_io_");
+  cv::theRNG().state = 7;
+  int n = 0;
+  auto check = [&](const cv::Mat& image, const std::vector<int>& params) {
+    const std::string path = dir / ("p" + std::to_string(n++) + ".png");
+    ASSERT_TRUE(cv::imwrite(path, image, params));
+    const cv::Mat ours = ReadImage(path), opencv = cv::imread(path, cv::IMREAD_UNCHANGED);
+    EXPECT_TRUE(SameMat(ours, opencv)) << path << " type " << image.type() << " -> " << ours.type() << " vs " << opencv.type();
+  };
+  for (int type : {CV_8UC1, CV_8UC3, CV_8UC4, CV_16UC1, CV_16UC3, CV_16UC4}) {
+    check(Pattern(type), {});
+    check(Pattern(type), {cv::IMWRITE_PNG_COMPRESSION, 9, cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE});
+  }
+  cv::Mat bilevel = Pattern(CV_8UC1) > 128;
+  check(bilevel, {cv::IMWRITE_PNG_BILEVEL, 1});  // 1-bit grey
+}
+
+TEST(ImageIo, MutatedPngFailsWhereOpenCvFailsAndAgreesElsewhere) {
+  TempDir dir("calica_image_io_");
+  const std::string good_path = dir / "good.png";
+  cv::theRNG().state = 11;
+  ASSERT_TRUE(cv::imwrite(good_path, Pattern(CV_8UC3)));
+  const std::string good = ReadFileBytes(good_path);
+  std::mt19937 rng(3);
+  int failures = 0;
+  for (int i = 0; i < 300; ++i) {
+    std::string bytes = good;
+    const int flips = 1 + static_cast<int>(rng() % 4);
+    for (int k = 0; k < flips; ++k) bytes[rng() % bytes.size()] = static_cast<char>(rng());
+    if (i % 10 == 0) bytes.resize(rng() % bytes.size());
+    const std::string path = dir / "m.png";
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+    cv::Mat ours;
+    try {
+      ours = ReadImage(path);
+    } catch (const InputError& e) {
+      ++failures;
+      EXPECT_NE(std::string(e.what()).find(path + ": "), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("not a readable"), std::string::npos) << e.what();
+    }
+    cv::Mat opencv;
+    try {
+      opencv = cv::imread(path, cv::IMREAD_UNCHANGED);
+    } catch (const cv::Exception&) {
+    }
+    EXPECT_TRUE(SameMat(ours, opencv)) << "mutant " << i << ": ours " << ours.size() << " type " << ours.type() << ", opencv " << opencv.size() << " type " << opencv.type();
+  }
+  EXPECT_GT(failures, 50);  // most mutants break a CRC
+}
+
+TEST(ImageIo, BadPngsNameLibpngsReason) {
+  TempDir dir("calica_image_io_");
+  std::ofstream(dir / "sig.png", std::ios::binary) << "\x89PNG\r\n\x1a\n truncated";
+  EXPECT_EQ(Error(dir / "sig.png"), dir / "sig.png" + ": not a readable image (PNG: unexpected end of file)");
+  std::ofstream(dir / "gif.png", std::ios::binary) << "GIF89a not a gif either";
+  EXPECT_EQ(Error(dir / "gif.png"), dir / "gif.png" + ": not a readable image");
+}
+
+TEST(ImageIo, DepthFileReadsThroughCvImreadInMetres) {
+  TempDir dir("calica_image_io_");
+  ExrImage exr;
+  exr.width = 64, exr.height = 24;
+  cv::Mat depth(exr.height, exr.width, CV_32FC1);
+  cv::randu(depth, 0.5, 120.0);
+  depth(cv::Rect(0, 0, 10, 5)) = 0.0f;  // sky
+  exr.channels[kDepthChannel] = depth;
+  const std::string path = dir / "0000000000.exr";
+  WriteExr(path, exr);
+  const cv::Mat opencv = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+  ASSERT_EQ(opencv.type(), CV_32FC1);
+  EXPECT_TRUE(SameMat(opencv, depth));
+  EXPECT_TRUE(SameMat(cv::imread(path, cv::IMREAD_UNCHANGED), depth));
+  EXPECT_TRUE(SameMat(ReadDepthExr(path), depth));
+}
+
+TEST(ImageIo, LegacyZDepthFilesStillRead) {
+  TempDir dir("calica_image_io_");
+  ExrImage exr;
+  exr.width = 8, exr.height = 4;
+  exr.channels[kLegacyDepthChannel] = cv::Mat(4, 8, CV_32FC1, cv::Scalar(12.5));
+  exr.poses["cam_from_lidar"] = Rigid3d();
+  WriteExr(dir / "z.exr", exr);
+  ExrImage header;
+  EXPECT_TRUE(SameMat(ReadDepthExr(dir / "z.exr", &header), exr.channels[kLegacyDepthChannel]));
+  EXPECT_EQ(header.poses.count("cam_from_lidar"), 1u);
+  exr.channels.clear();
+  exr.channels["R"] = cv::Mat(4, 8, CV_32FC1, cv::Scalar(1));
+  WriteExr(dir / "rgb.exr", exr);
+  try {
+    ReadDepthExr(dir / "rgb.exr");
+    ADD_FAILURE() << "no depth channel accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), dir / "rgb.exr" + ":channel Y: missing depth channel 'Y' (or 'Z')");
+  }
+}
+
+}  // namespace
+}  // namespace calica
