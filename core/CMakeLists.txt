@@ -25,7 +25,7 @@ target_include_directories(calica_core PUBLIC ${CMAKE_SOURCE_DIR})
 # public headers; PCL, OpenEXR, libpng and spdlog stay inside the .cc files.
 target_link_libraries(calica_core
   PUBLIC Eigen3::Eigen opencv_core nlohmann_json::nlohmann_json
-  PRIVATE opencv_imgcodecs OpenEXR::OpenEXR pcl_io pcl_common OpenSSL::Crypto spdlog::spdlog PNG::PNG
+  PRIVATE opencv_imgcodecs opencv_imgproc OpenEXR::OpenEXR pcl_io pcl_common OpenSSL::Crypto spdlog::spdlog PNG::PNG
 )
 target_include_directories(calica_core SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(calica_core PRIVATE ${PCL_DEFINITIONS})

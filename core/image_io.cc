@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -195,6 +196,15 @@ cv::Mat ReadImage(const std::string& path, std::optional<cv::Size> expected_size
   if (expected_size && image.size() != *expected_size)
     throw InputError(path, "", "image size " + SizeText(image.size()) + ", expected " + SizeText(*expected_size));
   return image;
+}
+
+cv::Mat ReadImageBgr8(const std::string& path) {
+  const cv::Mat image = ReadImage(path);
+  if (image.depth() != CV_8U) throw InputError(path, "", "expected an 8-bit image");
+  if (image.channels() == 3) return image;
+  cv::Mat bgr;
+  cv::cvtColor(image, bgr, image.channels() == 1 ? cv::COLOR_GRAY2BGR : cv::COLOR_BGRA2BGR);
+  return bgr;
 }
 
 cv::Size ReadPngSize(const std::string& path) {

@@ -30,6 +30,9 @@ namespace calica {
 // cannot be decoded, and, when `expected_size` is given (width x height), an
 // error naming got/expected sizes.
 cv::Mat ReadImage(const std::string& path, std::optional<cv::Size> expected_size = std::nullopt);
+// ReadImage as 8-bit BGR (what cv::imread(IMREAD_COLOR) gives): grey and
+// BGRA converted; an image of more than 8 bits is an InputError.
+cv::Mat ReadImageBgr8(const std::string& path);
 // Width and height from the PNG IHDR chunk without decoding the pixels.
 cv::Size ReadPngSize(const std::string& path);
 // Writes a PNG (8- or 16-bit, 1/3/4 channels) atomically.

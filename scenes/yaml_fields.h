@@ -44,23 +44,46 @@ inline std::string FormatDouble(double x) {
 
 // Throws InputError(source, LINE, ...) at the first map (at any depth) that
 // holds a key twice: YAML forbids it, and yaml-cpp would keep both and look up
-// the first.
-inline void CheckNoDuplicateKeys(const YAML::Node& node, const std::string& source, const std::string& prefix = "") {
-  if (node.IsMap()) {
-    std::set<std::string> keys;
-    for (const auto& kv : node) {
-      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "?";
-      if (!keys.insert(key).second) {
-        const int line = kv.first.Mark().line;
-        throw InputError(source, line >= 0 ? std::to_string(line + 1) : "", "key '" + prefix + key + "': duplicate key");
+// the first. A document deeper than 64 levels or of more than 200 000 nodes
+// counted through its aliases (a "billion laughs" file: a few hundred bytes,
+// 10^9 nodes) is refused too; calica's files have a few hundred.
+class DuplicateKeyCheck {
+ public:
+  explicit DuplicateKeyCheck(const std::string& source) : source_(source) {}
+  void Walk(const YAML::Node& node) {
+    if (++visited_ > kMaxNodes || path_.size() > kMaxDepth)
+      throw InputError(source_, Line(node), "YAML document too deep or too large (more than 64 levels or 200000 nodes through its aliases)");
+    if (node.IsMap()) {
+      std::set<std::string> keys;
+      for (const auto& kv : node) {
+        path_.push_back(kv.first.IsScalar() ? kv.first.Scalar() : "?");
+        if (!keys.insert(path_.back()).second) throw InputError(source_, Line(kv.first), "key '" + Path() + "': duplicate key");
+        Walk(kv.second);
+        path_.pop_back();
       }
-      CheckNoDuplicateKeys(kv.second, source, prefix + key + ".");
+    } else if (node.IsSequence()) {
+      for (size_t i = 0; i < node.size(); ++i) {
+        path_.push_back("[" + std::to_string(i) + "]");
+        Walk(node[i]);
+        path_.pop_back();
+      }
     }
-  } else if (node.IsSequence()) {
-    for (size_t i = 0; i < node.size(); ++i)
-      CheckNoDuplicateKeys(node[i], source, prefix.substr(0, prefix.empty() ? 0 : prefix.size() - 1) + "[" + std::to_string(i) + "].");
   }
-}
+
+ private:
+  static constexpr size_t kMaxNodes = 200000, kMaxDepth = 64;
+  static std::string Line(const YAML::Node& n) { return n.Mark().line >= 0 ? std::to_string(n.Mark().line + 1) : ""; }
+  std::string Path() const {
+    std::string p;
+    for (const std::string& k : path_) p += (p.empty() || k[0] == '[' ? "" : ".") + k;
+    return p;
+  }
+  const std::string& source_;
+  size_t visited_ = 0;
+  std::vector<std::string> path_;
+};
+
+inline void CheckNoDuplicateKeys(const YAML::Node& node, const std::string& source) { DuplicateKeyCheck(source).Walk(node); }
 
 // Parses YAML text that must be a map: a syntax error or another kind of
 // document is an InputError naming `source` (and the line, when known);

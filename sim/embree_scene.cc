@@ -13,17 +13,19 @@
 #include <utility>
 
 #include "core/error.h"
+#include "core/log.h"
 #include "sim/embree_packet.h"
 
 namespace calica {
 
 namespace {
 
-// Installed once per device: Embree calls it for every API error. Errors are
-// printed here and turned into an exception after the call that caused them
-// (an exception must not cross Embree's C frames).
+// Installed once per device: Embree calls it for every API error. Errors go
+// to calica's logger here (shown with --verbose) and become an exception
+// after the call that caused them (an exception must not cross Embree's C
+// frames), whose one line the app prints.
 void EmbreeErrorCallback(void* /*user*/, RTCError code, const char* message) {
-  std::fprintf(stderr, "calica: embree error %d: %s\n", static_cast<int>(code), message ? message : "");
+  Log(LogLevel::kError, "embree", "error " + std::to_string(static_cast<int>(code)) + ": " + (message ? message : ""));
 }
 
 void ThrowIfDeviceError(RTCDevice device, const char* what) {

@@ -18,6 +18,7 @@
 #include "core/calib_json.h"
 #include "core/dataset.h"
 #include "core/error.h"
+#include "core/image_io.h"
 #include "scenes/description.h"
 
 namespace calica {
@@ -168,8 +169,7 @@ void RefineCornersByModelFit(const cv::Mat& linear, int rows, int cols, std::vec
 
 std::vector<std::vector<Eigen::Vector2d>> DetectCheckerboards(const std::string& image_path, const BoardGeometry& board,
                                                               int max_boards) {
-  const cv::Mat bgr = cv::imread(image_path, cv::IMREAD_COLOR);
-  if (bgr.empty()) throw InputError(image_path, "", "not a readable image");
+  const cv::Mat bgr = ReadImageBgr8(image_path);
   return DetectCheckerboards(bgr, board, max_boards);
 }
 

@@ -19,6 +19,7 @@
 #include "core/calib_json.h"
 #include "core/dataset.h"
 #include "core/error.h"
+#include "core/image_io.h"
 #include "core/threads.h"
 #include "core/point_cloud_io.h"
 #include "core/progress.h"
@@ -448,8 +449,7 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
   Json per_frame = Json::array();
   for (size_t fi = 0; fi < s.kitti_frames.size(); ++fi) {
     const DatasetFrame frame = FindKittiFrame(root, s.kitti_frames[fi], "02");
-    const cv::Mat bgr = cv::imread(frame.image_path, cv::IMREAD_COLOR);
-    if (bgr.empty()) throw InputError(frame.image_path, "", "not a readable image");
+    const cv::Mat bgr = ReadImageBgr8(frame.image_path);
     const LidarCloud cloud = ReadPointCloud(frame.cloud_path);
     const Calibration recorded = frame.truth ? *frame.truth : frame.nominal;
     std::vector<RefineFrame> refine_frame;

@@ -101,6 +101,28 @@ TEST(ImageIo, BadPngsNameLibpngsReason) {
   EXPECT_EQ(Error(dir / "gif.png"), dir / "gif.png" + ": not a readable image");
 }
 
+// ReadImageBgr8 gives what cv::imread(IMREAD_COLOR) gives for 8-bit files
+// (grey, BGR, BGRA), and refuses 16-bit ones.
+TEST(ImageIo, Bgr8IsWhatImreadColorGives) {
+  TempDir dir("calica_image_io_");
+  cv::Mat grey(5, 7, CV_8UC1), bgra(5, 7, CV_8UC4);
+  cv::randu(grey, 0, 255);
+  cv::randu(bgra, 0, 255);
+  for (const auto& [name, image] : {std::pair<std::string, cv::Mat>{"g.png", grey}, {"c.png", bgra}}) {
+    WritePng(dir / name, image);
+    const cv::Mat ours = ReadImageBgr8(dir / name), theirs = cv::imread(dir / name, cv::IMREAD_COLOR);
+    ASSERT_EQ(ours.type(), CV_8UC3) << name;
+    EXPECT_EQ(cv::norm(ours, theirs, cv::NORM_INF), 0.0) << name;
+  }
+  WritePng(dir / "d.png", cv::Mat(5, 7, CV_16UC1, cv::Scalar(1000)));
+  try {
+    ReadImageBgr8(dir / "d.png");
+    FAIL() << "a 16-bit image accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), dir / "d.png" + ": expected an 8-bit image");
+  }
+}
+
 TEST(ImageIo, DepthFileReadsThroughCvImreadInMetres) {
   TempDir dir("calica_image_io_");
   ExrImage exr;

@@ -102,6 +102,17 @@ TEST(SceneDescription, BadValuesNameFileLineAndKey) {
   e = ErrorOf("scene: city\nroad:\n  length_m: 100\n  length_m: 200\n");
   EXPECT_NE(e.find("test.yaml:4:"), std::string::npos) << e;
   EXPECT_NE(e.find("road.length_m': duplicate key"), std::string::npos) << e;
+  // Deep nesting (fuzz_suite_yaml: a walk that took seconds) and an alias
+  // "billion laughs" (10^9 nodes from 200 bytes) are refused quickly.
+  e = ErrorOf("scene: city\nroad: " + std::string(100, '[') + std::string(100, ']') + "\n");
+  EXPECT_NE(e.find("too deep or too large"), std::string::npos) << e;
+  std::string laughs = "a: &a [x, x, x, x, x, x, x, x, x, x]\n";
+  for (char c = 'b'; c <= 'i'; ++c)
+    laughs += std::string(1, c) + ": &" + c + " [*" + char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) + ", *" +
+              char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) + ", *" + char(c - 1) +
+              ", *" + char(c - 1) + ", *" + char(c - 1) + "]\n";
+  e = ErrorOf("scene: city\n" + laughs);
+  EXPECT_NE(e.find("too deep or too large"), std::string::npos) << e;
   // The camera's xi within the model's domain.
   e = ErrorOf("scene: city\nrig:\n  camera: {xi: 5}\n");
   EXPECT_NE(e.find("rig.camera.xi"), std::string::npos) << e;
