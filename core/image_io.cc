@@ -164,6 +164,24 @@ bool DecodePngInto(PngReader* r, cv::Mat* image) {
   return true;
 }
 
+// False when a chunk before IEND declares more bytes than the file has left
+// (a chunk: length (4, big-endian, < 2^31), type (4), data, CRC (4)). libpng
+// allocates a chunk's declared length before it reads the data (a 57-byte
+// file declaring a 1.3 GB sPLT chunk cost it 6 s and 1.5 GB, found by
+// fuzz_image); a chunk that runs past the end is libpng's "unexpected end of
+// file" anyway, so this only refuses such files sooner.
+bool PngChunksFitInFile(const std::string& bytes) {
+  size_t pos = 8;
+  while (pos + 8 <= bytes.size()) {
+    uint32_t length = 0;
+    for (int i = 0; i < 4; ++i) length = (length << 8) | static_cast<unsigned char>(bytes[pos + i]);
+    if (length > 0x7fffffffu || uint64_t(length) + 12 > bytes.size() - pos) return false;
+    if (bytes.compare(pos + 4, 4, "IEND") == 0) return true;
+    pos += 12 + size_t(length);
+  }
+  return true;  // no IEND, or a partial chunk header: libpng decides
+}
+
 bool HasPngSignature(const std::string& bytes) {
   return bytes.size() >= 8 && png_sig_cmp(reinterpret_cast<png_const_bytep>(bytes.data()), 0, 8) == 0;
 }
@@ -181,6 +199,7 @@ cv::Mat ReadImage(const std::string& path, std::optional<cv::Size> expected_size
     PngReader reader;
     reader.path = &path;
     reader.bytes = &bytes;
+    if (!PngChunksFitInFile(bytes)) throw InputError(path, "", "not a readable image (PNG: unexpected end of file)");
     if (!DecodePngInto(&reader, &image))
       throw InputError(path, "", std::string("not a readable image (PNG: ") + reader.error + ")");
   } else {

@@ -97,6 +97,14 @@ TEST(ImageIo, BadPngsNameLibpngsReason) {
   TempDir dir("calica_image_io_");
   std::ofstream(dir / "sig.png", std::ios::binary) << "\x89PNG\r\n\x1a\n truncated";
   EXPECT_EQ(Error(dir / "sig.png"), dir / "sig.png" + ": not a readable image (PNG: unexpected end of file)");
+  // fuzz_image: an sPLT chunk declaring 1.3 GB in a 57-byte file (libpng
+  // allocated it first: 6 s, 1.5 GB); refused before libpng reads it.
+  const unsigned char splt[] = {0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a, 0x00, 0x00, 0x00, 0x0d, 0x49, 0x48, 0x44,
+                                0x52, 0x00, 0x00, 0x00, 0x10, 0x00, 0x00, 0x00, 0x06, 0x08, 0x02, 0x00, 0x00, 0x00, 0x45,
+                                0x1e, 0x89, 0xb0, 0x00, 0x00, 0x00, 0x00, 0x69, 0x43, 0x43, 0x50, 0x0a, 0x57, 0x45, 0x42,
+                                0x50, 0x00, 0x0d, 0x0d, 0x73, 0x50, 0x4c, 0x54, 0x45, 0x42, 0x49, 0x54};
+  std::ofstream(dir / "splt.png", std::ios::binary).write(reinterpret_cast<const char*>(splt), sizeof(splt));
+  EXPECT_EQ(Error(dir / "splt.png"), dir / "splt.png" + ": not a readable image (PNG: unexpected end of file)");
   std::ofstream(dir / "gif.png", std::ios::binary) << "GIF89a not a gif either";
   EXPECT_EQ(Error(dir / "gif.png"), dir / "gif.png" + ": not a readable image");
 }
