@@ -31,6 +31,20 @@ int LinesPerChunk(int compression) {
   }
 }
 
+// The value size of OpenEXR's fixed-size attribute types: OpenEXR reads that
+// many bytes whatever size the file declares, so a declared size that
+// differs would make its parse and this walk part ways. 0: variable size.
+int FixedSize(const std::string& type) {
+  static const std::pair<const char*, int> kSizes[] = {
+      {"int", 4},       {"float", 4},   {"double", 8},   {"compression", 1}, {"lineOrder", 1}, {"envmap", 1},
+      {"deepImageState", 1}, {"box2i", 16}, {"box2f", 16}, {"v2i", 8},     {"v2f", 8},      {"v2d", 16},
+      {"v3i", 12},      {"v3f", 12},    {"v3d", 24},     {"m33f", 36},       {"m33d", 72},     {"m44f", 64},
+      {"m44d", 128},    {"rational", 8}, {"timecode", 8}, {"keycode", 28},   {"chromaticities", 32}, {"tiledesc", 9}};
+  for (const auto& [name, size] : kSizes)
+    if (type == name) return size;
+  return 0;
+}
+
 [[noreturn]] void Fail(const std::string& path, uint64_t byte, const std::string& why) {
   throw InputError(path, "", "not a readable EXR file: " + why + " (byte " + std::to_string(byte) + ")");
 }
@@ -78,6 +92,9 @@ void CheckExrHeaderBounds(const std::string& path) {
     const int32_t size = static_cast<int32_t>(LittleEndian32(size_bytes));
     if (size < 0 || static_cast<uint64_t>(size) > file_bytes - pos)
       Fail(path, pos - 4, "attribute '" + name + "' declares " + std::to_string(size) + " bytes, more than the file holds");
+    if (const int fixed = FixedSize(type); fixed > 0 && size != fixed)
+      Fail(path, pos - 4, "attribute '" + name + "' of type " + type + " declares " + std::to_string(size) + " bytes, not " +
+                              std::to_string(fixed));
     if (name == "dataWindow" && type == "box2i" && size == 16) {
       unsigned char box[16];
       read_bytes(box, 16, "dataWindow");

@@ -10,8 +10,8 @@ namespace calica {
 // offset table, one uint64 per chunk; each chunk: int32 y, int32 size, data)
 // and throws InputError(path, "", "not a readable EXR file: ... (byte N)")
 // unless every name and type is a terminated string of <= 31 (255 with long
-// names) bytes, every attribute, the offset table and every chunk fit in the
-// file, and the header has a dataWindow and a known compression. Tiled,
+// names) bytes, every attribute (a fixed-size type with its exact size), the
+// offset table and every chunk fit in the file, and the header has a dataWindow and a known compression. Tiled,
 // deep and multi-part files are refused (calica writes none).
 //
 // Why: OpenEXR 3.1 allocates (and, under ASan, fills) the size an attribute

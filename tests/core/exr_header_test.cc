@@ -63,6 +63,28 @@ TEST(ExrHeader, AnAttributeLargerThanTheFileIsRejectedBeforeOpenExrReadsIt) {
   }
 }
 
+// OpenEXR reads a fixed-size type's own size whatever the file declares, so
+// a box2i declaring 7 bytes made its parse and the walk part ways (fuzz_exr:
+// it then read a 1.9 GB size from the middle of another attribute).
+TEST(ExrHeader, AFixedSizeTypeWithAnotherSizeIsRejected) {
+  const testing_util::TempDir dir("calica_exr_");
+  std::string bytes = Slurp(WriteSmallExr(dir));
+  const std::string key("dataWindow\0box2i\0", 17);
+  const size_t pos = bytes.find(key) + key.size();
+  ASSERT_NE(bytes.find(key), std::string::npos);
+  const uint32_t seven = 7;
+  std::memcpy(&bytes[pos], &seven, 4);
+  const std::string bad = dir / "box.exr";
+  std::ofstream(bad, std::ios::binary) << bytes;
+  try {
+    CheckExrHeaderBounds(bad);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("attribute 'dataWindow' of type box2i declares 7 bytes, not 16"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(ExrHeader, TruncatedAndForeignFilesAreRejected) {
   const testing_util::TempDir dir("calica_exr_");
   const std::string bytes = Slurp(WriteSmallExr(dir));
