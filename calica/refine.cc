@@ -229,8 +229,8 @@ cv::Mat OrientedEdgeDistance(const std::vector<EdgeLine>& lines, cv::Size size, 
   // Each unit segment lies within sqrt(2) px of its pixel (its point <= 0.5 px
   // across, its ends 0.5 px along), so every pixel within cap of a segment is
   // within cap + 2 px of an edge pixel.
-  cv::Mat approx, nearest;
-  NearestSiteTransform(sites, static_cast<float>(cap + 2), &approx, &nearest);
+  cv::Mat nearest;
+  NearestSiteTransform(sites, static_cast<float>(cap + 2), /*distance=*/nullptr, &nearest);
   const int* line_of = line_at.ptr<int>();
   for (int v = 0; v < d_out.rows; ++v) {
     const int* nv = nearest.ptr<int>(v);

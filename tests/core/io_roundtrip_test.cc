@@ -15,6 +15,7 @@
 #include "core/atomic_file.h"
 #include "core/calib_json.h"
 #include "core/error.h"
+#include "tests/core/error_of.h"
 #include "tests/core/temp_dir.h"
 #include "core/image_io.h"
 #include "core/kitti_io.h"
@@ -61,14 +62,7 @@ void ExpectSameTheta(const Calibration& a, const Calibration& b, double tol) {
   EXPECT_LT((a.cam_from_lidar.ToMatrix() - b.cam_from_lidar.ToMatrix()).cwiseAbs().maxCoeff(), tol);
 }
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no InputError)";
-}
+using testing_util::ErrorOf;
 
 // ---------------------------------------------------------------------------
 // KITTI calibration

@@ -16,6 +16,7 @@
 
 #include "core/error.h"
 #include "core/point_cloud_io.h"
+#include "tests/core/error_of.h"
 #include "tests/core/temp_dir.h"
 
 namespace calica {
@@ -31,15 +32,7 @@ void WriteBytes(const std::string& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary) << bytes;
 }
 
-// The InputError's message, or "(no InputError)".
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no InputError)";
-}
+using testing_util::ErrorOf;
 
 // Writes bytes to dir/name and reads it through ReadPointCloud (dispatch on
 // the extension, as the app does); returns the error message without the path

@@ -11,6 +11,7 @@
 #include "core/calib_json.h"
 #include "core/dataset.h"
 #include "core/error.h"
+#include "tests/core/error_of.h"
 #include "tests/core/temp_dir.h"
 #include "core/image_io.h"
 #include "core/kitti_io.h"
@@ -27,14 +28,7 @@ struct TempDir : testing_util::TempDir {
   TempDir() : testing_util::TempDir("calica_ds_") {}
 };
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no InputError)";
-}
+using testing_util::ErrorOf;
 
 // A safetensors file written by the format's definition: u64 LE header
 // length, JSON header, data buffer.
