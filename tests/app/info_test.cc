@@ -4,12 +4,11 @@
 // `badinput` so CI also runs it under ASan/UBSan.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
+
+#include "calica_runner.h"
 
 #include "core/calib_json.h"
 #include "core/image_io.h"
@@ -21,44 +20,15 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int rc = -1;
-  std::string out, err;
-};
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-class InfoTest : public ::testing::Test {
+class InfoTest : public CalicaRunner {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("calica_info_" + std::to_string(::getpid()) + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string Path(const std::string& name) const { return dir_ / name; }
   void Write(const std::string& name, const std::string& bytes) const {
-    fs::create_directories((dir_ / name).parent_path());
+    fs::create_directories(fs::path(dir_ / name).parent_path());
     std::ofstream(dir_ / name, std::ios::binary) << bytes;
   }
 
-  Result Info(const std::string& path) const {
-    const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
-    const std::string cmd = std::string("'") + CALICA_EXE + "' info '" + path + "' >'" + out.string() + "' 2>'" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = Slurp(out);
-    r.err = Slurp(err);
-    return r;
-  }
+  Result Info(const std::string& path) const { return Calica("info '" + path + "'"); }
 
   // Exit 2, one line on stderr, naming `file`.
   void ExpectBadInput(const std::string& path, const std::string& file, const std::string& reason) const {
@@ -70,8 +40,6 @@ class InfoTest : public ::testing::Test {
     EXPECT_NE(r.err.find(file), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(reason), std::string::npos) << r.err;
   }
-
-  fs::path dir_;
 };
 
 const std::string kCamToCam =
