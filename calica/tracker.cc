@@ -4,29 +4,29 @@
 #include <algorithm>
 #include <boost/math/distributions/chi_squared.hpp>
 #include <cmath>
-#include <limits>
 #include <vector>
 
 #include "core/error.h"
+#include "core/theta_tangent.h"
+#include "core/units.h"
 
 namespace calica {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
-
-// The three parameter groups and their place in the 8-vector tangent.
+// The three parameter groups and their place in the 8-vector tangent
+// (core/theta_tangent.h).
 enum Group { kIntrinsics = 0, kRotation = 1, kTranslation = 2 };
-constexpr int kOffset[3] = {0, 2, 5};
+constexpr int kOffset[3] = {ThetaTangent::kIntrinsics, ThetaTangent::kRotation, ThetaTangent::kTranslation};
 constexpr int kDim[3] = {2, 3, 3};
 constexpr const char* kGroupName[3] = {"intrinsics", "rotation", "translation"};
 
-using Vector8d = Eigen::Matrix<double, 8, 1>;
-using Matrix8d = Eigen::Matrix<double, 8, 8>;
+using Vector8d = ThetaTangent::Vector;
+using Matrix8d = Eigen::Matrix<double, ThetaTangent::kDim, ThetaTangent::kDim>;
 
 // One per-axis 1-sigma per tangent coordinate, in state units (rad, m).
 Vector8d PerAxis(double f_px, double xi, double rot_deg, double trans_m) {
   Vector8d v;
-  v << f_px, xi, rot_deg * kDeg, rot_deg * kDeg, rot_deg * kDeg, trans_m, trans_m, trans_m;
+  v << f_px, xi, rot_deg * kRadPerDeg, rot_deg * kRadPerDeg, rot_deg * kRadPerDeg, trans_m, trans_m, trans_m;
   return v;
 }
 
@@ -36,26 +36,12 @@ double Chi2Quantile(int dof, double probability) {
   return boost::math::quantile(boost::math::chi_squared_distribution<double>(dof), probability);
 }
 
-Vector8d Tangent(const Correction& c) {
-  Vector8d z;
-  z << c.df, c.dxi, RotationVectorFromQuaternion(c.delta.rotation), c.delta.translation;
-  return z;
-}
-
-Correction FromTangent(const Vector8d& x) {
-  Correction c;
-  c.df = x[0];
-  c.dxi = x[1];
-  c.delta = Rigid3d(QuaternionFromRotationVector(x.segment<3>(2)), x.segment<3>(5));
-  return c;
-}
-
 // Measurement covariance of a prediction in the tangent (tracker.h, "Measurement").
 Matrix8d MeasurementNoise(const Prediction& p, const TrackerOptions& o) {
   const double k = o.noise_scale;
   const double sf = std::max(k * p.sigma_f_px, o.noise_floor_f_px);
   const double sxi = std::max(k * p.sigma_xi, o.noise_floor_xi);
-  const double sr = std::max(k * p.sigma_rot_rad / std::sqrt(3.0), o.noise_floor_rot_deg * kDeg);
+  const double sr = std::max(k * p.sigma_rot_rad / std::sqrt(3.0), o.noise_floor_rot_deg * kRadPerDeg);
   const double st = std::max(k * p.sigma_trans_m, o.noise_floor_trans_m);
   const double corr = std::clamp(p.corr_f_xi, -0.99, 0.99);  // keeps the 2x2 positive definite
   Matrix8d r = Matrix8d::Zero();
@@ -71,7 +57,7 @@ Matrix8d MeasurementNoise(const Prediction& p, const TrackerOptions& o) {
 bool TooUncertain(const Prediction& p, const TrackerOptions& o, int g) {
   switch (g) {
     case kIntrinsics: return p.sigma_f_px > o.max_sigma_f_px || p.sigma_xi > o.max_sigma_xi;
-    case kRotation: return p.sigma_rot_rad > o.max_sigma_rot_deg * kDeg;
+    case kRotation: return p.sigma_rot_rad > o.max_sigma_rot_deg * kRadPerDeg;
     default:
       return p.sigma_trans_m > o.max_sigma_trans_m ||
              (o.translation_needs_rotation && TooUncertain(p, o, kRotation));
@@ -86,47 +72,44 @@ std::string Join(const std::vector<std::string>& parts) {
 
 }  // namespace
 
-std::string TrackerOptions::Check() const {
-  // Every sigma, threshold and scale: finite and > 0 (>= 0 where zero means
-  // "none", the floors and the process noise). Rotations are in degrees; the
-  // upper bound of 45 catches radians-sized slips where the filter's
-  // small-angle view of the tangent would break anyway.
-  struct Bounded {
-    const char* name;
-    double value;
-    bool zero_ok;
-    double max;
-  };
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  const Bounded fields[] = {
-      {"max_sigma_f_px", max_sigma_f_px, false, kInf},      {"max_sigma_xi", max_sigma_xi, false, kInf},
-      {"max_sigma_rot_deg", max_sigma_rot_deg, false, 45},  {"max_sigma_trans_m", max_sigma_trans_m, false, kInf},
-      {"noise_scale", noise_scale, false, kInf},            {"noise_floor_f_px", noise_floor_f_px, true, kInf},
-      {"noise_floor_xi", noise_floor_xi, true, kInf},       {"noise_floor_rot_deg", noise_floor_rot_deg, true, 45},
-      {"noise_floor_trans_m", noise_floor_trans_m, true, kInf}, {"process_f_px", process_f_px, true, kInf},
-      {"process_xi", process_xi, true, kInf},               {"process_rot_deg", process_rot_deg, true, 45},
-      {"process_trans_m", process_trans_m, true, kInf},     {"initial_f_px", initial_f_px, false, kInf},
-      {"initial_xi", initial_xi, false, kInf},              {"initial_rot_deg", initial_rot_deg, false, 45},
-      {"initial_trans_m", initial_trans_m, false, kInf},    {"reset_f_px", reset_f_px, false, kInf},
-      {"reset_xi", reset_xi, false, kInf},                  {"reset_rot_deg", reset_rot_deg, false, 45},
-      {"reset_trans_m", reset_trans_m, false, kInf},        {"flag_f_px", flag_f_px, false, kInf},
-      {"flag_xi", flag_xi, false, kInf},                    {"flag_rot_deg", flag_rot_deg, false, 45},
-      {"flag_trans_m", flag_trans_m, false, kInf},          {"starved_f_px", starved_f_px, false, kInf},
-      {"starved_xi", starved_xi, false, kInf},              {"starved_rot_deg", starved_rot_deg, false, 45},
-      {"starved_trans_m", starved_trans_m, false, kInf},
-  };
-  for (const Bounded& b : fields) {
-    const std::string name = std::string("tracker.") + b.name;
-    if (!std::isfinite(b.value)) return name + ": must be finite";
-    if (b.zero_ok ? b.value < 0 : b.value <= 0) return name + (b.zero_ok ? ": must be >= 0" : ": must be > 0");
-    if (b.value > b.max) return name + ": must be <= 45 (degrees)";
+std::string TrackerOptionError(TrackerOptionDomain domain, double value) {
+  using D = TrackerOptionDomain;
+  switch (domain) {
+    case D::kGateLimit: return std::isfinite(value) && value <= 1 ? "" : "must be <= 1 (< 0: the model's gate)";
+    case D::kProbability: return value > 0 && value < 1 ? "" : "must be in (0, 1)";
+    default: break;
   }
-  if (!std::isfinite(iou_min) || iou_min > 1) return "tracker.iou_min: must be <= 1 (< 0: the model's gate)";
-  if (!(outlier_probability > 0 && outlier_probability < 1)) return "tracker.outlier_probability: must be in (0, 1)";
-  if (outlier_reset_frames < 1) return "tracker.outlier_reset_frames: must be >= 1";
-  if (flag_persistence_frames < 1) return "tracker.flag_persistence_frames: must be >= 1";
-  if (starved_frames < 1) return "tracker.starved_frames: must be >= 1";
+  const bool zero_ok = domain == D::kNonNegative || domain == D::kNonNegativeDeg;
+  const bool degrees = domain == D::kPositiveDeg || domain == D::kNonNegativeDeg;
+  if (!std::isfinite(value)) return "must be finite";
+  if (zero_ok ? value < 0 : value <= 0) return zero_ok ? "must be >= 0" : "must be > 0";
+  if (degrees && value > 45) return "must be <= 45 (degrees)";
   return "";
+}
+
+std::string TrackerCountError(int min, int value) {
+  return value >= min ? "" : "must be >= " + std::to_string(min);
+}
+
+namespace {
+
+// The first failing option of the field list, as "tracker.NAME: reason".
+struct CheckVisitor {
+  std::string error;
+  void Note(const char* name, const std::string& reason) {
+    if (error.empty() && !reason.empty()) error = std::string("tracker.") + name + ": " + reason;
+  }
+  void Real(const char* name, double value, TrackerOptionDomain domain) { Note(name, TrackerOptionError(domain, value)); }
+  void Count(const char* name, int value, int min) { Note(name, TrackerCountError(min, value)); }
+  void Flag(const char*, bool) {}
+};
+
+}  // namespace
+
+std::string TrackerOptions::Check() const {
+  CheckVisitor v;
+  VisitTrackerOptions(v, *this);
+  return v.error;
 }
 
 Tracker::Tracker(const Calibration& nominal, const TrackerOptions& options)
@@ -169,7 +152,7 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
   }
 
   // Error-state update, group by group (P is block-diagonal).
-  const Vector8d z = Tangent(CorrectionBetween(belief_, prediction.predicted));
+  const Vector8d z = ThetaTangent::Between(belief_, prediction.predicted).ToVector();
   const Matrix8d r = MeasurementNoise(prediction, o);
   Vector8d dx = Vector8d::Zero();
   bool all_updated = true, any_update = false;
@@ -210,7 +193,7 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
     any_update = true;
   }
   if (any_update) {
-    belief_ = ApplyCorrection(belief_, FromTangent(dx));
+    belief_ = ApplyCorrection(belief_, ThetaTangent::FromVector(dx).ToCorrection());
     // xi >= 0 is the USM's domain. An update that steps below it is projected
     // onto xi = 0 at its centre magnification f / (1 + xi), the quantity the
     // image constrains best (as the predictor does, CorrectionFromOutputs).
@@ -245,12 +228,12 @@ TrackerStep Tracker::Finish(TrackerStep step, bool any_update) {
   step.from_nominal = CorrectionBetween(nominal_, belief_);
   step.f_from_nominal_px = std::abs(step.from_nominal.df);
   step.xi_from_nominal = std::abs(step.from_nominal.dxi);
-  step.rot_from_nominal_deg = RotationAngle(step.from_nominal.delta.rotation) / kDeg;
+  step.rot_from_nominal_deg = RotationAngle(step.from_nominal.delta.rotation) / kRadPerDeg;
   step.trans_from_nominal_m = step.from_nominal.delta.translation.norm();
   const Vector8d sd = p_.diagonal().cwiseSqrt();
   step.sigma_f_px = sd[0];
   step.sigma_xi = sd[1];
-  step.sigma_rot_deg = sd.segment<3>(2).maxCoeff() / kDeg;
+  step.sigma_rot_deg = sd.segment<3>(2).maxCoeff() / kRadPerDeg;
   step.sigma_trans_m = sd.segment<3>(5).maxCoeff();
 
   const bool intrinsics = GroupActive(kIntrinsics);

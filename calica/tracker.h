@@ -167,9 +167,76 @@ struct TrackerOptions {
   // predict intrinsics (Prediction::predicts_intrinsics).
   bool track_intrinsics = true;
 
-  // Empty when valid, else "tracker.NAME: reason" for the first bad option.
+  // Empty when valid, else "tracker.NAME: reason" for the first bad option
+  // of VisitTrackerOptions' list.
   std::string Check() const;
 };
+
+// What a real-valued option must satisfy (TrackerOptions::Check()).
+// Rotations are in degrees; their upper bound of 45 catches radians-sized
+// slips where the filter's small-angle view of the tangent would break anyway.
+enum class TrackerOptionDomain {
+  kPositive,        // finite, > 0 (sigmas, thresholds, scales)
+  kNonNegative,     // finite, >= 0 (0: none; the floors and the process noise)
+  kPositiveDeg,     // finite, in (0, 45]
+  kNonNegativeDeg,  // finite, in [0, 45]
+  kGateLimit,       // finite, <= 1; < 0: the model's gate
+  kProbability,     // in (0, 1)
+};
+// "" when `value` lies in `domain`, else the reason ("must be > 0").
+std::string TrackerOptionError(TrackerOptionDomain domain, double value);
+// "" when the integer option `value` >= `min`, else the reason.
+std::string TrackerCountError(int min, int value);
+
+// The options' one field list, in declaration order, under the names of the
+// suite's YAML keys and of Check()'s messages ("tracker.NAME"):
+//   v.Real(name, member, TrackerOptionDomain)   a double,
+//   v.Count(name, member, min)                  an int >= min,
+//   v.Flag(name, member)                        a bool.
+// Check() and the suite reader (validation/suite.cc) both walk it, so a new
+// option is one line here. `Options` is TrackerOptions, const or not.
+template <typename V, typename Options>
+void VisitTrackerOptions(V& v, Options& o) {
+  using D = TrackerOptionDomain;
+  v.Count("sift_min_keypoints", o.sift_min_keypoints, -1);
+  v.Real("iou_min", o.iou_min, D::kGateLimit);
+  v.Real("max_sigma_f_px", o.max_sigma_f_px, D::kPositive);
+  v.Real("max_sigma_xi", o.max_sigma_xi, D::kPositive);
+  v.Real("max_sigma_rot_deg", o.max_sigma_rot_deg, D::kPositiveDeg);
+  v.Real("max_sigma_trans_m", o.max_sigma_trans_m, D::kPositive);
+  v.Flag("translation_needs_rotation", o.translation_needs_rotation);
+  v.Real("noise_scale", o.noise_scale, D::kPositive);
+  v.Real("noise_floor_f_px", o.noise_floor_f_px, D::kNonNegative);
+  v.Real("noise_floor_xi", o.noise_floor_xi, D::kNonNegative);
+  v.Real("noise_floor_rot_deg", o.noise_floor_rot_deg, D::kNonNegativeDeg);
+  v.Real("noise_floor_trans_m", o.noise_floor_trans_m, D::kNonNegative);
+  v.Real("process_f_px", o.process_f_px, D::kNonNegative);
+  v.Real("process_xi", o.process_xi, D::kNonNegative);
+  v.Real("process_rot_deg", o.process_rot_deg, D::kNonNegativeDeg);
+  v.Real("process_trans_m", o.process_trans_m, D::kNonNegative);
+  v.Real("initial_f_px", o.initial_f_px, D::kPositive);
+  v.Real("initial_xi", o.initial_xi, D::kPositive);
+  v.Real("initial_rot_deg", o.initial_rot_deg, D::kPositiveDeg);
+  v.Real("initial_trans_m", o.initial_trans_m, D::kPositive);
+  v.Flag("outlier_test", o.outlier_test);
+  v.Real("outlier_probability", o.outlier_probability, D::kProbability);
+  v.Count("outlier_reset_frames", o.outlier_reset_frames, 1);
+  v.Real("reset_f_px", o.reset_f_px, D::kPositive);
+  v.Real("reset_xi", o.reset_xi, D::kPositive);
+  v.Real("reset_rot_deg", o.reset_rot_deg, D::kPositiveDeg);
+  v.Real("reset_trans_m", o.reset_trans_m, D::kPositive);
+  v.Real("flag_f_px", o.flag_f_px, D::kPositive);
+  v.Real("flag_xi", o.flag_xi, D::kPositive);
+  v.Real("flag_rot_deg", o.flag_rot_deg, D::kPositiveDeg);
+  v.Real("flag_trans_m", o.flag_trans_m, D::kPositive);
+  v.Count("flag_persistence_frames", o.flag_persistence_frames, 1);
+  v.Count("starved_frames", o.starved_frames, 1);
+  v.Real("starved_f_px", o.starved_f_px, D::kPositive);
+  v.Real("starved_xi", o.starved_xi, D::kPositive);
+  v.Real("starved_rot_deg", o.starved_rot_deg, D::kPositiveDeg);
+  v.Real("starved_trans_m", o.starved_trans_m, D::kPositive);
+  v.Flag("track_intrinsics", o.track_intrinsics);
+}
 
 // One parameter group's fate in one frame.
 struct TrackerGroupStep {

@@ -88,14 +88,6 @@ DriftComponent DefaultDriftComponent(DriftKind kind) {
   return c;
 }
 
-Correction DriftDeviation::ToCorrection() const {
-  Correction c;
-  c.df = df;
-  c.dxi = dxi;
-  c.delta = Rigid3d(QuaternionFromRotationVector(rot), trans);
-  return c;
-}
-
 DriftSpec ParseDriftSpec(const std::string& text, const std::string& source) {
   const YAML::Node root = LoadYamlMap(text, source, "'components'");
   DriftSpec spec;

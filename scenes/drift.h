@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "core/calibration.h"
+#include "core/theta_tangent.h"
 
 namespace calica {
 
@@ -74,14 +75,9 @@ DriftSpec LoadDriftSpec(const std::string& name_or_yaml_path);
 DriftSpec ParseDriftSpec(const std::string& yaml_text, const std::string& source);
 std::string DriftSpecYaml(const DriftSpec& spec);
 
-// The deviation of a frame: df, dxi, rotation vector [rad], t [m].
-struct DriftDeviation {
-  double df = 0.0;
-  double dxi = 0.0;
-  Eigen::Vector3d rot = Eigen::Vector3d::Zero();
-  Eigen::Vector3d trans = Eigen::Vector3d::Zero();
-  Correction ToCorrection() const;
-};
+// The deviation of a frame from theta0: df, dxi, rotation vector [rad], t [m]
+// (core/theta_tangent.h).
+using DriftDeviation = ThetaTangent;
 
 // Deviations of frames 0 .. frames-1 (frame i at time i * period_s).
 std::vector<DriftDeviation> EvaluateDrift(const DriftSpec& spec, const Calibration& theta0, int frames,

@@ -1,6 +1,5 @@
 #include "validation/report.h"
 
-
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -25,64 +24,6 @@ std::string Num(double x) {
 }
 
 }  // namespace
-
-const std::vector<GateMetric>& GateMetrics() {
-  // Default absolute tolerances: about the run-to-run scatter of a metric
-  // when the model changes slightly (a few hundredths of a degree, a few
-  // millimetres, a pixel, a couple of frames); counts of events have none.
-  static const std::vector<GateMetric> metrics = {
-      {"single_pass.rot_axis_mean_deg", 0.01, "mean per-axis rotation error of single passes [deg]"},
-      {"single_pass.rot_geodesic_deg", 0.02, "mean geodesic rotation error of single passes [deg]"},
-      {"single_pass.trans_axis_mean_m", 0.005, "mean per-axis translation error of single passes [m]"},
-      {"single_pass.trans_norm_m", 0.01, "mean translation error norm of single passes [m]"},
-      {"single_pass.f_err_px", 1.0, "mean |f error| of single passes [px]"},
-      {"single_pass.xi_err", 0.005, "mean |xi error| of single passes"},
-      {"single_pass.field_rms_px", 0.5, "mean intrinsics-only image displacement of single passes (DESIGN.md) [px]"},
-      {"single_pass.overlay_rms_px", 0.5, "mean whole-theta overlay displacement at 10 and 30 m of single passes [px]"},
-      {"single_pass.rot_over_no_correction", 0.05, "KITTI: mean per-axis rotation error / that of the believed theta"},
-      {"single_pass.trans_over_no_correction", 0.05, "KITTI: mean per-axis translation error / that of the believed theta"},
-      {"single_pass.reproj_rmse_px", 0.1, "checkerboard reprojection RMSE with predicted intrinsics [px]"},
-      {"single_pass.reproj_rmse_baseline_px", 0.05, "checkerboard reprojection RMSE of the baseline (eps0) [px]"},
-      {"tracking.rot_rmse_deg", 0.02, "RMS geodesic rotation error of the belief (scored frames) [deg]"},
-      {"tracking.trans_rmse_m", 0.005, "RMS translation error of the belief [m]"},
-      {"tracking.f_rmse_px", 1.0, "RMS f error of the belief [px]"},
-      {"tracking.xi_rmse", 0.005, "RMS xi error of the belief"},
-      {"tracking.field_rms_px", 0.5, "RMS over scored frames of the belief's field RMS [px]"},
-      {"tracking.overlay_rms_px", 0.5, "RMS over scored frames of the belief's overlay RMS [px]"},
-      {"tracking.final_rot_err_deg", 0.05, "rotation error of the belief at the last frame [deg]"},
-      {"tracking.final_trans_err_m", 0.01, "translation error of the belief at the last frame [m]"},
-      {"tracking.settle_frames", 3, "frames after a shock until the error stays under the settle limit"},
-      {"tracking.detect_delay_frames", 3, "frames from the true deviation crossing a flag threshold to the flag"},
-      {"tracking.false_alarms", 0, "flags raised while the truth is well under the thresholds"},
-      {"tracking.missed_detections", 0, "1 when the flag never came after the truth crossed a threshold"},
-      {"tracking.rot_rmse_over_single_pass", 0.05, "tracked rotation RMSE / mean single-pass rotation error"},
-      {"tracking.trans_rmse_over_single_pass", 0.05, "tracked translation RMSE / mean single-pass translation error"},
-      {"tracking.reproj_rmse_px", 0.1, "checkerboard reprojection RMSE with the tracked intrinsics [px]"},
-      {"robustness.max_rot_err_deg", 0.05, "largest rotation error of the belief (scored frames) [deg]"},
-      {"robustness.max_trans_err_m", 0.01, "largest translation error of the belief [m]"},
-      {"robustness.rejected_fraction", 0.05, "fraction of scored frames the tracker rejected"},
-      {"robustness.unreported_starved_frames", 0, "information-poor frames the tracker did not call starved"},
-      {"robustness.max_rot_err_in_view_deg", 0.05, "tunnel-wall: largest rotation error with the wall in view [deg]"},
-      {"robustness.max_trans_err_in_view_m", 0.01, "tunnel-wall: largest translation error with the wall in view [m]"},
-  };
-  return metrics;
-}
-
-const GateMetric* FindGateMetric(const std::string& key) {
-  for (const GateMetric& m : GateMetrics())
-    if (m.key == key) return &m;
-  return nullptr;
-}
-
-std::optional<double> MetricValue(const nlohmann::ordered_json& scenario, const std::string& key) {
-  const size_t dot = key.find('.');
-  if (dot == std::string::npos) return std::nullopt;
-  const std::string section = key.substr(0, dot), name = key.substr(dot + 1);
-  if (!scenario.is_object() || !scenario.contains(section) || !scenario[section].is_object()) return std::nullopt;
-  const Json& s = scenario[section];
-  if (!s.contains(name) || !s[name].is_number()) return std::nullopt;
-  return s[name].get<double>();
-}
 
 GateResult ApplyGate(nlohmann::ordered_json* report, const Suite& suite, const nlohmann::json* baseline,
                      const std::string& baseline_path) {
@@ -109,15 +50,15 @@ GateResult ApplyGate(nlohmann::ordered_json* report, const Suite& suite, const n
       }
     }
     if (auto it = old_by_name.find(name); it != old_by_name.end()) {
-      for (const GateMetric& m : GateMetrics()) {
-        const std::optional<double> old = MetricValue(it->second, m.key);
+      for (const ReportMetric* m : GateMetrics()) {
+        const std::optional<double> old = MetricValue(it->second, m->key);
         if (!old) continue;  // not measured then: nothing to regress from
-        const std::optional<double> v = MetricValue(scenario, m.key);
-        const double allowed = suite.tolerances.Allowed(m.key, *old);
+        const std::optional<double> v = MetricValue(scenario, m->key);
+        const double allowed = suite.tolerances.Allowed(m->key, *old);
         if (!v)
-          failures.push_back(name + ": " + m.key + " not measured (baseline " + Num(*old) + ")");
+          failures.push_back(name + ": " + m->key + " not measured (baseline " + Num(*old) + ")");
         else if (*v > *old + allowed)
-          failures.push_back(name + ": " + m.key + " = " + Num(*v) + " > " + Num(*old + allowed) + " (baseline " +
+          failures.push_back(name + ": " + m->key + " = " + Num(*v) + " > " + Num(*old + allowed) + " (baseline " +
                              Num(*old) + " + tolerance " + Num(allowed) + ")");
       }
     }

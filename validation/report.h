@@ -4,7 +4,8 @@
 //   - the suite's thresholds: metric value <= limit (every gated metric is
 //     "lower is better"); a thresholded metric that was not measured (null)
 //     fails;
-//   - with --baseline OLD.json, every metric of GateMetrics() present in both
+//   - with --baseline OLD.json, every metric of GateMetrics()
+//     (validation/gate_metrics.h) present in both
 //     reports for the scenario of the same name: value <= old + allowed, with
 //     allowed = max(tolerances.relative * |old|, absolute tolerance);
 //   - errors the runner recorded for the scenario ("errors": [strings]).
@@ -18,25 +19,13 @@
 #include <optional>
 #include <string>
 
-#include "core/sha256.h"  // Sha256Hex: report "suite.sha256"
 #include <vector>
 
+#include "core/sha256.h"  // Sha256Hex: report "suite.sha256"
+#include "validation/gate_metrics.h"  // GateMetrics, MetricValue
 #include "validation/suite.h"
 
 namespace calica {
-
-// A metric the gate knows: "section.name" of a scenario object, its default
-// absolute baseline tolerance and what it measures.
-struct GateMetric {
-  std::string key;
-  double default_tolerance;
-  std::string meaning;
-};
-const std::vector<GateMetric>& GateMetrics();
-const GateMetric* FindGateMetric(const std::string& key);  // nullptr if unknown
-
-// The value of "section.name" in a scenario object; nullopt when absent or null.
-std::optional<double> MetricValue(const nlohmann::ordered_json& scenario, const std::string& key);
 
 struct GateResult {
   bool pass = true;

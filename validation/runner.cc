@@ -24,6 +24,8 @@
 #include "core/point_cloud_io.h"
 #include "core/progress.h"
 #include "core/random.h"
+#include "core/sha256.h"
+#include "core/units.h"
 #include "core/timing.h"
 #include "core/version.h"
 #include "scenes/generate.h"
@@ -31,9 +33,10 @@
 #include "sim/embree_scene.h"
 #include "sim/lidar.h"
 #include "sim/lidar_model.h"
-#include "validation/checkerboard.h"
+#include "validation/board_baseline.h"
+#include "validation/frame_record.h"
 #include "validation/overlay.h"
-#include "validation/report.h"
+#include "validation/scene_probes.h"
 #include "validation/scoring.h"
 
 #ifndef CALICA_KITTI_DEFAULT_ROOT
@@ -48,84 +51,9 @@ namespace fs = std::filesystem;
 using Json = nlohmann::ordered_json;
 using Clock = std::chrono::steady_clock;
 
-constexpr double kDegToRad = M_PI / 180.0;
-constexpr double kRadToDeg = 180.0 / M_PI;
-
-
 // Progress over the whole suite (core/progress.h): one step per frame, the
 // scenario's name beside the count.
 using Progress = ProgressReporter;
-
-// The predictor under test, or a stand-in (runner.h).
-class FramePredictor {
- public:
-  FramePredictor(const RunnerOptions& o) : options_(o) {
-    if (o.predictor == PredictorKind::kNet) net_ = std::make_unique<Predictor>(o.model_path, o.threads);
-  }
-  DeviationRanges label_ranges() const { return net_ ? net_->label_ranges() : DeviationRanges{}; }
-  Json ModelJson() const {
-    if (net_) return {{"path", net_->model_path()}, {"sha256", net_->model_sha256()}};
-    return {{"path", nullptr}, {"sha256", nullptr}, {"predictor", PredictorKindName(options_.predictor)}};
-  }
-
-  // `truth` only feeds the oracle; `recorded` != nullptr: KITTI injection.
-  Prediction Predict(const cv::Mat& bgr, const LidarCloud& cloud, const Calibration& believed, const Calibration& truth,
-                     const Calibration* recorded, uint64_t seed, uint64_t frame) const {
-    if (net_) return recorded ? net_->PredictSimulated(bgr, cloud, *recorded, truth, believed) : net_->Predict(bgr, cloud, believed);
-    Prediction p;
-    p.believed = believed;
-    if (options_.predictor == PredictorKind::kOracle) {
-      p.correction = CorrectionBetween(believed, truth);
-      RandomStream rng(seed, frame, 0, "oracle");
-      p.correction.df += options_.oracle_f_px * rng.Normal();
-      p.correction.dxi += options_.oracle_xi * rng.Normal();
-      Eigen::Vector3d w, v;
-      for (int k = 0; k < 3; ++k) w[k] = options_.oracle_rot_deg * kDegToRad * rng.Normal();
-      for (int k = 0; k < 3; ++k) v[k] = options_.oracle_trans_m * rng.Normal();
-      p.correction.delta = Rigid3d(QuaternionFromRotationVector(w), v) * p.correction.delta;
-      if (believed.xi + p.correction.dxi < 0) p.correction.dxi = -believed.xi;  // xi >= 0, as the net's output
-    }
-    p.predicted = ApplyCorrection(believed, p.correction);
-    // Stand-ins are as sure of themselves as the oracle's noise.
-    p.sigma_f_px = options_.oracle_f_px;
-    p.sigma_xi = options_.oracle_xi;
-    p.sigma_ln_g = options_.oracle_f_px / believed.f;
-    p.sigma_rot_rad = std::sqrt(3.0) * options_.oracle_rot_deg * kDegToRad;
-    p.sigma_trans_m = options_.oracle_trans_m;
-    return p;
-  }
-
- private:
-  RunnerOptions options_;
-  std::unique_ptr<Predictor> net_;
-};
-
-FrameRecord MakeRecord(int frame, const Calibration& truth, const Calibration& input_belief, const Prediction& p,
-                       const TrackerStep& step) {
-  FrameRecord r;
-  r.frame = frame;
-  r.truth = truth;
-  r.input_belief = input_belief;
-  r.believed = step.belief;
-  r.has_prediction = true;
-  r.predicted = p.predicted;
-  r.gates_passed = p.passed_gates();
-  r.sigma_f_px = p.sigma_f_px;
-  r.sigma_xi = p.sigma_xi;
-  r.sigma_rot_deg = p.sigma_rot_rad * kRadToDeg;
-  r.sigma_trans_m = p.sigma_trans_m;
-  r.sift_keypoints = p.sift_keypoints;
-  r.iou = p.iou;
-  r.accepted = step.accepted;
-  r.any_update = step.intrinsics.updated || step.rotation.updated || step.translation.updated;
-  r.rejected_by = step.rejected_by;
-  r.over_threshold = step.over_threshold;
-  r.miscalibrated = step.miscalibrated;
-  r.starved = step.starved;
-  r.prep_ms = p.prep_ms;
-  r.net_ms = p.net_ms;
-  return r;
-}
 
 cv::Mat RgbToBgr(const cv::Mat& rgb) {
   cv::Mat bgr;
@@ -140,54 +68,6 @@ LidarCloud CloudOf(const LidarSweep& sweep) {
     cloud[i] = LidarPoint{p[0], p[1], p[2], p[3]};
   }
   return cloud;
-}
-
-// Share of the valid pixels whose centre ray first hits object `id`.
-double ObjectFraction(const CameraFrame& frame, int id) {
-  long on = 0, valid = 0;
-  for (int y = 0; y < frame.valid.rows; ++y) {
-    const uint8_t* v = frame.valid.ptr<uint8_t>(y);
-    const int32_t* o = frame.object_id.ptr<int32_t>(y);
-    for (int x = 0; x < frame.valid.cols; ++x) {
-      if (!v[x]) continue;
-      ++valid;
-      on += o[x] == id ? 1 : 0;
-    }
-  }
-  return valid ? double(on) / valid : 0.0;
-}
-
-int MeshObjectId(const Scene& scene, const std::string& mesh_name) {
-  for (const Mesh& m : scene.meshes)
-    if (m.name == mesh_name) return m.object_id;
-  return -1;
-}
-
-// Checkerboard baseline bookkeeping: the detections of each frame.
-struct BoardViews {
-  BoardGeometry board;
-  std::vector<std::vector<std::vector<Eigen::Vector2d>>> per_frame;  // frame -> views -> corners
-};
-
-// Pooled RMSE over frames: sqrt(sum n_i rmse_i^2 / sum n_i).
-std::optional<double> PooledReprojection(const BoardViews& views, const std::vector<Rigid3d>& poses,
-                                         const std::vector<Calibration>& intrinsics_per_frame) {
-  double sum = 0;
-  long n = 0;
-  size_t pose = 0;
-  for (size_t f = 0; f < views.per_frame.size(); ++f) {
-    const auto& det = views.per_frame[f];
-    if (det.empty()) continue;
-    const std::vector<Rigid3d> frame_poses(poses.begin() + pose, poses.begin() + pose + det.size());
-    pose += det.size();
-    const double rmse = ReprojectionRmse(views.board, det, frame_poses, intrinsics_per_frame[f]);
-    if (!std::isfinite(rmse)) return std::nullopt;
-    const long corners = static_cast<long>(det.size() * det.front().size());
-    sum += rmse * rmse * corners;
-    n += corners;
-  }
-  if (n == 0) return std::nullopt;
-  return std::sqrt(sum / n);
 }
 
 Json TimingJson(double sim_ms, double prep_ms, double net_ms, int frames, double seconds) {
@@ -243,26 +123,18 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   const LidarSimulator lidar(embree, LidarModelByName(d.rig.lidar));
   const CameraRenderer camera(embree);
   const std::vector<Calibration> thetas = DriftedCalibrations(s.drift, nominal, s.frames, scene.frame_period_s, s.seed);
+  const SceneProbes probes(d.kind, scene);
   CameraRenderOptions camera_options;
   camera_options.seed = s.seed;
-  const int wall_id = d.kind == SceneKind::kTunnelWall ? MeshObjectId(scene, "painted_wall") : -1;
-  camera_options.object_ids = wall_id >= 0;
+  camera_options.object_ids = probes.needs_object_ids();
   LidarOptions lidar_options;
   lidar_options.seed = s.seed;
-
-  std::optional<BoardViews> boards;
-  if (d.kind == SceneKind::kCheckerboard) {
-    boards.emplace();
-    boards->board.rows = d.checkerboard.squares_y - 1;
-    boards->board.cols = d.checkerboard.squares_x - 1;
-    boards->board.square_m = d.checkerboard.square_m;
-  }
+  std::optional<BoardBaseline> board = BoardBaseline::For(d);
 
   CheckTracker(suite, s);
   Tracker tracker(nominal, s.tracker);
   std::vector<FrameRecord> records;
-  Json per_frame = Json::array();
-  double sim_ms = 0, prep_ms = 0, net_ms = 0, detect_ms = 0;
+  double sim_ms = 0, prep_ms = 0, net_ms = 0;
   cv::Mat last_bgr;
   LidarCloud last_cloud;
   bool predicts_intrinsics = true;
@@ -278,14 +150,16 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   int refines = 0, refines_used = 0;
   double refine_ms = 0;
   for (int i = 0; i < s.frames; ++i) {
-    const Calibration& truth = thetas[static_cast<size_t>(i)];
+    FrameRecord record;
+    record.frame = i;
+    record.truth = thetas[static_cast<size_t>(i)];
     const auto t0 = Clock::now();
-    const CameraFrame image = camera.Render(i, truth, camera_options);
+    const CameraFrame image = camera.Render(i, record.truth, camera_options);
     const LidarCloud cloud = CloudOf(lidar.Simulate(i, lidar_options));
     const cv::Mat bgr = RgbToBgr(image.rgb);
-    const double frame_sim_ms = MsSince(t0);
+    record.sim_ms = MsSince(t0);
     const Calibration input_belief = tracker.belief();
-    Prediction p = predictor.Predict(bgr, cloud, input_belief, truth, nullptr, s.seed, i);
+    Prediction p = predictor.Predict(bgr, cloud, input_belief, record.truth, nullptr, s.seed, i);
     predicts_intrinsics = p.predicts_intrinsics;
     if (s.refine.enabled) {
       const auto tr = Clock::now();
@@ -310,24 +184,21 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
       }
       refine_ms += MsSince(tr);
     }
-    const TrackerStep step = tracker.Update(p);
-    FrameRecord r = MakeRecord(i, truth, input_belief, p, step);
-    r.sim_ms = frame_sim_ms;
-    if (wall_id >= 0) r.wall_fraction = ObjectFraction(image, wall_id);
-    if (boards) {
-      const auto td = Clock::now();
-      boards->per_frame.push_back(DetectCheckerboards(bgr, boards->board));
-      detect_ms += MsSince(td);
-    }
-    sim_ms += r.sim_ms, prep_ms += r.prep_ms, net_ms += r.net_ms;
-    per_frame.push_back(PerFrameJson(r, nominal));
-    records.push_back(std::move(r));
+    record.step = tracker.Update(p);
+    record.has_prediction = true;
+    record.prediction = std::move(p);
+    probes.Measure(image, &record);
+    if (board) board->Detect(bgr);
+    sim_ms += record.sim_ms, prep_ms += record.prediction.prep_ms, net_ms += record.prediction.net_ms;
+    records.push_back(std::move(record));
     if (i + 1 == s.frames) last_bgr = bgr, last_cloud = cloud;
     progress->Step(s.name);
   }
 
-  const SequenceScore score = ScoreSequence(records, nominal, ShockFrames(s.drift, s.frames),
-                                            FlagThresholds::FromTracker(s.tracker, predicts_intrinsics), s.scoring);
+  const BoardBaseline::Outcome boards = board ? board->Finish(records, nominal) : BoardBaseline::Outcome{};
+  const SequenceScore score =
+      ScoreSequence(records, nominal, ShockFrames(s.drift, s.frames),
+                    FlagThresholds::FromTracker(s.tracker, predicts_intrinsics), s.scoring, boards.reprojection);
   Json j;
   j["name"] = s.name;
   j["kind"] = ScenarioKindName(s.kind);
@@ -343,48 +214,20 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
     j["refine"] = {{"window", s.refine.window}, {"every", s.refine.every}, {"solves", refines}, {"used", refines_used},
                    {"ms_per_frame", refine_ms / std::max(1, s.frames)}};
   j["robustness"] = score.robustness;
-  Json errors = Json::array();
-  if (boards) {
-    // The baseline: every detection of the sequence, one pose per view.
-    std::vector<std::vector<Eigen::Vector2d>> all;
-    for (const auto& f : boards->per_frame)
-      for (const auto& v : f) all.push_back(v);
-    Json cb;
-    cb["views"] = static_cast<int>(all.size());
-    if (all.size() < 3) {
-      errors.push_back("checkerboard baseline: " + std::to_string(all.size()) + " board views detected, need >= 3");
-    } else {
-      const CheckerboardResult base = CalibrateCheckerboard(boards->board, all, nominal, CheckerboardOptions{});
-      std::vector<Calibration> predicted, believed, baseline;
-      for (const FrameRecord& r : records) predicted.push_back(r.predicted), believed.push_back(r.believed);
-      const std::optional<double> eps_pred = PooledReprojection(*boards, base.cam_from_board, predicted);
-      const std::optional<double> eps_tracked = PooledReprojection(*boards, base.cam_from_board, believed);
-      if (std::isfinite(base.rmse_px)) j["single_pass"]["reproj_rmse_baseline_px"] = base.rmse_px;
-      if (eps_pred) j["single_pass"]["reproj_rmse_px"] = *eps_pred;
-      j["tracking"]["reproj_rmse_px"] = eps_tracked ? Json(*eps_tracked) : Json(nullptr);
-      cb["converged"] = base.converged;
-      cb["baseline"] = CalibrationToJson(base.intrinsics);
-      const CalibrationErrors be = ComputeErrors(base.intrinsics, nominal);
-      cb["baseline_f_err_px"] = be.f_err_px;
-      cb["baseline_xi_err"] = be.xi_err;
-      // The independent cross-check (cv::omnidir::calibrate on the same
-      // detections), reported beside the Ceres baseline.
-      if (base.converged) cb["opencv_omnidir"] = OmnidirCrossCheckJson(CrossCheckWithOmnidir(boards->board, all, nominal, base));
-      if (!std::isfinite(base.rmse_px) || !base.converged) errors.push_back("checkerboard baseline: " + base.BriefReport());
-    }
-    j["checkerboard"] = cb;
-  }
-  j["per_frame"] = per_frame;
-  if (!errors.empty()) j["errors"] = errors;
+  if (board) j["checkerboard"] = boards.json;
+  Json per_frame = Json::array();
+  for (const FrameRecord& r : records) per_frame.push_back(PerFrameJson(r, nominal));
+  j["per_frame"] = std::move(per_frame);
+  if (!boards.errors.empty()) j["errors"] = boards.errors;
   j["timing"] = TimingJson(sim_ms, prep_ms, net_ms, s.frames, std::chrono::duration<double>(Clock::now() - start).count());
-  if (boards) j["timing"]["checkerboard_detect_ms_per_frame"] = detect_ms / s.frames;
+  if (board) j["timing"]["checkerboard_detect_ms_per_frame"] = board->detect_ms() / s.frames;
   totals->sim_ms += sim_ms, totals->prep_ms += prep_ms, totals->net_ms += net_ms, totals->frames += s.frames;
 
   if (o.images && !last_bgr.empty()) {
     const FrameRecord& last = records.back();
     const std::string at = "frame " + std::to_string(last.frame) + ": ";
     images->push_back({s.name, at + "Lidar through the nominal theta0", EncodeJpeg(DrawLidarOverlay(last_bgr, last_cloud, nominal))});
-    images->push_back({s.name, at + "Lidar through the tracked theta", EncodeJpeg(DrawLidarOverlay(last_bgr, last_cloud, last.believed))});
+    images->push_back({s.name, at + "Lidar through the tracked theta", EncodeJpeg(DrawLidarOverlay(last_bgr, last_cloud, last.believed()))});
   }
   return j;
 }
@@ -442,11 +285,9 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
   RefineOptions refine_options;
   refine_options.threads = o.threads;
 
-  CalibrationErrorSums final_sums, none_sums, net_sums;
-  int gated = 0;
   double prep_ms = 0, net_ms = 0, refine_ms = 0;
   std::map<std::string, int> refine_status;
-  Json per_frame = Json::array();
+  std::vector<FrameRecord> records;
   for (size_t fi = 0; fi < s.kitti_frames.size(); ++fi) {
     const DatasetFrame frame = FindKittiFrame(root, s.kitti_frames[fi], "02");
     const cv::Mat bgr = ReadImageBgr8(frame.image_path);
@@ -461,47 +302,33 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
     for (int k = 0; k < per_frame_count; ++k) {
       const Correction dev = no_deviation ? Correction{} : KittiDeviation(s, ranges, recorded, static_cast<int>(fi), k);
       const Calibration deviated = ApplyCorrection(recorded, dev);
-      const Calibration truth = loop ? recorded : deviated;
-      const Calibration believed = loop ? deviated : recorded;
-      const Prediction p = loop ? predictor.Predict(bgr, cloud, believed, truth, nullptr, s.seed, fi * 100000 + k)
-                                : predictor.Predict(bgr, cloud, recorded, truth, &recorded, s.seed, fi * 100000 + k);
-      prep_ms += p.prep_ms, net_ms += p.net_ms;
-      Calibration predicted = p.predicted;
-      Json fj;
-      fj["frame"] = s.kitti_frames[fi];
-      fj["deviation"] = k;
-      fj["true"] = CalibrationToJson(truth);
-      fj["believed"] = CalibrationToJson(believed);
+      FrameRecord record;
+      record.frame = static_cast<int>(records.size());
+      record.kitti_frame = s.kitti_frames[fi];
+      record.deviation = k;
+      record.truth = loop ? recorded : deviated;
+      record.step.belief = loop ? deviated : recorded;  // untracked: the believed theta
+      const Calibration& truth = record.truth;
+      const Calibration& believed = record.step.belief;
+      record.has_prediction = true;
+      record.prediction = loop ? predictor.Predict(bgr, cloud, believed, truth, nullptr, s.seed, fi * 100000 + k)
+                               : predictor.Predict(bgr, cloud, recorded, truth, &recorded, s.seed, fi * 100000 + k);
+      prep_ms += record.prediction.prep_ms, net_ms += record.prediction.net_ms;
       if (s.refine.enabled) {
         const auto t0 = Clock::now();
-        const RefineResult r = Refine(refine_frame, p.predicted, refine_options, &believed);
+        const RefineResult r = Refine(refine_frame, record.prediction.predicted, refine_options, &believed);
         refine_ms += MsSince(t0);
-        predicted = r.theta;
         ++refine_status[r.status];
-        fj["net"] = CalibrationToJson(p.predicted);
-        const CalibrationErrors en = ComputeErrors(p.predicted, truth);
-        fj["net_errors"] = CalibrationErrorsToJson(en);
-        net_sums.Add(en);
-        fj["refine"] = {{"status", r.status}, {"alignment_ratio", r.alignment_ratio}, {"nid_start", r.nid_start},
-                        {"nid_final", r.nid_final}, {"ms", r.ms}};
+        record.net = record.prediction.predicted;
+        record.prediction.predicted = r.theta;  // the final theta
+        record.refine = {r.status, r.alignment_ratio, r.nid_start, r.nid_final, r.ms};
       }
-      const CalibrationErrors e = ComputeErrors(predicted, truth);
-      fj["predicted"] = CalibrationToJson(predicted);
-      fj["accepted"] = p.passed_gates();
-      fj["gates"] = {{"sift_keypoints", p.sift_keypoints}, {"iou", p.iou}, {"passed", p.passed_gates()}};
-      const CalibrationErrors none = ComputeErrors(believed, truth);
-      fj["errors"] = CalibrationErrorsToJson(e);
-      fj["no_correction_errors"] = CalibrationErrorsToJson(none);
-      per_frame.push_back(fj);
-      // The paper evaluates every injected sample (the gates are reported, not applied).
-      final_sums.Add(e);
-      none_sums.Add(none);
-      gated += p.passed_gates() ? 1 : 0;
+      records.push_back(std::move(record));
       progress->Step(s.name);
     }
   }
-  const int samples = final_sums.n;
-  const CalibrationErrors mean = final_sums.Mean(), none_mean = none_sums.Mean();
+  const KittiScore score = ScoreKitti(records);
+  const int samples = static_cast<int>(records.size());
   Json j;
   j["name"] = s.name;
   j["kind"] = ScenarioKindName(s.kind);
@@ -510,69 +337,29 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
   j["data"] = root;
   j["frames"] = samples;
   j["seed"] = s.seed;
-  j["single_pass"] = CalibrationErrorsToJson(mean);
-  j["single_pass"]["reproj_rmse_px"] = nullptr;
-  j["single_pass"]["reproj_rmse_baseline_px"] = nullptr;
-  j["single_pass"]["frames_scored"] = samples;
-  // Against no correction (the believed theta): < 1 is an improvement.
-  // Without a deviation there is nothing to improve and no ratio.
-  auto ratio = [](double a, double b) { return b > 0 ? Json(a / b) : Json(nullptr); };
-  j["single_pass"]["rot_over_no_correction"] = ratio(mean.rot_axis_mean_deg, none_mean.rot_axis_mean_deg);
-  j["single_pass"]["trans_over_no_correction"] = ratio(mean.trans_axis_mean_m, none_mean.trans_axis_mean_m);
-  j["no_correction"] = CalibrationErrorsToJson(none_mean);
+  j["single_pass"] = score.single_pass;
+  j["no_correction"] = score.no_correction;
   if (s.refine.enabled) {
-    j["net"] = CalibrationErrorsToJson(net_sums.Mean());
+    j["net"] = score.net;
     j["refine"] = {{"statuses", refine_status}, {"ms_per_frame", refine_ms / std::max<size_t>(1, s.kitti_frames.size())}};
   }
-  Json tracking;
-  for (const char* k : {"rot_rmse_deg", "trans_rmse_m", "f_rmse_px", "xi_rmse", "final_rot_err_deg", "final_trans_err_m",
-                        "settle_frames", "detect_delay_frames", "false_alarms"})
-    tracking[k] = nullptr;  // no sequence: nothing is tracked
-  j["tracking"] = tracking;
-  j["paper_table"] = {{"samples", samples},
-                      {"gates_passed", gated},
-                      {"rot_axis_mean_deg", mean.rot_axis_mean_deg},
-                      {"roll_deg", mean.rot_axis_deg.x()},
-                      {"pitch_deg", mean.rot_axis_deg.y()},
-                      {"yaw_deg", mean.rot_axis_deg.z()},
-                      {"trans_axis_mean_m", mean.trans_axis_mean_m},
-                      {"x_m", mean.trans_axis_m.x()},
-                      {"y_m", mean.trans_axis_m.y()},
-                      {"z_m", mean.trans_axis_m.z()},
-                      {"f_err_px", mean.f_err_px},
-                      {"xi_err", mean.xi_err},
-                      {"paper_rot_axis_mean_deg", 0.154},
-                      {"paper_trans_axis_mean_m", 0.059}};
-  j["per_frame"] = per_frame;
+  j["tracking"] = score.tracking;
+  j["paper_table"] = score.paper_table;
+  Json per_frame = Json::array();
+  for (const FrameRecord& r : records) per_frame.push_back(KittiPerFrameJson(r));
+  j["per_frame"] = std::move(per_frame);
   j["timing"] = TimingJson(0, prep_ms, net_ms, samples, std::chrono::duration<double>(Clock::now() - start).count());
   if (s.refine.enabled) j["timing"]["refine_ms"] = refine_ms;
   totals->prep_ms += prep_ms, totals->net_ms += net_ms, totals->frames += samples;
   return j;
 }
 
-
 }  // namespace
-
-PredictorKind PredictorKindFromName(const std::string& name) {
-  if (name == "net") return PredictorKind::kNet;
-  if (name == "none") return PredictorKind::kNone;
-  if (name == "oracle") return PredictorKind::kOracle;
-  throw ConfigError("--predictor: '" + name + "' is not one of: net, none, oracle");
-}
-
-const char* PredictorKindName(PredictorKind kind) {
-  switch (kind) {
-    case PredictorKind::kNet: return "net";
-    case PredictorKind::kNone: return "none";
-    case PredictorKind::kOracle: return "oracle";
-  }
-  return "?";
-}
 
 std::string RunnerOptions::Check() const {
   if (predictor == PredictorKind::kNet && model_path.empty()) return "--model: required with --predictor net";
   if (std::string e = CheckThreadCount("--threads", threads); !e.empty()) return e;
-  for (double s : {oracle_f_px, oracle_xi, oracle_rot_deg, oracle_trans_m})
+  for (double s : {oracle.f_px, oracle.xi, oracle.rot_deg, oracle.trans_m})
     if (!(s >= 0) || !std::isfinite(s)) return "oracle noise: must be finite and >= 0";
   return "";
 }
@@ -591,7 +378,7 @@ SuiteRun RunSuite(const Suite& suite, const RunnerOptions& o) {
   }
   for (const Scenario* s : chosen) CheckTracker(suite, *s);  // before the long work
 
-  const FramePredictor predictor(o);
+  const FramePredictor predictor(o.predictor, o.model_path, o.threads, o.oracle);
   int total = 0;
   for (const Scenario* s : chosen) total += FramesOf(*s);
   Progress progress("calica validate", total, "frames", o.progress, 15.0);

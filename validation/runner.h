@@ -7,18 +7,20 @@
 // Lidar sweep) in memory, the predictor sees it through the tracker's current
 // belief, and the tracker updates (closed loop, calica/tracker.h). Nothing is
 // written to disk but the report. Checkerboard scenes also run the
-// target-based baseline (validation/checkerboard.h) on the same frames:
-// eps0 = reproj_rmse_baseline_px; reproj_rmse_px re-uses its detections and
-// board poses with each frame's predicted intrinsics (tracking.reproj_rmse_px:
-// with the tracked ones).
+// target-based baseline on the same frames (validation/board_baseline.h);
+// scene kinds that need more than the sensors for their scoring get it from
+// their probes (validation/scene_probes.h).
 // A kitti scenario: the paper's protocol on real frames; per frame and
 // deviation, the deviation is injected (Predictor::PredictSimulated), one
 // pass from the recorded calibration, errors against the deviated truth.
 //
-// Predictors: the model (kNet), or two debugging stand-ins that need no
-// model: kNone predicts "no correction" (a broken model: the belief never
-// moves), kOracle predicts the exact correction plus Gaussian noise of the
-// given 1-sigma per axis from RandomStream(seed, frame, 0, "oracle").
+// Predictors: the model or a stand-in (validation/stand_in_predictors.h).
+//
+// A frame's path: runner.cc renders it and fills one FrameRecord
+// (validation/frame_record.h) from the prediction and the tracker's step;
+// scoring.cc scores the scenario's records (each metric's formula in
+// validation/gate_metrics.cc); frame_record.cc writes each record as a
+// per_frame entry; report.h gates the report, report_html.h draws it.
 //
 // Only built with CALICA_BUILD_NET (the tracker and predictor live in calica_net).
 #pragma once
@@ -28,14 +30,10 @@
 #include <vector>
 
 #include "validation/report_html.h"
+#include "validation/stand_in_predictors.h"
 #include "validation/suite.h"
 
 namespace calica {
-
-enum class PredictorKind { kNet, kNone, kOracle };
-// "net", "none", "oracle"; ConfigError naming --predictor otherwise.
-PredictorKind PredictorKindFromName(const std::string& name);
-const char* PredictorKindName(PredictorKind kind);
 
 struct RunnerOptions {
   std::string model_path;         // kNet only
@@ -45,8 +43,7 @@ struct RunnerOptions {
   int threads = 2;                // libtorch intra-op threads
   bool progress = true;           // progress lines / bar on stderr
   bool images = true;             // overlay images for report.html
-  // kOracle noise, 1-sigma per axis (about the paper's single-pass errors).
-  double oracle_f_px = 4.0, oracle_xi = 0.01, oracle_rot_deg = 0.15, oracle_trans_m = 0.05;
+  OracleNoise oracle;             // kOracle only
   std::string Check() const;      // empty when valid
 };
 

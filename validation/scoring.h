@@ -1,12 +1,15 @@
-// Scoring one tracked sequence: the metrics of DESIGN.md's report.json
-// ("single_pass", "tracking") and the robustness verdicts of issue 6, from
-// per-frame records. Torch-free (the runner fills the records), so the
-// definitions are tested on hand-made sequences.
+// Scoring a scenario from its per-frame records (validation/frame_record.h):
+// the sections "single_pass", "tracking" and "robustness" of DESIGN.md's
+// report.json, each key's formula in its row of validation/gate_metrics.cc,
+// and a KITTI scenario's paper table. Torch-free (the runner fills the
+// records), so the definitions are tested on hand-made sequences.
 //
 // Errors are core's ComputeErrors (E = cam_from_lidar_pred * (cam_from_lidar*)^-1):
 //   single_pass.*   mean over the frames whose prediction passed the depth
-//                   gates (the paper drops the others) of the error of the
-//                   raw per-frame prediction against the truth of that frame;
+//                   gates (the paper drops the others; a KITTI scenario
+//                   counts every injected sample, as the paper evaluates
+//                   them) of the error of the raw per-frame prediction
+//                   against the truth of that frame;
 //   tracking.*_rmse RMS over the scored frames (ScoringOptions: after the
 //                   warm-up, outside the fixed windows after shocks) of the
 //                   error of the tracker's belief after that frame;
@@ -35,41 +38,14 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
-#include <string>
 #include <vector>
 
-#include "calica/tracker.h"
 #include "core/calibration.h"
+#include "validation/frame_record.h"
+#include "validation/gate_metrics.h"
 #include "validation/suite.h"
 
 namespace calica {
-
-struct FrameRecord {
-  int frame = 0;
-  Calibration truth;      // true theta of the frame (rendered with it)
-  Calibration believed;   // the tracker's belief AFTER this frame's update
-  Calibration input_belief;  // the belief the prediction was made with
-  bool has_prediction = false;
-  Calibration predicted;  // the raw single-pass prediction (valid if has_prediction)
-  bool gates_passed = false;  // depth gates (SIFT, IoU)
-  double sigma_f_px = 0, sigma_xi = 0, sigma_rot_deg = 0, sigma_trans_m = 0;  // predicted 1-sigma
-  int sift_keypoints = 0;
-  double iou = 0;
-  // Tracker outcome (TrackerStep).
-  bool accepted = false;
-  bool any_update = false;   // some parameter group entered the filter
-  std::string rejected_by;
-  bool over_threshold = false, miscalibrated = false, starved = false;
-  double wall_fraction = -1;  // share of valid pixels on the painted wall; < 0: not measured
-  double sim_ms = 0, prep_ms = 0, net_ms = 0;
-};
-
-// The tracker's flag thresholds (what "needs a flag" means for the truth).
-struct FlagThresholds {
-  double f_px = 10, xi = 0.05, rot_deg = 0.25, trans_m = 0.10;
-  bool intrinsics = true;  // f, xi count
-  static FlagThresholds FromTracker(const TrackerOptions& options, bool model_predicts_intrinsics);
-};
 
 // The shock frames of a drift spec for a sequence of `frames` (-1 resolved to frames / 2).
 std::vector<int> ShockFrames(const DriftSpec& drift, int frames);
@@ -80,18 +56,22 @@ struct SequenceScore {
   nlohmann::ordered_json robustness;
 };
 
+// A tracked sim sequence. `reprojection`: the checkerboard baseline's
+// numbers where the scene has a board.
 SequenceScore ScoreSequence(const std::vector<FrameRecord>& records, const Calibration& nominal,
                             const std::vector<int>& shock_frames, const FlagThresholds& flags,
-                            const ScoringOptions& options);
+                            const ScoringOptions& options, const ReprojectionScore& reprojection = {});
 
-// The deviation of `theta` from `nominal` in drift units (plots):
-// {"f_px", "xi", "rot_deg": [3] (rotation vector, camera frame), "trans_m": [3]}.
-nlohmann::ordered_json DeviationJson(const Calibration& theta, const Calibration& nominal);
-
-// One per_frame entry: {frame, true, believed, predicted (theta JSON), accepted,
-// confidence{sigma_*}, gates{sift_keypoints, iou, passed}, rejected_by,
-// miscalibrated, starved, deviation{true, believed, predicted}, errors{believed,
-// predicted}{rot_deg, trans_m, f_px, xi}, wall_fraction (tunnel-wall only)}.
-nlohmann::ordered_json PerFrameJson(const FrameRecord& record, const Calibration& nominal);
+// A KITTI scenario: independent samples, each record's believed() the
+// believed theta, predicted() the final one (refined where the scenario
+// refines, `net` the net's).
+struct KittiScore {
+  nlohmann::ordered_json single_pass;    // means over every sample (+ ratios to no correction)
+  nlohmann::ordered_json tracking;       // DESIGN.md keys, null: nothing is tracked
+  nlohmann::ordered_json no_correction;  // mean errors of the believed theta (the start to beat)
+  nlohmann::ordered_json net;            // mean errors of the net's theta; null without refinement
+  nlohmann::ordered_json paper_table;    // the paper's single-pass table: per-axis means beside its numbers
+};
+KittiScore ScoreKitti(const std::vector<FrameRecord>& records);
 
 }  // namespace calica

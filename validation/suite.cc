@@ -5,12 +5,14 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <set>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/units.h"
 #include "scenes/yaml_fields.h"
-#include "validation/report.h"
+#include "validation/gate_metrics.h"
 
 namespace calica {
 
@@ -20,7 +22,6 @@ namespace fs = std::filesystem;
 using scenes_internal::LoadYamlMap;
 using scenes_internal::Reader;
 
-constexpr double kDegToRad = M_PI / 180.0;
 constexpr int64_t kMaxSeed = int64_t(1) << 53;  // exact in a JSON number
 
 template <typename V>
@@ -35,49 +36,25 @@ void VisitScoring(V& v, ScoringOptions& o) {
   v.Field("wall_min_fraction", o.wall_min_fraction, 0.0, 1.0);
 }
 
-// Every TrackerOptions field under its own name (calica/tracker.h); ranges
-// are the plausible ones, TrackerOptions::Check() has the last word (runner).
-template <typename V>
-void VisitTracker(V& v, TrackerOptions& o) {
-  v.Field("sift_min_keypoints", o.sift_min_keypoints, -1, 1000000);
-  v.Field("iou_min", o.iou_min, -1.0, 1.0);
-  v.Field("max_sigma_f_px", o.max_sigma_f_px, 0.0, 1e4);
-  v.Field("max_sigma_xi", o.max_sigma_xi, 0.0, 10.0);
-  v.Field("max_sigma_rot_deg", o.max_sigma_rot_deg, 0.0, 180.0);
-  v.Field("max_sigma_trans_m", o.max_sigma_trans_m, 0.0, 100.0);
-  v.Field("translation_needs_rotation", o.translation_needs_rotation);
-  v.Field("noise_scale", o.noise_scale, 0.0, 1e3);
-  v.Field("noise_floor_f_px", o.noise_floor_f_px, 0.0, 1e4);
-  v.Field("noise_floor_xi", o.noise_floor_xi, 0.0, 10.0);
-  v.Field("noise_floor_rot_deg", o.noise_floor_rot_deg, 0.0, 180.0);
-  v.Field("noise_floor_trans_m", o.noise_floor_trans_m, 0.0, 100.0);
-  v.Field("process_f_px", o.process_f_px, 0.0, 1e4);
-  v.Field("process_xi", o.process_xi, 0.0, 10.0);
-  v.Field("process_rot_deg", o.process_rot_deg, 0.0, 180.0);
-  v.Field("process_trans_m", o.process_trans_m, 0.0, 100.0);
-  v.Field("initial_f_px", o.initial_f_px, 0.0, 1e4);
-  v.Field("initial_xi", o.initial_xi, 0.0, 10.0);
-  v.Field("initial_rot_deg", o.initial_rot_deg, 0.0, 180.0);
-  v.Field("initial_trans_m", o.initial_trans_m, 0.0, 100.0);
-  v.Field("outlier_test", o.outlier_test);
-  v.Field("outlier_probability", o.outlier_probability, 0.0, 1.0);
-  v.Field("outlier_reset_frames", o.outlier_reset_frames, 1, 100000);
-  v.Field("reset_f_px", o.reset_f_px, 0.0, 1e4);
-  v.Field("reset_xi", o.reset_xi, 0.0, 10.0);
-  v.Field("reset_rot_deg", o.reset_rot_deg, 0.0, 180.0);
-  v.Field("reset_trans_m", o.reset_trans_m, 0.0, 100.0);
-  v.Field("flag_f_px", o.flag_f_px, 0.0, 1e4);
-  v.Field("flag_xi", o.flag_xi, 0.0, 10.0);
-  v.Field("flag_rot_deg", o.flag_rot_deg, 0.0, 180.0);
-  v.Field("flag_trans_m", o.flag_trans_m, 0.0, 100.0);
-  v.Field("flag_persistence_frames", o.flag_persistence_frames, 1, 100000);
-  v.Field("starved_frames", o.starved_frames, 1, 100000);
-  v.Field("starved_f_px", o.starved_f_px, 0.0, 1e4);
-  v.Field("starved_xi", o.starved_xi, 0.0, 10.0);
-  v.Field("starved_rot_deg", o.starved_rot_deg, 0.0, 180.0);
-  v.Field("starved_trans_m", o.starved_trans_m, 0.0, 100.0);
-  v.Field("track_intrinsics", o.track_intrinsics);
-}
+// The tracker's options through their one field list (calica/tracker.h):
+// the YAML type by the Reader, the domain by the tracker's own rule, the
+// message at the key's line.
+struct TrackerFieldReader {
+  Reader& r;
+  void Real(const char* name, double& value, TrackerOptionDomain domain) {
+    double read = value;
+    r.Field(name, read, std::numeric_limits<double>::lowest(), std::numeric_limits<double>::max());
+    if (const std::string e = TrackerOptionError(domain, read); !e.empty()) r.Fail(name, e);
+    value = read;
+  }
+  void Count(const char* name, int& value, int min) {
+    int read = value;
+    r.Field(name, read, std::numeric_limits<int>::min(), std::numeric_limits<int>::max());
+    if (const std::string e = TrackerCountError(min, read); !e.empty()) r.Fail(name, e);
+    value = read;
+  }
+  void Flag(const char* name, bool& value) { r.Field(name, value); }
+};
 
 // The reason of an InputError without its "path:line: " prefix.
 std::string ReasonOf(const InputError& e) {
@@ -112,8 +89,8 @@ void ReadMetricMap(Reader& r, const YAML::Node& node, const std::string& key, bo
       const std::string where = key + "." + metric;
       if (!FindGateMetric(metric)) {
         std::string known;
-        for (const GateMetric& g : GateMetrics())
-          if (g.key.compare(0, sname.size() + 1, sname + ".") == 0) known += (known.empty() ? "" : ", ") + g.key.substr(sname.size() + 1);
+        for (const ReportMetric* g : GateMetrics())
+          if (g->section() == sname) known += (known.empty() ? "" : ", ") + g->name();
         r.Throw(m.first, where, "unknown metric (known in " + sname + ": " + known + ")");
       }
       if (m.second.IsNull()) {
@@ -140,7 +117,10 @@ void VisitCommon(Reader& r, const YAML::Node& node, Scenario* s) {
     s->lidar = l.Scalar();
   }
   r.Section("scoring", [&] { VisitScoring(r, s->scoring); });
-  r.Section("tracker", [&] { VisitTracker(r, s->tracker); });
+  r.Section("tracker", [&] {
+    TrackerFieldReader tracker{r};
+    VisitTrackerOptions(tracker, s->tracker);
+  });
   r.Section("refine", [&] {
     r.Field("enabled", s->refine.enabled);
     r.Field("window", s->refine.window, 1, 100);
@@ -266,7 +246,7 @@ Correction InjectedDeviation::ToCorrection() const {
   Correction c;
   c.df = f_px;
   c.dxi = xi;
-  c.delta = Rigid3d(QuaternionFromEulerXYZ(Eigen::Vector3d(rot_deg[0], rot_deg[1], rot_deg[2]) * kDegToRad),
+  c.delta = Rigid3d(QuaternionFromEulerXYZ(Eigen::Vector3d(rot_deg[0], rot_deg[1], rot_deg[2]) * kRadPerDeg),
                     Eigen::Vector3d(trans_m[0], trans_m[1], trans_m[2]));
   return c;
 }
@@ -274,7 +254,7 @@ Correction InjectedDeviation::ToCorrection() const {
 double BaselineTolerances::Allowed(const std::string& metric, double old) const {
   double absolute_tol = 0;
   if (auto it = absolute.find(metric); it != absolute.end()) absolute_tol = it->second;
-  else if (const GateMetric* m = FindGateMetric(metric)) absolute_tol = m->default_tolerance;
+  else if (const ReportMetric* m = FindGateMetric(metric)) absolute_tol = *m->default_tolerance;
   return std::max(relative * std::abs(old), absolute_tol);
 }
 

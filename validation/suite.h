@@ -12,7 +12,7 @@
 //     thresholds: {tracking: {rot_rmse_deg: 0.3}, single_pass: {...}, robustness: {...}}
 //   tolerances:                      # for --baseline OLD.json
 //     relative: 0.1                  # worse by more than max(relative * |old|, absolute) fails
-//     absolute: {tracking: {rot_rmse_deg: 0.02}}   (else the metric's default, report.h)
+//     absolute: {tracking: {rot_rmse_deg: 0.02}}   (else the metric's default, gate_metrics.h)
 //   scenarios:
 //     - name: city-shock             # unique; [A-Za-z0-9_.-]
 //       scene: city                  # shipped name or YAML file (relative to the suite)
@@ -29,7 +29,7 @@
 //       deviations: [{f_px: 40, xi: 0.2, rot_deg: [0.5, -1, 0.2], trans_m: [0.1, 0, -0.05]}]
 //
 // Every metric a threshold or tolerance names must be one of GateMetrics()
-// (report.h). Unknown keys, wrong types, out-of-range values and duplicate
+// (validation/gate_metrics.h). Unknown keys, wrong types, out-of-range values and duplicate
 // names raise InputError "FILE:LINE: key 'scenarios[2].frames': reason";
 // the tracker options of each scenario must pass TrackerOptions::Check().
 // Parsing needs no network (calica_tracker is torch-free).

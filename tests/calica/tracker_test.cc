@@ -8,16 +8,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
 #include <vector>
 
 #include "calica/tracker.h"
 #include "core/error.h"
 #include "core/random.h"
+#include "core/units.h"
 
 namespace calica {
 namespace {
-
-constexpr double kDeg = M_PI / 180.0;
 
 struct Noise {
   double f_px = 10.0, xi = 0.03, rot_deg = 0.19, trans_m = 0.075;  // per axis
@@ -41,7 +41,7 @@ Correction Offset(double df, double dxi, const Eigen::Vector3d& rot_deg, const E
   Correction c;
   c.df = df;
   c.dxi = dxi;
-  c.delta = Rigid3d(QuaternionFromRotationVector(rot_deg * kDeg), t_m);
+  c.delta = Rigid3d(QuaternionFromRotationVector(rot_deg * kRadPerDeg), t_m);
   return c;
 }
 
@@ -62,7 +62,7 @@ class Synth {
     p.correction = CorrectionBetween(believed, p.predicted);
     p.sigma_f_px = noise_.f_px;
     p.sigma_xi = noise_.xi;
-    p.sigma_rot_rad = std::sqrt(3.0) * noise_.rot_deg * kDeg;  // RMS geodesic of an isotropic per-axis error
+    p.sigma_rot_rad = std::sqrt(3.0) * noise_.rot_deg * kRadPerDeg;  // RMS geodesic of an isotropic per-axis error
     p.sigma_trans_m = noise_.trans_m;
     p.sift_keypoints = 800;
     p.iou = 0.8;
@@ -246,7 +246,7 @@ TEST(Tracker, GatesReject) {
     EXPECT_EQ(s.rejected_by, "sift");
     EXPECT_FALSE(s.rotation.updated || s.translation.updated || s.intrinsics.updated);
     EXPECT_EQ(s.belief.cam_from_lidar.rotation.coeffs(), nominal.cam_from_lidar.rotation.coeffs());
-    const double q = tracker.options().process_rot_deg * kDeg;
+    const double q = tracker.options().process_rot_deg * kRadPerDeg;
     EXPECT_NEAR(tracker.covariance()(2, 2), p0(2, 2) + q * q, 1e-18);
     p.passed_sift = true;
     p.passed_iou = false;
@@ -265,7 +265,7 @@ TEST(Tracker, GatesReject) {
     // An unsure rotation takes the translation with it (translation_needs_rotation).
     Tracker tracker(nominal);
     Prediction p = synth.Predict(truth, nominal);
-    p.sigma_rot_rad = 2 * tracker.options().max_sigma_rot_deg * kDeg;
+    p.sigma_rot_rad = 2 * tracker.options().max_sigma_rot_deg * kRadPerDeg;
     ASSERT_LE(p.sigma_trans_m, tracker.options().max_sigma_trans_m);
     const TrackerStep s = tracker.Update(p);
     EXPECT_TRUE(s.rotation.uncertain && s.translation.uncertain);
@@ -280,7 +280,7 @@ TEST(Tracker, GatesReject) {
     o.translation_needs_rotation = false;
     Tracker tracker(nominal, o);
     Prediction p = synth.Predict(truth, nominal);
-    p.sigma_rot_rad = 2 * o.max_sigma_rot_deg * kDeg;
+    p.sigma_rot_rad = 2 * o.max_sigma_rot_deg * kRadPerDeg;
     const TrackerStep s = tracker.Update(p);
     EXPECT_TRUE(s.rotation.uncertain);
     EXPECT_FALSE(s.rotation.updated || s.accepted);
@@ -363,7 +363,7 @@ TEST(Tracker, ProjectsNegativeXiAtTheCentreMagnification) {
   p.predicted = ApplyCorrection(pinhole, p.correction);
   p.sigma_f_px = 0.1;
   p.sigma_xi = 1e-4;
-  p.sigma_rot_rad = 0.05 * kDeg;
+  p.sigma_rot_rad = 0.05 * kRadPerDeg;
   p.sigma_trans_m = 0.01;
   p.sift_keypoints = 800;
   p.iou = 0.8;
@@ -406,6 +406,54 @@ TEST(Tracker, OptionsCheck) {
   Calibration broken = Nominal();
   broken.f = -1;
   EXPECT_THROW(Tracker t(broken), ConfigError);
+}
+
+// Check() walks the one field list (VisitTrackerOptions): pushing any listed
+// real or count out of its domain through the list makes Check() name exactly
+// that option, and every name is listed once.
+TEST(Tracker, OptionsFieldListDrivesCheck) {
+  struct Breaker {
+    int target = 0, at = 0;
+    std::string name;
+    std::vector<std::string> names;
+    bool Hit(const char* n) {
+      names.push_back(n);
+      const bool hit = at++ == target;
+      if (hit) name = n;
+      return hit;
+    }
+    void Real(const char* n, double& value, TrackerOptionDomain) {
+      if (Hit(n)) value = std::nan("");  // outside every domain
+    }
+    void Count(const char* n, int& value, int min) {
+      if (Hit(n)) value = min - 1;
+    }
+    void Flag(const char* n, bool&) { names.push_back(n), ++at; }
+  };
+  Breaker count;
+  TrackerOptions all;
+  count.target = -1;
+  VisitTrackerOptions(count, all);
+  const std::set<std::string> unique(count.names.begin(), count.names.end());
+  EXPECT_EQ(unique.size(), count.names.size());
+  EXPECT_EQ(unique.count("flag_rot_deg"), 1u);
+  int broken = 0;
+  for (int k = 0; k < count.at; ++k) {
+    TrackerOptions o;
+    Breaker b;
+    b.target = k;
+    VisitTrackerOptions(b, o);
+    if (b.name.empty()) continue;  // a flag: every bool is valid
+    ++broken;
+    EXPECT_EQ(o.Check().rfind("tracker." + b.name + ": ", 0), 0u) << b.name << ": " << o.Check();
+  }
+  EXPECT_GE(broken, 30);
+  // The degree bound: 45 passes, just above it fails.
+  TrackerOptions o;
+  o.flag_rot_deg = 45;
+  EXPECT_EQ(o.Check(), "");
+  o.flag_rot_deg = std::nextafter(45.0, 46.0);
+  EXPECT_EQ(o.Check(), "tracker.flag_rot_deg: must be <= 45 (degrees)");
 }
 
 }  // namespace

@@ -2,6 +2,9 @@
 // has its defining shape (shock steps at its frame, ramp is linear, ...).
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <algorithm>
+
 #include "core/error.h"
 #include "scenes/description.h"
 #include "scenes/drift.h"
@@ -130,6 +133,33 @@ TEST(Drift, SumsAddComponents) {
   const double total = std::abs(d[5].df);
   EXPECT_TRUE(std::abs(total - 30.0) < 1e-12 || std::abs(total - 10.0) < 1e-12) << total;
   EXPECT_NEAR(std::abs((d[3].df - d[2].df) - (d[4].df - d[3].df)), 0.0, 1e-12);  // ramp slope constant
+}
+
+// A frame's deviation is the theta tangent (core/theta_tangent.h) at theta0:
+// the true theta gives it back through ThetaTangent::Between, and its
+// rotation is Eigen's angle-axis rotation of angle |rot| about rot / |rot|.
+// 1e-12: a few ulps of the quaternion <-> rotation vector round trip at these
+// sub-degree to few-degree angles; df 1e-9 px: f* - f0 at f ~ 700 px keeps
+// ~1e-13 px of df.
+TEST(Drift, DeviationIsTheThetaTangentAtTheta0) {
+  const DriftSpec spec = LoadDriftSpec("random-walk+thermal+shock");
+  const auto devs = EvaluateDrift(spec, kTheta0, 40, 0.1, 3);
+  const auto thetas = DriftedCalibrations(spec, kTheta0, 40, 0.1, 3);
+  double largest = 0;
+  for (size_t i = 0; i < devs.size(); ++i) {
+    const ThetaTangent back = ThetaTangent::Between(kTheta0, thetas[i]);
+    EXPECT_NEAR(back.df, devs[i].df, 1e-9);
+    EXPECT_NEAR(back.dxi, devs[i].dxi, 1e-12);
+    EXPECT_LT((back.rot - devs[i].rot).norm(), 1e-12);
+    EXPECT_LT((back.trans - devs[i].trans).norm(), 1e-12);
+    EXPECT_TRUE(ThetaTangent::FromVector(devs[i].ToVector()).ToVector() == devs[i].ToVector());  // a relabelling
+    const double angle = devs[i].rot.norm();
+    largest = std::max(largest, angle);
+    if (angle == 0) continue;
+    const Eigen::Quaterniond eigen(Eigen::AngleAxisd(angle, devs[i].rot / angle));
+    EXPECT_LT(eigen.angularDistance(devs[i].ToCorrection().delta.rotation), 1e-12);
+  }
+  EXPECT_GT(largest, 0.5 * kDeg);  // the shock turned the rig: the rotation part was exercised
 }
 
 TEST(Drift, NamesAndFileErrors) {

@@ -120,11 +120,15 @@ TEST(Gate, RunnerErrorsFailTheScenario) {
 }
 
 TEST(Gate, EveryThresholdKeyIsAGateMetric) {
-  for (const GateMetric& m : GateMetrics()) {
-    EXPECT_EQ(FindGateMetric(m.key), &m);
-    EXPECT_GE(m.default_tolerance, 0.0) << m.key;
+  for (const ReportMetric* m : GateMetrics()) {
+    EXPECT_EQ(FindGateMetric(m->key), m);
+    ASSERT_TRUE(m->gated()) << m->key;
+    EXPECT_GE(*m->default_tolerance, 0.0) << m->key;
   }
   EXPECT_EQ(FindGateMetric("tracking.speed"), nullptr);
+  // Reported keys are no gate metrics (a suite cannot threshold a count of frames).
+  EXPECT_EQ(FindGateMetric("tracking.frames_scored"), nullptr);
+  EXPECT_EQ(FindGateMetric("tracking.settled"), nullptr);
   // MetricValue reads section.name, null and absent alike are "not measured".
   const Json s = Scenario("x", 0.25, 3, 0);
   EXPECT_DOUBLE_EQ(*MetricValue(s, "tracking.rot_rmse_deg"), 0.25);

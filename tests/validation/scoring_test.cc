@@ -3,19 +3,25 @@
 // angles written down), checked against counts and sums done by hand.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <set>
+#include <string>
+#include <vector>
 
+#include "core/calib_json.h"
+#include "core/units.h"
+#include "validation/frame_record.h"
 #include "validation/scoring.h"
 
 namespace calica {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
 
 // theta0 with cam_from_lidar rotated by `deg` about the camera z axis.
 Calibration Rotated(const Calibration& nominal, double deg) {
   Correction c;
-  c.delta = Rigid3d(QuaternionFromRotationVector(Eigen::Vector3d(0, 0, deg * kDeg)), Eigen::Vector3d::Zero());
+  c.delta = Rigid3d(QuaternionFromRotationVector(Eigen::Vector3d(0, 0, deg * kRadPerDeg)), Eigen::Vector3d::Zero());
   return ApplyCorrection(nominal, c);
 }
 
@@ -30,11 +36,10 @@ std::vector<FrameRecord> Sequence(const std::vector<double>& truth_deg, const st
     FrameRecord r;
     r.frame = static_cast<int>(i);
     r.truth = Rotated(nominal, truth_deg[i]);
-    r.believed = Rotated(nominal, truth_deg[i] + belief_err[i]);
+    r.step.belief = Rotated(nominal, truth_deg[i] + belief_err[i]);
     r.has_prediction = true;
-    r.gates_passed = true;
-    r.predicted = Rotated(nominal, truth_deg[i] + pred_err);
-    r.accepted = r.any_update = true;
+    r.prediction.predicted = Rotated(nominal, truth_deg[i] + pred_err);
+    r.step.accepted = r.step.rotation.updated = true;
     out.push_back(r);
   }
   return out;
@@ -96,13 +101,13 @@ TEST(Scoring, DetectionDelayAndFalseAlarms) {
   // half) is not.
   const std::vector<double> truth = {0, 0.05, 0.1, 0.2, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3};
   auto records = Sequence(truth, std::vector<double>(10, 0.0), 0.0);
-  for (int i : {1, 3, 7, 8, 9}) records[static_cast<size_t>(i)].miscalibrated = true;
+  for (int i : {1, 3, 7, 8, 9}) records[static_cast<size_t>(i)].step.miscalibrated = true;
   const SequenceScore s = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
   EXPECT_EQ(s.tracking["detect_delay_frames"].get<int>(), 3);
   EXPECT_EQ(s.tracking["missed_detections"].get<int>(), 0);
   EXPECT_EQ(s.tracking["false_alarms"].get<int>(), 1);
   // Flag never raised after the crossing: censored delay 10 - 4, one miss.
-  for (auto& r : records) r.miscalibrated = false;
+  for (auto& r : records) r.step.miscalibrated = false;
   const SequenceScore m = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
   EXPECT_EQ(m.tracking["detect_delay_frames"].get<int>(), 6);
   EXPECT_EQ(m.tracking["missed_detections"].get<int>(), 1);
@@ -112,8 +117,8 @@ TEST(Scoring, DetectionDelayAndFalseAlarms) {
 TEST(Scoring, StarvationMustBeReported) {
   auto records = Sequence(std::vector<double>(10, 0.0), std::vector<double>(10, 0.0), 0.0);
   // Frames 3..8 without any update: runs of >= 3 end at 5, 6, 7, 8.
-  for (int i = 3; i <= 8; ++i) records[static_cast<size_t>(i)].any_update = records[static_cast<size_t>(i)].accepted = false;
-  records[6].starved = records[7].starved = true;
+  for (int i = 3; i <= 8; ++i) records[static_cast<size_t>(i)].step.rotation.updated = records[static_cast<size_t>(i)].step.accepted = false;
+  records[6].step.starved = records[7].step.starved = true;
   const SequenceScore s = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
   EXPECT_EQ(s.robustness["unreported_starved_frames"].get<int>(), 2);  // 5 and 8
   EXPECT_EQ(s.robustness["starved_frames"].get<int>(), 2);
@@ -125,7 +130,7 @@ TEST(Scoring, WallInViewBoundsTheErrorsThere) {
   auto records = Sequence(std::vector<double>(8, 0.0), err, 0.0);
   const double fraction[] = {0, 0, 0.1, 0.3, 0.5, 0.6, 0.1, 0.1};
   for (size_t i = 0; i < 8; ++i) records[i].wall_fraction = fraction[i];
-  records[4].accepted = false;
+  records[4].step.accepted = false;
   const SequenceScore s = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
   EXPECT_EQ(s.robustness["wall_frames"].get<int>(), 3);  // 3, 4, 5 (>= 0.2)
   EXPECT_NEAR(s.robustness["max_rot_err_in_view_deg"].get<double>(), 0.4, 1e-9);
@@ -138,8 +143,8 @@ TEST(Scoring, WallInViewBoundsTheErrorsThere) {
 
 TEST(Scoring, GatedFramesLeaveTheSinglePassMean) {
   auto records = Sequence(std::vector<double>(4, 0.0), std::vector<double>(4, 0.0), 0.4);
-  records[1].predicted = Rotated(Calibration{}, 5.0);
-  records[1].gates_passed = false;
+  records[1].prediction.predicted = Rotated(Calibration{}, 5.0);
+  records[1].prediction.passed_iou = false;
   const SequenceScore s = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
   EXPECT_NEAR(s.single_pass["rot_geodesic_deg"].get<double>(), 0.4, 1e-9);
   EXPECT_EQ(s.single_pass["frames_scored"].get<int>(), 3);
@@ -159,6 +164,85 @@ TEST(Scoring, PerFrameJsonHasTheContractKeys) {
   EXPECT_NEAR(j["errors"]["believed"]["rot_deg"].get<double>(), 0.2, 1e-9);
   // Deviation from nominal in degrees about camera z.
   EXPECT_NEAR(j["deviation"]["predicted"]["rot_deg"][2].get<double>(), 0.4, 1e-9);
+}
+
+// A KITTI scenario: every sample counts (gates reported, not applied), the
+// ratios compare with the believed theta's errors, nothing is tracked, and
+// the paper table's per-axis means are core's CalibrationErrorSums.
+TEST(Scoring, KittiCountsEverySampleAgainstNoCorrection) {
+  const Calibration nominal;
+  std::vector<FrameRecord> records;
+  const double believed_deg[] = {1.0, 2.0, 1.0};
+  const double predicted_deg[] = {0.1, 0.3, 0.2};
+  for (int i = 0; i < 3; ++i) {
+    FrameRecord r;
+    r.frame = i;
+    r.truth = nominal;
+    r.step.belief = Rotated(nominal, believed_deg[i]);
+    r.has_prediction = true;
+    r.prediction.predicted = Rotated(nominal, predicted_deg[i]);
+    r.prediction.passed_sift = i != 1;  // sample 1 fails its gate and still counts
+    records.push_back(r);
+  }
+  const KittiScore k = ScoreKitti(records);
+  EXPECT_EQ(k.single_pass["frames_scored"].get<int>(), 3);
+  EXPECT_NEAR(k.single_pass["rot_geodesic_deg"].get<double>(), 0.2, 1e-9);
+  // Rotation about camera z alone: the per-axis mean is a third of the angle.
+  EXPECT_NEAR(k.single_pass["rot_axis_mean_deg"].get<double>(), 0.2 / 3, 1e-9);
+  EXPECT_NEAR(k.single_pass["rot_over_no_correction"].get<double>(), 0.2 / (4.0 / 3), 1e-9);
+  EXPECT_TRUE(k.single_pass["trans_over_no_correction"].is_null());  // no translation error to improve on
+  EXPECT_TRUE(k.single_pass["reproj_rmse_px"].is_null());
+  EXPECT_NEAR(k.no_correction["rot_geodesic_deg"].get<double>(), 4.0 / 3, 1e-9);
+  EXPECT_TRUE(k.net.is_null());
+  for (const char* key : {"rot_rmse_deg", "final_rot_err_deg", "settle_frames", "detect_delay_frames", "false_alarms"})
+    EXPECT_TRUE(k.tracking[key].is_null()) << key;
+  EXPECT_FALSE(k.tracking.contains("settled"));
+  EXPECT_FALSE(k.tracking.contains("frames_scored"));
+  EXPECT_EQ(k.paper_table["samples"].get<int>(), 3);
+  EXPECT_EQ(k.paper_table["gates_passed"].get<int>(), 2);
+  EXPECT_NEAR(k.paper_table["yaw_deg"].get<double>(), 0.2, 1e-9);
+  EXPECT_NEAR(k.paper_table["roll_deg"].get<double>(), 0.0, 1e-12);
+  EXPECT_NEAR(k.paper_table["rot_axis_mean_deg"].get<double>(), k.single_pass["rot_axis_mean_deg"].get<double>(), 0);
+  // The per_frame entry writes the same record.
+  const auto j = KittiPerFrameJson(records[1]);
+  EXPECT_EQ(j["accepted"].get<bool>(), false);
+  EXPECT_NEAR(j["errors"]["rot_geodesic_deg"].get<double>(), 0.3, 1e-9);
+  EXPECT_NEAR(j["no_correction_errors"]["rot_geodesic_deg"].get<double>(), 2.0, 1e-9);
+}
+
+// The metric table: unique keys in the three sections, units from a fixed
+// set, every gated metric has a tolerance >= 0, and each section's keys come
+// out of ScoreSequence in table order.
+TEST(Scoring, MetricTableDrivesTheSections) {
+  std::set<std::string> keys;
+  const std::set<std::string> units = {"deg", "m", "px", "frames", ""};
+  for (const ReportMetric& m : ReportMetrics()) {
+    EXPECT_TRUE(keys.insert(m.key).second) << m.key;
+    EXPECT_TRUE(m.section() == "single_pass" || m.section() == "tracking" || m.section() == "robustness") << m.key;
+    EXPECT_TRUE(units.count(m.unit)) << m.key;
+    EXPECT_FALSE(m.meaning.empty()) << m.key;
+    if (m.gated()) {
+      EXPECT_GE(*m.default_tolerance, 0.0) << m.key;
+    }
+  }
+  auto records = Sequence(std::vector<double>(12, 0.0), std::vector<double>(12, 0.1), 0.2);
+  for (auto& r : records) r.wall_fraction = 0.5;
+  ReprojectionScore board;
+  board.baseline_ran = true;
+  board.tracked_px = 1.5;
+  const SequenceScore s = ScoreSequence(records, Calibration{}, {5}, FlagThresholds{}, Options(), board);
+  std::vector<std::string> emitted, expected;
+  for (const auto* section : {&s.single_pass, &s.tracking, &s.robustness}) {
+    const std::string name = section == &s.single_pass ? "single_pass" : section == &s.tracking ? "tracking" : "robustness";
+    for (auto it = section->begin(); it != section->end(); ++it) emitted.push_back(name + "." + it.key());
+  }
+  for (const ReportMetric& m : ReportMetrics())
+    if (std::find(emitted.begin(), emitted.end(), m.key) != emitted.end()) expected.push_back(m.key);
+  EXPECT_EQ(emitted, expected);
+  // A sim sequence with a wall and a board writes every key but the KITTI ratios.
+  EXPECT_EQ(emitted.size() + 2, ReportMetrics().size());
+  EXPECT_NEAR(s.tracking["reproj_rmse_px"].get<double>(), 1.5, 0);
+  EXPECT_TRUE(s.single_pass["reproj_rmse_px"].is_null());
 }
 
 }  // namespace

@@ -194,6 +194,11 @@ INSTANTIATE_TEST_SUITE_P(
                 "scenarios[0].tracker.process_rot_dg", "unknown key"},
         BadCase{"scenarios:\n  - name: a\n    scene: city\n    tracker: {outlier_probability: 1.0}\n", "s.yaml:4:",
                 "tracker.outlier_probability", "(0, 1)"},
+        // The tracker's own domain (calica/tracker.h's field list), at the key.
+        BadCase{"scenarios:\n  - name: a\n    scene: city\n    tracker:\n      flag_rot_deg: 60\n", "s.yaml:5:",
+                "scenarios[0].tracker.flag_rot_deg", "<= 45 (degrees)"},
+        BadCase{"scenarios:\n  - name: a\n    scene: city\n    tracker:\n      starved_frames: 0\n", "s.yaml:5:",
+                "scenarios[0].tracker.starved_frames", ">= 1"},
         BadCase{"scenarios:\n  - name: a\n    kind: kitti\n    kitti_frames: [object]\n", "s.yaml:4:",
                 "scenarios[0].kitti_frames[0]", "FOLDER/FRAME_ID"},
         BadCase{"scenarios:\n  - name: a\n    kind: kitti\n    kitti_frames: [o/1]\n    deviations: [{f_px: 1, q: 2}]\n",
