@@ -17,6 +17,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/progress.h"
 #include "core/random.h"
 
 namespace calica {
@@ -220,13 +221,6 @@ int64_t LoadCheckpoint(const std::string& path, CalicaNet& model, torch::optim::
   return step.item<int64_t>();
 }
 
-std::string Clock(double s) {
-  char buf[32];
-  const int t = static_cast<int>(std::max(0.0, s));
-  std::snprintf(buf, sizeof buf, "%d:%02d:%02d", t / 3600, t / 60 % 60, t % 60);
-  return buf;
-}
-
 }  // namespace
 
 std::string TrainOptions::Check() const {
@@ -303,12 +297,14 @@ int RunTrain(const TrainOptions& options) {
   }
   model->train();
   std::signal(SIGINT, OnSigint);
-  const bool tty = isatty(fileno(stderr));
   double sum[6] = {0, 0, 0, 0, 0, 0};
   int64_t n_epoch_steps = 0, samples = 0;
   const double t_start = elapsed();
-  double last_line = 0;
   const int64_t start_step = step;
+  // Progress (core/progress.h): a bar on a terminal, else a line every 30 s
+  // through calica's logger (shown with --verbose).
+  ProgressReporter progress("calica train", static_cast<int>(total), "steps", true, 30.0);
+  progress.Resume(static_cast<int>(start_step));
   int code = 0;
   while (step < total) {
     // Labels are generated in this thread: a second thread running torch ops
@@ -332,19 +328,11 @@ int RunTrain(const TrainOptions& options) {
     ++step;
     const double now = elapsed();
     const double rate = samples / std::max(1e-9, now - t_start);
-    const double eta = (total - step) * (now - t_start) / std::max<int64_t>(1, step - start_step);
     const int64_t epoch = this_step / schedule.steps_per_epoch();
-    // Progress: redrawn in place on a terminal; otherwise a line every 30 s
-    // through calica's logger (shown with --verbose).
-    if (tty || now - last_line > 30 || step == total) {
-      char line[200];
-      std::snprintf(line, sizeof(line), "[epoch %lld] step %lld/%lld loss %.4f lr %.2e %.1f samples/s ETA %s",
-                    static_cast<long long>(epoch + 1), static_cast<long long>(step), static_cast<long long>(total),
-                    sum[0] / n_epoch_steps, lr, rate, Clock(eta).c_str());
-      if (tty) std::fprintf(stderr, "\r%s   ", line);
-      else Log(LogLevel::kInfo, "calica train", line);
-      last_line = now;
-    }
+    char note[160];
+    std::snprintf(note, sizeof(note), "epoch %lld loss %.4f lr %.2e %.1f samples/s", static_cast<long long>(epoch + 1),
+                  sum[0] / n_epoch_steps, lr, rate);
+    progress.Update(static_cast<int>(step), note);
     const bool epoch_end = step % schedule.steps_per_epoch() == 0 || step == total;
     if (epoch_end) {
       const ValMetrics v = Validate(model, data.val, config);
@@ -353,7 +341,7 @@ int RunTrain(const TrainOptions& options) {
       for (double s : sum) out << ',' << s / n_epoch_steps;
       out << ',' << v.loss << ',' << v.rot_deg << ',' << v.trans_m << ',' << v.f_px << ',' << v.xi << ',' << now << ','
           << rate << '\n';
-      if (tty) std::fprintf(stderr, "\n");
+      if (progress.on_terminal() && step != total) std::fprintf(stderr, "\n");
       std::printf("calica train: epoch %lld loss %.4f val_loss %.4f val rot %.3f deg trans %.4f m f %.2f px xi %.4f\n",
                    static_cast<long long>(epoch + 1), sum[0] / n_epoch_steps, v.loss, v.rot_deg, v.trans_m, v.f_px, v.xi);
       std::fill(sum, sum + 6, 0.0);

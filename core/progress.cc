@@ -32,10 +32,16 @@ void ProgressReporter::Update(int done, const std::string& note) {
   Report(note);
 }
 
+void ProgressReporter::Resume(int done) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  done_ = resumed_ = std::clamp(done, 0, total_);
+  start_ = last_line_ = Clock::now();
+}
+
 void ProgressReporter::Report(const std::string& note) {
   if (!enabled_) return;
   const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-  const double rate = elapsed > 0 ? done_ / elapsed : 0.0;
+  const double rate = elapsed > 0 ? (done_ - resumed_) / elapsed : 0.0;
   const double eta = rate > 0 ? (total_ - done_) / rate : 0.0;
   if (tty_) return Bar(done_, rate, eta, note);
   const int step = std::max(1, total_ / 10);
