@@ -187,7 +187,12 @@ int UnreportedStarved(const Frames& f) {
   return unreported;
 }
 
-Value SimOnly(const Frames& f, Json value) { return f.tracked ? Value(std::move(value)) : std::nullopt; }
+// A key of tracked sequences only: absent from a KITTI scenario (`value` is
+// not evaluated there; its per-frame facts exist only for sequences).
+template <typename Compute>
+Value SimOnly(const Frames& f, Compute value) {
+  return f.tracked ? Value(value()) : std::nullopt;
+}
 
 const auto kAll = [](const FrameRecord&) { return true; };
 constexpr auto kRotGeo = &CalibrationErrors::rot_geodesic_deg;
@@ -267,8 +272,10 @@ const std::vector<ReportMetric>& ReportMetrics() {
        }},
       {"tracking.settled", "", kReported, "every shock settled before the next one or the end (censored: false)",
        [](const Frames& f) -> Value {
-         const Settling s = Settle(f);
-         return SimOnly(f, s.any_shock ? Json(s.all_settled) : Json(nullptr));
+         return SimOnly(f, [&] {
+           const Settling s = Settle(f);
+           return s.any_shock ? Json(s.all_settled) : Json(nullptr);
+         });
        }},
       {"tracking.detect_delay_frames", "frames", 3, "frames from the true deviation crossing a flag threshold to the flag",
        [](const Frames& f) -> Value {
@@ -279,13 +286,13 @@ const std::vector<ReportMetric>& ReportMetrics() {
       {"tracking.false_alarms", "", 0, "flags raised while the truth is well under the thresholds",
        [](const Frames& f) -> Value { return f.tracked ? Json(FalseAlarms(f)) : Json(nullptr); }},
       {"tracking.missed_detections", "", 0, "1 when the flag never came after the truth crossed a threshold",
-       [](const Frames& f) { return SimOnly(f, Detect(f).missed); }},
+       [](const Frames& f) { return SimOnly(f, [&] { return Json(Detect(f).missed); }); }},
       {"tracking.rot_rmse_over_single_pass", "", 0.05, "tracked rotation RMSE / mean single-pass rotation error",
        [](const Frames& f) { return OverSinglePass(f, kRotGeo); }},
       {"tracking.trans_rmse_over_single_pass", "", 0.05, "tracked translation RMSE / mean single-pass translation error",
        [](const Frames& f) { return OverSinglePass(f, kTransNorm); }},
       {"tracking.frames_scored", "frames", kReported, "frames after the warm-up, outside the windows after shocks",
-       [](const Frames& f) { return SimOnly(f, ScoredCount(f)); }},
+       [](const Frames& f) { return SimOnly(f, [&] { return Json(ScoredCount(f)); }); }},
       {"tracking.reproj_rmse_px", "px", 0.1, "checkerboard reprojection RMSE with the tracked intrinsics",
        [](const Frames& f) -> Value {
          if (!f.tracked || !f.reprojection.baseline_ran) return std::nullopt;

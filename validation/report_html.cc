@@ -10,6 +10,7 @@
 #include "core/calibration.h"
 #include "core/error.h"
 #include "core/rigid3.h"
+#include "core/units.h"
 #include "validation/report_assets.h"
 
 namespace calica {
@@ -18,7 +19,6 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
-constexpr double kDegPerRad = 180.0 / M_PI;
 constexpr int kHistogramBins = 20;
 
 // Series colours: one per role, the same in every plot.
