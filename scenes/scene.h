@@ -92,6 +92,8 @@ struct Sky {
 struct Trajectory {
   std::vector<double> times_s;
   std::vector<Rigid3d> world_from_lidar;
+  // world_from_lidar at time t_s: interpolated between the samples (slerp,
+  // linear translation), held at the ends; the identity when empty.
   Rigid3d At(double t_s) const;
 };
 

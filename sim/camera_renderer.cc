@@ -26,10 +26,6 @@ constexpr int kBlock = 4;
 constexpr uint64_t kAaPurpose = HashPurpose("camera_aa");
 constexpr uint64_t kNoisePurpose = HashPurpose("camera_noise");
 
-Rigid3d PoseAt(const Scene& scene, double t) {
-  return scene.trajectory.times_s.empty() ? Rigid3d() : scene.trajectory.At(t);
-}
-
 // What the camera's hit decode needs of one Embree triangle geometry (=
 // mesh index), in one compact record: Mesh and Material span several cache
 // lines each and sit far apart.
@@ -57,15 +53,6 @@ std::vector<GeomInfo> BuildGeomTable(const Scene& scene) {
     info.uvs = mesh.uvs.empty() ? nullptr : mesh.uvs.data();
   }
   return table;
-}
-
-// Surface coordinates on the dominant plane of the triangle (as
-// EmbreeScene::DecodeHit: drop the axis of the largest normal component).
-Eigen::Vector2f DominantPlaneUv(const Eigen::Vector3d& p, const Eigen::Vector3f& n) {
-  const Eigen::Vector3f a = n.cwiseAbs();
-  if (a.z() >= a.x() && a.z() >= a.y()) return Eigen::Vector2f(static_cast<float>(p.x()), static_cast<float>(p.y()));
-  if (a.x() >= a.y()) return Eigen::Vector2f(static_cast<float>(p.y()), static_cast<float>(p.z()));
-  return Eigen::Vector2f(static_cast<float>(p.x()), static_cast<float>(p.z()));
 }
 
 // Per-frame constants shared by all tiles.
@@ -445,7 +432,7 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
   ctx.theta = &theta;
   ctx.options = &options;
   ctx.frame = frame;
-  const Rigid3d world_from_cam = PoseAt(scene, time_s) * theta.cam_from_lidar.Inverse();
+  const Rigid3d world_from_cam = scene.trajectory.At(time_s) * theta.cam_from_lidar.Inverse();
   ctx.world_from_cam_rot = world_from_cam.rotation.toRotationMatrix();
   ctx.cam_from_world_rot = ctx.world_from_cam_rot.transpose().cast<float>();
   ctx.origin_in_world = world_from_cam.translation;
@@ -551,7 +538,7 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
 
 RayPackets CameraRenderer::CentrePackets(double time_s, const Calibration& theta) const {
   const std::shared_ptr<const RayTable> rays = Rays(theta, false);
-  const Rigid3d world_from_cam = PoseAt(scene_->scene(), time_s) * theta.cam_from_lidar.Inverse();
+  const Rigid3d world_from_cam = scene_->scene().trajectory.At(time_s) * theta.cam_from_lidar.Inverse();
   const Eigen::Matrix3d rot = world_from_cam.rotation.toRotationMatrix();
   const Eigen::Vector3f origin = world_from_cam.translation.cast<float>();
   const int tiles_x = (theta.width + kTileSize - 1) / kTileSize;

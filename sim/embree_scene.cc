@@ -34,15 +34,6 @@ void ThrowIfDeviceError(RTCDevice device, const char* what) {
     throw std::runtime_error(std::string("embree error ") + std::to_string(static_cast<int>(code)) + " during " + what);
 }
 
-// Surface coordinates on the dominant plane of a triangle: drop the axis of
-// the largest normal component (metres, as the procedural textures expect).
-Eigen::Vector2f DominantPlaneUv(const Eigen::Vector3d& p, const Eigen::Vector3f& n) {
-  const Eigen::Vector3f a = n.cwiseAbs();
-  if (a.z() >= a.x() && a.z() >= a.y()) return Eigen::Vector2f(static_cast<float>(p.x()), static_cast<float>(p.y()));
-  if (a.x() >= a.y()) return Eigen::Vector2f(static_cast<float>(p.y()), static_cast<float>(p.z()));
-  return Eigen::Vector2f(static_cast<float>(p.x()), static_cast<float>(p.z()));
-}
-
 }  // namespace
 
 EmbreeScene::EmbreeScene(const Scene& scene) : scene_(&scene) {

@@ -45,6 +45,16 @@ struct SurfaceHit {
   Eigen::Vector2f uv = Eigen::Vector2f::Zero();
 };
 
+// SurfaceHit::uv of a triangle without per-vertex uvs: the hit point on the
+// dominant plane of its normal n (the axis of the largest |n| component
+// dropped), metres, as the procedural textures expect.
+inline Eigen::Vector2f DominantPlaneUv(const Eigen::Vector3d& p, const Eigen::Vector3f& n) {
+  const Eigen::Vector3f a = n.cwiseAbs();
+  if (a.z() >= a.x() && a.z() >= a.y()) return Eigen::Vector2f(static_cast<float>(p.x()), static_cast<float>(p.y()));
+  if (a.x() >= a.y()) return Eigen::Vector2f(static_cast<float>(p.y()), static_cast<float>(p.z()));
+  return Eigen::Vector2f(static_cast<float>(p.x()), static_cast<float>(p.z()));
+}
+
 // Rays packed as Embree consumes them, 16 lanes per packet (structure of
 // arrays), for throughput measurements (bench.h): per packet, 16 floats each
 // of org_x, org_y, org_z, dir_x, dir_y, dir_z, t_far; `valid` -1 / 0 per lane.

@@ -20,10 +20,6 @@ enum class RayStatus : uint8_t { kPoint, kNoHit, kSelfHit, kTooClose, kLowEnergy
 
 constexpr uint64_t kNoisePurpose = HashPurpose("lidar_noise");
 
-Rigid3d PoseAt(const Scene& scene, double t) {
-  return scene.trajectory.times_s.empty() ? Rigid3d() : scene.trajectory.At(t);
-}
-
 // Standard normal quantile, Acklam's rational approximation (relative error
 // < 1.15e-9 over (0, 1)). Used instead of the polar / Box-Muller method
 // because it turns ONE 53-bit uniform into an (essentially exact) N(0, 1)
@@ -121,7 +117,7 @@ RayPackets LidarSimulator::SweepPackets(double time_s) const {
   const Scene& scene = scene_->scene();
   RayPackets packets;
   for (int c = 0; c < model_.columns_per_revolution; ++c) {
-    const Rigid3d world_from_lidar = PoseAt(scene, time_s + column_time_offset_s_[c]);
+    const Rigid3d world_from_lidar = scene.trajectory.At(time_s + column_time_offset_s_[c]);
     const Eigen::Matrix3d rot = world_from_lidar.rotation.toRotationMatrix();
     const Eigen::Vector3f origin = world_from_lidar.translation.cast<float>();
     for (long r = column_first_ray_[c]; r < column_first_ray_[c + 1]; ++r) {
@@ -145,7 +141,7 @@ void LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& op
   const Scene& scene = scene_->scene();
   const LidarModel& m = model_;
   const double sigma = options.range_noise_sigma_m.value_or(m.range_noise_sigma_m);
-  const Rigid3d lidar_ref_from_world = PoseAt(scene, time_s).Inverse();
+  const Rigid3d lidar_ref_from_world = scene.trajectory.At(time_s).Inverse();
   const long num_rays = column_first_ray_.back();
   // Dense per-ray outputs, compacted after tracing; `out`'s buffers are reused.
   LidarSweep& sweep = *out;
@@ -170,7 +166,7 @@ void LidarSimulator::SimulateAt(double time_s, int frame, const LidarOptions& op
     alignas(64) RTCRayHit16 packet;
     alignas(64) int valid[internal::kPacketSize];
     for (int c = range.begin(); c != range.end(); ++c) {
-      const Rigid3d world_from_lidar = PoseAt(scene, time_s + column_time_offset_s_[c]);
+      const Rigid3d world_from_lidar = scene.trajectory.At(time_s + column_time_offset_s_[c]);
       const Rigid3d lidar_ref_from_lidar = lidar_ref_from_world * world_from_lidar;
       // Motion compensation as a matrix: one 3x3 product a point instead of
       // the quaternion's two cross products (a tenth of the decode cost).
