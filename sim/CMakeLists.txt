@@ -1,4 +1,5 @@
-# calica_sim: Embree ray caster, Lidar and camera models, benchmarks.
+# calica_sim: Embree ray caster, Lidar and camera models, the `calica sim`
+# sequence writer (here because it drives the sensors), benchmarks.
 # Embree and TBB are PRIVATE: no public sim/ header includes them (the only
 # header that does, embree_packet.h, is an implementation detail of sim/*.cc).
 find_package(embree 3 REQUIRED)
@@ -18,9 +19,3 @@ target_link_libraries(calica_sim
 # Where LidarModelByName() finds assets/lidars/<name>.yaml (overridable at
 # run time with the environment variable CALICA_ASSETS_DIR).
 target_compile_definitions(calica_sim PRIVATE CALICA_DEFAULT_ASSETS_DIR="${CALICA_ASSETS_DIR}")
-
-# The `calica sim` sequence writer (issue 4 work, lives in sim/ because it
-# drives the sensors); compiled when present.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sequence_writer.cc)
-  target_sources(calica_sim PRIVATE sequence_writer.cc)
-endif()
