@@ -4,58 +4,119 @@
 
 #include <cmath>
 #include <fstream>
-#include <set>
 #include <sstream>
 
 #include "core/error.h"
 #include "core/threads.h"
-#include "scenes/yaml_fields.h"  // CheckNoDuplicateKeys
+#include "core/yaml_fields.h"
 
 namespace calica {
 namespace {
 
-class Reader {
- public:
-  Reader(const YAML::Node& node, std::string prefix, std::string where)
-      : node_(node), prefix_(std::move(prefix)), where_(std::move(where)) {
-    if (node_ && !node_.IsNull() && !node_.IsMap()) Fail(prefix_, "must be a mapping");
-  }
-  template <typename T>
-  void Get(const std::string& key, T* value) {
-    seen_.insert(key);
-    if (!node_ || node_.IsNull()) return;
-    const YAML::Node v = node_[key];
-    if (!v) return;
-    try {
-      *value = v.as<T>();
-    } catch (const YAML::Exception&) {
-      Fail(prefix_ + key, "wrong type (line " + std::to_string(v.Mark().line + 1) + ")");
-    }
-  }
-  YAML::Node Child(const std::string& key) {
-    seen_.insert(key);
-    if (!node_ || node_.IsNull()) return YAML::Node();
-    return node_[key];
-  }
-  void RejectUnknown() const {
-    if (!node_ || node_.IsNull()) return;
-    for (const auto& kv : node_) {
-      if (!kv.first.IsScalar())
-        Fail(prefix_ + "?", "a key must be a plain name (line " + std::to_string(kv.first.Mark().line + 1) + ")");
-      const std::string key = kv.first.Scalar();
-      if (!seen_.count(key))
-        Fail(prefix_ + key, "unknown option (line " + std::to_string(kv.first.Mark().line + 1) + ")");
-    }
-  }
-  [[noreturn]] void Fail(const std::string& key, const std::string& why) const {
-    throw ConfigError(where_ + ": " + key + ": " + why);
-  }
+using yaml_fields::Reader;
 
- private:
-  YAML::Node node_;
-  std::string prefix_, where_;
-  std::set<std::string> seen_;
-};
+// The keys of each section, in file order. Ranges are NetConfig::Check()'s
+// (one place, also for configs built in code), so the fields carry none.
+
+template <typename V>
+void VisitModel(V& v, NetModelConfig& x) {
+  v.Field("resnet_depth", x.resnet_depth);
+  v.Field("width", x.width);
+  v.Field("input_width", x.input_width);
+  v.Field("input_height", x.input_height);
+  v.Field("trunk_stages", x.trunk_stages);
+  v.Field("corr_max_disp", x.corr_max_disp);
+  v.Field("corr_fine", x.corr_fine);
+  v.Field("head_channels", x.head_channels);
+  v.Field("fc_width", x.fc_width);
+  v.Field("pool_h", x.pool_h);
+  v.Field("pool_w", x.pool_w);
+  v.Field("share_weights", x.share_weights);
+  v.Field("modality_bn", x.modality_bn);
+  v.Field("freeze_rgb", x.freeze_rgb);
+  v.Field("freeze_depth", x.freeze_depth);
+  v.Field("variant", x.variant);
+}
+
+template <typename V>
+void VisitLoss(V& v, NetLossConfig& x) {
+  v.Field("lf", x.lf);
+  v.Field("lxi", x.lxi);
+  v.Field("lq", x.lq);
+  v.Field("lt", x.lt);
+  v.Field("nll", x.nll);
+  v.Field("smooth_l1_beta", x.smooth_l1_beta);
+}
+
+template <typename V>
+void VisitLabels(V& v, NetLabelConfig& x) {
+  v.Field("f_px", x.ranges.f_px);
+  v.Field("xi", x.ranges.xi);
+  v.Field("rot_deg", x.ranges.rot_deg);
+  v.Field("trans_m", x.ranges.trans_m);
+  v.Field("max_depth_m", x.max_depth_m);
+  v.Field("labels_per_frame", x.labels_per_frame);
+  v.Field("scale_range", x.scale_range);
+  v.Field("rig_rot_deg", x.rig_rot_deg);
+  v.Field("image_margin_px", x.image_margin_px);
+  v.Field("fov_mask", x.fov_mask);
+  v.Field("mirror_probability", x.mirror_probability);
+  v.Section("believed_jitter", [&] {
+    v.Field("f_px", x.believed_jitter_f_px);
+    v.Field("xi", x.believed_jitter_xi);
+  });
+}
+
+template <typename V>
+void VisitGates(V& v, NetGateConfig& x) {
+  v.Field("sift_min_keypoints", x.sift_min_keypoints);
+  v.Field("iou_min", x.iou_min);
+  v.Field("enabled", x.enabled);
+}
+
+// train.sources: a list of paths or {path, frames} maps.
+void ReadSources(Reader& r, std::vector<NetDataSource>* sources) {
+  const YAML::Node list = r.Raw("sources");
+  if (!list || list.IsNull()) return;
+  if (!list.IsSequence()) r.Throw(list, "sources", "must be a list");
+  for (size_t i = 0; i < list.size(); ++i) {
+    const YAML::Node item = list[i];
+    const std::string key = r.KeyPath("sources[" + std::to_string(i) + "]");
+    NetDataSource s;
+    if (item.IsScalar()) {
+      s.path = item.Scalar();
+    } else {
+      if (!item.IsMap()) r.Throw(item, "sources[" + std::to_string(i) + "]", "expected a path or {path, frames}");
+      Reader sr(item, r.source(), key);
+      sr.Field("path", s.path);
+      sr.Field("frames", s.frames);
+      sr.CheckNoUnknownKeys();
+    }
+    if (s.path.empty()) r.Throw(item, "sources[" + std::to_string(i) + "].path", "must not be empty");
+    sources->push_back(s);
+  }
+}
+
+void ReadTrain(Reader& v, NetTrainConfig& x) {
+  ReadSources(v, &x.sources);
+  v.Field("val_fraction", x.val_fraction);
+  v.Field("batch_size", x.batch_size);
+  v.Field("epochs", x.epochs);
+  v.Field("max_steps", x.max_steps);
+  v.Field("lr", x.lr);
+  v.Field("weight_decay", x.weight_decay);
+  v.Field("photometric_jitter", x.photometric_jitter);
+  v.Field("schedule", x.schedule);
+  v.Field("warmup_steps", x.warmup_steps);
+  v.Field("val_labels", x.val_labels);
+  v.Field("threads", x.threads);
+  v.Field("checkpoint_every", x.checkpoint_every);
+  v.Field("seed", x.seed);
+  v.Section("believed_lens_offset", [&] {
+    v.Field("f_px", x.believed_f_offset_px);
+    v.Field("xi", x.believed_xi_offset);
+  });
+}
 
 }  // namespace
 
@@ -118,120 +179,24 @@ std::string NetConfig::Check() const {
 }
 
 NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(where + ":" + std::to_string(e.mark.line + 1) + ": YAML: " + e.msg);
-  }
-  scenes_internal::CheckNoDuplicateKeys(root, where);
   NetConfig c;
   c.yaml = yaml_text;
-  Reader r(root, "", where);
-  r.Get("name", &c.name);
-  {
-    Reader m(r.Child("model"), "model.", where);
-    auto& x = c.model;
-    m.Get("resnet_depth", &x.resnet_depth);
-    m.Get("width", &x.width);
-    m.Get("input_width", &x.input_width);
-    m.Get("input_height", &x.input_height);
-    m.Get("trunk_stages", &x.trunk_stages);
-    m.Get("corr_max_disp", &x.corr_max_disp);
-    m.Get("corr_fine", &x.corr_fine);
-    m.Get("head_channels", &x.head_channels);
-    m.Get("fc_width", &x.fc_width);
-    m.Get("pool_h", &x.pool_h);
-    m.Get("pool_w", &x.pool_w);
-    m.Get("share_weights", &x.share_weights);
-    m.Get("modality_bn", &x.modality_bn);
-    m.Get("freeze_rgb", &x.freeze_rgb);
-    m.Get("freeze_depth", &x.freeze_depth);
-    m.Get("variant", &x.variant);
-    m.RejectUnknown();
+  try {
+    // An empty text, and a section given without keys, mean the defaults.
+    const YAML::Node root = yaml_fields::LoadYamlDocument(yaml_text, where);
+    if (!root.IsNull() && !root.IsMap()) throw InputError(where, "", "expected a YAML map of options");
+    Reader r(root, where);
+    r.AllowNullSections();
+    r.Field("name", c.name);
+    r.Section("model", [&] { VisitModel(r, c.model); });
+    r.Section("loss", [&] { VisitLoss(r, c.loss); });
+    r.Section("labels", [&] { VisitLabels(r, c.labels); });
+    r.Section("gates", [&] { VisitGates(r, c.gates); });
+    r.Section("train", [&] { ReadTrain(r, c.train); });
+    r.CheckNoUnknownKeys();
+  } catch (const InputError& e) {
+    throw ConfigError(e.what());  // "FILE:LINE: key 'a.b': reason"
   }
-  {
-    Reader l(r.Child("loss"), "loss.", where);
-    auto& x = c.loss;
-    l.Get("lf", &x.lf);
-    l.Get("lxi", &x.lxi);
-    l.Get("lq", &x.lq);
-    l.Get("lt", &x.lt);
-    l.Get("nll", &x.nll);
-    l.Get("smooth_l1_beta", &x.smooth_l1_beta);
-    l.RejectUnknown();
-  }
-  {
-    Reader l(r.Child("labels"), "labels.", where);
-    auto& x = c.labels;
-    l.Get("f_px", &x.ranges.f_px);
-    l.Get("xi", &x.ranges.xi);
-    l.Get("rot_deg", &x.ranges.rot_deg);
-    l.Get("trans_m", &x.ranges.trans_m);
-    l.Get("max_depth_m", &x.max_depth_m);
-    l.Get("labels_per_frame", &x.labels_per_frame);
-    l.Get("scale_range", &x.scale_range);
-    l.Get("rig_rot_deg", &x.rig_rot_deg);
-    l.Get("image_margin_px", &x.image_margin_px);
-    l.Get("fov_mask", &x.fov_mask);
-    l.Get("mirror_probability", &x.mirror_probability);
-    {
-      Reader jr(l.Child("believed_jitter"), "labels.believed_jitter.", where);
-      jr.Get("f_px", &x.believed_jitter_f_px);
-      jr.Get("xi", &x.believed_jitter_xi);
-      jr.RejectUnknown();
-    }
-    l.RejectUnknown();
-  }
-  {
-    Reader g(r.Child("gates"), "gates.", where);
-    g.Get("sift_min_keypoints", &c.gates.sift_min_keypoints);
-    g.Get("iou_min", &c.gates.iou_min);
-    g.Get("enabled", &c.gates.enabled);
-    g.RejectUnknown();
-  }
-  {
-    Reader t(r.Child("train"), "train.", where);
-    auto& x = c.train;
-    const YAML::Node sources = t.Child("sources");
-    if (sources && !sources.IsNull()) {
-      if (!sources.IsSequence()) t.Fail("train.sources", "must be a list");
-      for (size_t i = 0; i < sources.size(); ++i) {
-        NetDataSource s;
-        if (sources[i].IsScalar()) {
-          s.path = sources[i].as<std::string>();
-        } else {
-          Reader sr(sources[i], "train.sources[" + std::to_string(i) + "].", where);
-          sr.Get("path", &s.path);
-          sr.Get("frames", &s.frames);
-          sr.RejectUnknown();
-        }
-        if (s.path.empty()) t.Fail("train.sources[" + std::to_string(i) + "].path", "must not be empty");
-        x.sources.push_back(s);
-      }
-    }
-    t.Get("val_fraction", &x.val_fraction);
-    t.Get("batch_size", &x.batch_size);
-    t.Get("epochs", &x.epochs);
-    t.Get("max_steps", &x.max_steps);
-    t.Get("lr", &x.lr);
-    t.Get("weight_decay", &x.weight_decay);
-    t.Get("photometric_jitter", &x.photometric_jitter);
-    t.Get("schedule", &x.schedule);
-    t.Get("warmup_steps", &x.warmup_steps);
-    t.Get("val_labels", &x.val_labels);
-    t.Get("threads", &x.threads);
-    t.Get("checkpoint_every", &x.checkpoint_every);
-    t.Get("seed", &x.seed);
-    {
-      Reader orr(t.Child("believed_lens_offset"), "train.believed_lens_offset.", where);
-      orr.Get("f_px", &x.believed_f_offset_px);
-      orr.Get("xi", &x.believed_xi_offset);
-      orr.RejectUnknown();
-    }
-    t.RejectUnknown();
-  }
-  r.RejectUnknown();
   if (std::string e = c.Check(); !e.empty()) throw ConfigError(where + ": " + e);
   return c;
 }

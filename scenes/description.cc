@@ -13,7 +13,7 @@
 #include <sstream>
 
 #include "core/error.h"
-#include "scenes/yaml_fields.h"
+#include "core/yaml_fields.h"
 
 #ifndef CALICA_ASSETS_DIR
 #define CALICA_ASSETS_DIR "assets"
@@ -23,9 +23,9 @@ namespace calica {
 
 namespace {
 
-using scenes_internal::LoadYamlMap;
-using scenes_internal::Reader;
-using scenes_internal::Writer;
+using yaml_fields::LoadYamlMap;
+using yaml_fields::Reader;
+using yaml_fields::Writer;
 
 constexpr double kMinTreeSpacingM = 2.0;  // [m]
 constexpr double kMinPoleSpacingM = 5.0;  // [m]

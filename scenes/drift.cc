@@ -7,15 +7,15 @@
 
 #include "core/error.h"
 #include "core/random.h"
-#include "scenes/yaml_fields.h"
+#include "core/yaml_fields.h"
 
 namespace calica {
 
 namespace {
 
-using scenes_internal::LoadYamlMap;
-using scenes_internal::Reader;
-using scenes_internal::Writer;
+using yaml_fields::LoadYamlMap;
+using yaml_fields::Reader;
+using yaml_fields::Writer;
 
 constexpr double kDeg = M_PI / 180.0;
 

@@ -5,33 +5,39 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <sstream>
 
 #include "core/error.h"
-#include "scenes/yaml_fields.h"  // CheckNoDuplicateKeys
+#include "core/units.h"
+#include "core/yaml_fields.h"
 
 namespace calica {
 
 namespace {
 
-constexpr double kRadPerDeg = M_PI / 180.0;
+using yaml_fields::Reader;
 
 std::string LineOf(const YAML::Node& node) {
   const YAML::Mark mark = node.Mark();
   return mark.line >= 0 ? "line " + std::to_string(mark.line + 1) : "";
 }
 
-template <typename T>
-T Get(const YAML::Node& root, const std::string& key, const std::string& path, bool required, T fallback) {
-  const YAML::Node node = root[key];
-  if (!node) {
-    if (required) throw InputError(path, LineOf(root), "missing key '" + key + "'");
-    return fallback;
-  }
-  try {
-    return node.as<T>();
-  } catch (const YAML::Exception&) {
-    throw InputError(path, LineOf(node), "key '" + key + "' has the wrong type");
-  }
+// The table's keys but `lasers`; ranges are LidarModel::Check()'s.
+template <typename V>
+void VisitTable(V& v, LidarModel& m) {
+  v.Field("name", m.name);
+  v.Field("columns_per_revolution", m.columns_per_revolution);
+  v.Field("blocks", m.num_blocks);
+  v.Field("rotation_hz", m.rotation_hz);
+  v.Field("min_range_m", m.min_range_m);
+  v.Field("max_range_m", m.max_range_m);
+  v.Field("range_noise_sigma_m", m.range_noise_sigma_m);
+  v.Section("detection", [&] {
+    v.Field("min_energy", m.min_energy);
+    v.Field("attenuation_per_m", m.attenuation_per_m);
+    v.Field("retro_gain", m.retro_gain);
+    v.Field("random_dropout", m.random_dropout);
+  });
 }
 
 }  // namespace
@@ -50,7 +56,7 @@ std::string LidarModel::Check() const {
   if (!(random_dropout >= 0 && random_dropout < 1)) return "detection.random_dropout must be in [0, 1)";
   for (size_t i = 0; i < lasers.size(); ++i) {
     const LidarLaser& l = lasers[i];
-    if (!std::isfinite(l.elevation_rad) || std::abs(l.elevation_rad) >= M_PI / 2)
+    if (!std::isfinite(l.elevation_rad) || std::abs(l.elevation_rad) >= kPi / 2)
       return "lasers[" + std::to_string(i) + "]: elevation must be in (-90, 90) deg";
     if (!std::isfinite(l.azimuth_offset_rad)) return "lasers[" + std::to_string(i) + "]: azimuth offset not finite";
     if (l.block < 0 || l.block >= num_blocks)
@@ -78,31 +84,15 @@ long LidarModel::NumRaysPerSweep() const {
 LidarModel LoadLidarModel(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw InputError(path, "", "cannot open Lidar table");
-  YAML::Node root;
-  try {
-    root = YAML::Load(in);
-  } catch (const YAML::ParserException& e) {
-    throw InputError(path, "line " + std::to_string(e.mark.line + 1), e.msg);
-  }
-  if (!root.IsMap()) throw InputError(path, "", "a Lidar table must be a YAML map");
-  scenes_internal::CheckNoDuplicateKeys(root, path);
+  std::stringstream text;
+  text << in.rdbuf();
+  const YAML::Node root = yaml_fields::LoadYamlMap(text.str(), path, "the keys of a Lidar table");
+  Reader reader(root, path);
+  for (const char* key : {"name", "columns_per_revolution", "rotation_hz", "max_range_m", "lasers"}) reader.Require(key);
   LidarModel m;
-  m.name = Get<std::string>(root, "name", path, true, "");
-  m.columns_per_revolution = Get<int>(root, "columns_per_revolution", path, true, 0);
-  m.num_blocks = Get<int>(root, "blocks", path, false, 1);
-  m.rotation_hz = Get<double>(root, "rotation_hz", path, true, 10.0);
-  m.min_range_m = Get<double>(root, "min_range_m", path, false, m.min_range_m);
-  m.max_range_m = Get<double>(root, "max_range_m", path, true, m.max_range_m);
-  m.range_noise_sigma_m = Get<double>(root, "range_noise_sigma_m", path, false, m.range_noise_sigma_m);
-  if (const YAML::Node det = root["detection"]) {
-    if (!det.IsMap()) throw InputError(path, LineOf(det), "'detection' must be a map");
-    m.min_energy = Get<double>(det, "min_energy", path, false, m.min_energy);
-    m.attenuation_per_m = Get<double>(det, "attenuation_per_m", path, false, m.attenuation_per_m);
-    m.retro_gain = Get<double>(det, "retro_gain", path, false, m.retro_gain);
-    m.random_dropout = Get<double>(det, "random_dropout", path, false, m.random_dropout);
-  }
-  const YAML::Node lasers = root["lasers"];
-  if (!lasers || !lasers.IsSequence()) throw InputError(path, LineOf(root), "'lasers' must be a list");
+  VisitTable(reader, m);
+  const YAML::Node lasers = reader.Raw("lasers");
+  if (!lasers.IsSequence()) throw InputError(path, LineOf(lasers), "'lasers' must be a list");
   for (const YAML::Node& row : lasers) {
     // [elevation_deg, azimuth_offset_deg, block]
     if (!row.IsSequence() || row.size() != 3)
@@ -117,6 +107,7 @@ LidarModel LoadLidarModel(const std::string& path) {
     }
     m.lasers.push_back(laser);
   }
+  reader.CheckNoUnknownKeys();
   const std::string problem = m.Check();
   if (!problem.empty()) throw InputError(path, "", problem);
   return m;

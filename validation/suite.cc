@@ -9,7 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
-#include "scenes/yaml_fields.h"
+#include "core/yaml_fields.h"
 #include "validation/report.h"
 
 namespace calica {
@@ -17,8 +17,8 @@ namespace calica {
 namespace {
 
 namespace fs = std::filesystem;
-using scenes_internal::LoadYamlMap;
-using scenes_internal::Reader;
+using yaml_fields::LoadYamlMap;
+using yaml_fields::Reader;
 
 constexpr double kDegToRad = M_PI / 180.0;
 constexpr int64_t kMaxSeed = int64_t(1) << 53;  // exact in a JSON number

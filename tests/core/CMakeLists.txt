@@ -1,5 +1,6 @@
 calica_add_test(core camera_models camera_models_test.cc LIBS calica_core Ceres::ceres ${OpenCV_LIBS})
 calica_add_test(core calibration calibration_test.cc LIBS calica_core)
+calica_add_test(core yaml_fields yaml_fields_test.cc LIBS calica_core yaml-cpp)
 calica_add_test(core kitti_data kitti_data_test.cc LIBS calica_core)
 calica_add_test(core io_roundtrip io_roundtrip_test.cc LIBS calica_core opencv_imgcodecs OpenEXR::OpenEXR)
 calica_add_test(core safetensors_dataset safetensors_dataset_test.cc LIBS calica_core)

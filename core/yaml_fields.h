@@ -1,10 +1,14 @@
-// Internal to scenes/: reading and writing YAML parameter lists.
+// Reading and writing YAML parameter lists (scene descriptions, drift
+// profiles, suites, the net's configuration, Lidar tables). Header-only; the
+// including target links yaml-cpp.
 //
 // A parameter list is a template `Visit(V& v, Params& p)` that calls
-// v.Field(key, value, lo, hi) / v.Section(key, body) in a fixed order; the
+// v.Field(key, value[, lo, hi]) / v.Section(key, body) in a fixed order; the
 // Reader applies a YAML node onto defaults (checking type, range and unknown
-// keys, errors "FILE:LINE: key 'a.b': reason" as calica::InputError), the
-// Writer emits every key in that order (the resolved form).
+// keys), the Writer emits every key in that order (the resolved form), so the
+// two cannot disagree. Every Reader error is a calica::InputError
+// "FILE:LINE: key 'a.b': reason" (FILE the `source` given, LINE 1-based, left
+// out when unknown); a caller whose contract is ConfigError converts it.
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -14,6 +18,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <functional>
+#include <limits>
 #include <set>
 #include <sstream>
 #include <string>
@@ -22,7 +27,7 @@
 
 #include "core/error.h"
 
-namespace calica::scenes_internal {
+namespace calica::yaml_fields {
 
 // Shortest decimal text that reads back to the same double ("1.0" for 1).
 inline std::string FormatDouble(double x) {
@@ -85,16 +90,29 @@ class DuplicateKeyCheck {
 
 inline void CheckNoDuplicateKeys(const YAML::Node& node, const std::string& source) { DuplicateKeyCheck(source).Walk(node); }
 
+// Parses YAML text: a syntax error is an InputError naming `source` and the
+// line. Nothing else is checked.
+inline YAML::Node ParseYamlText(const std::string& text, const std::string& source) {
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, e.mark.line >= 0 ? std::to_string(e.mark.line + 1) : "", "YAML syntax: " + e.msg);
+  }
+}
+
+// Parses YAML text of any kind (an empty text is a null node) and checks it
+// for duplicate keys and its size (DuplicateKeyCheck).
+inline YAML::Node LoadYamlDocument(const std::string& text, const std::string& source) {
+  const YAML::Node root = ParseYamlText(text, source);
+  CheckNoDuplicateKeys(root, source);
+  return root;
+}
+
 // Parses YAML text that must be a map: a syntax error or another kind of
 // document is an InputError naming `source` (and the line, when known);
 // `expected` completes "expected a YAML map with ...".
 inline YAML::Node LoadYamlMap(const std::string& text, const std::string& source, const std::string& expected) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw InputError(source, e.mark.line >= 0 ? std::to_string(e.mark.line + 1) : "", "YAML syntax: " + e.msg);
-  }
+  const YAML::Node root = ParseYamlText(text, source);
   if (!root.IsMap()) throw InputError(source, "", "expected a YAML map with " + expected);
   CheckNoDuplicateKeys(root, source);
   return root;
@@ -108,6 +126,10 @@ class Reader {
   Reader(const YAML::Node& root, std::string source, std::string prefix = "") : source_(std::move(source)) {
     stack_.push_back({root, std::move(prefix), {}, {}});
   }
+
+  // From now on a section key given without a value (`model:` or `model: ~`)
+  // reads as an empty section (all defaults) instead of an error.
+  void AllowNullSections() { null_sections_ = true; }
 
   template <typename T>
   void Field(const char* key, T& value, T lo, T hi) {
@@ -125,6 +147,12 @@ class Reader {
       Throw(node, key, s.str());
     }
     value = parsed;
+  }
+  // A number without a range of its own (the caller's Check() bounds it):
+  // any finite value of the type.
+  template <typename T, typename = std::enable_if_t<std::is_arithmetic_v<T> && !std::is_same_v<T, bool>>>
+  void Field(const char* key, T& value) {
+    Field(key, value, std::numeric_limits<T>::lowest(), std::numeric_limits<T>::max());
   }
   void Field(const char* key, bool& value) {
     const YAML::Node node = Lookup(key);
@@ -170,12 +198,27 @@ class Reader {
   void Section(const char* key, const std::function<void()>& body) {
     const YAML::Node node = Lookup(key);
     if (!node) return;
+    if (null_sections_ && node.IsNull()) return;
     if (!node.IsMap()) Throw(node, key, "expected a map of keys");
     stack_.push_back({node, Prefix() + key, {}, {}});
     body();
     CheckNoUnknownKeys();
     stack_.pop_back();
   }
+
+  // A key that must be given (defaults cannot stand in for it); call before
+  // reading it.
+  void Require(const char* key) {
+    const YAML::Node& here = stack_.back().node;
+    if (!here[key]) Throw(here, key, "missing");
+  }
+
+  // The node at `key` of the current section (undefined when absent), marked
+  // as known, for values read by hand (lists of records); KeyPath(key) is the
+  // name to give a Reader of it or an error about it.
+  YAML::Node Raw(const char* key) { return Lookup(key); }
+  std::string KeyPath(const std::string& key) const { return Prefix() + key; }
+  const std::string& source() const { return source_; }
 
   // A cross-field error reported at `key` of the current section.
   void Fail(const char* key, const std::string& reason) {
@@ -222,6 +265,7 @@ class Reader {
 
   std::string source_;
   std::vector<Level> stack_;
+  bool null_sections_ = false;
 };
 
 // Emits every key in visiting order.
@@ -234,6 +278,10 @@ class Writer {
     out_ << YAML::Key << key << YAML::Value;
     if constexpr (std::is_floating_point_v<T>) out_ << FormatDouble(value);
     else out_ << value;
+  }
+  template <typename T, typename = std::enable_if_t<std::is_arithmetic_v<T> && !std::is_same_v<T, bool>>>
+  void Field(const char* key, T& value) {
+    Field(key, value, T{}, T{});
   }
   void Field(const char* key, bool& value) { out_ << YAML::Key << key << YAML::Value << (value ? "true" : "false"); }
   void Field(const char* key, std::string& value) { out_ << YAML::Key << key << YAML::Value << value; }
@@ -257,4 +305,4 @@ class Writer {
   YAML::Emitter& out_;
 };
 
-}  // namespace calica::scenes_internal
+}  // namespace calica::yaml_fields
