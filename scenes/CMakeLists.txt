@@ -4,6 +4,7 @@ add_library(calica_scenes
   noise.cc
   mesh_builder.cc
   description.cc
+  scene_kinds.cc
   street_kit.cc
   generate.cc
   city.cc

@@ -26,6 +26,8 @@
 
 namespace calica {
 
+// One row each in the scene-kind table (scenes/scene_kinds.h, which lists
+// the files a new kind touches).
 enum class SceneKind { kCity, kResidential, kHighway, kTunnelWall, kCheckerboard };
 
 // "city", "residential", "highway", "tunnel-wall", "checkerboard".

@@ -40,8 +40,11 @@ struct DriftMagnitudes {
   double trans_m = 0.0;
 };
 
+// One row each in the drift-kind table of scenes/drift.cc (which lists the
+// files a new kind touches).
 enum class DriftKind { kRandomWalk, kThermal, kShock, kRamp };
 const char* DriftKindName(DriftKind kind);  // "random-walk", "thermal", "shock", "ramp"
+const std::vector<DriftKind>& AllDriftKinds();  // in enum order
 
 struct DriftComponent {
   DriftKind kind = DriftKind::kRandomWalk;

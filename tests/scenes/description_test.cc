@@ -2,10 +2,16 @@
 // bad files are reported with file, line and key.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "core/error.h"
 #include "scenes/description.h"
+#include "scenes/generate.h"
 
 namespace calica {
 namespace {
@@ -30,6 +36,67 @@ TEST(SceneDescription, EveryShippedSceneLoadsAndRoundTrips) {
     // only `scene: KIND` means the same scene).
     EXPECT_EQ(yaml, ResolvedYaml(DefaultSceneDescription(kind))) << SceneKindName(kind);
   }
+}
+
+// The top-level keys of a resolved description, in order.
+std::vector<std::string> TopLevelKeys(const std::string& yaml) {
+  std::vector<std::string> keys;
+  std::istringstream lines(yaml);
+  for (std::string line; std::getline(lines, line);)
+    if (!line.empty() && line[0] != ' ' && line[0] != '#') keys.push_back(line.substr(0, line.find(':')));
+  return keys;
+}
+
+TEST(SceneDescription, EveryKindHasOneNameOneSectionAndItsDefaults) {
+  // Each kind: a name of its own (offered by the unknown-scene errors), a
+  // `scene: NAME` file that means its defaults, and one section of its own
+  // after the common ones, which no other kind accepts.
+  const std::vector<std::string> common = {"scene", "road", "ego", "light", "rig"};
+  std::set<std::string> names, sections;
+  const std::string unknown_name = ErrorOf("scene: forest\n");
+  std::string unknown_cli;
+  try {
+    LoadSceneDescription("forest");
+  } catch (const ConfigError& e) {
+    unknown_cli = e.what();
+  }
+  for (SceneKind kind : AllSceneKinds()) {
+    const std::string name = SceneKindName(kind);
+    SCOPED_TRACE(name);
+    EXPECT_TRUE(names.insert(name).second);
+    EXPECT_NE(unknown_name.find(name), std::string::npos) << unknown_name;
+    EXPECT_NE(unknown_cli.find(name), std::string::npos) << unknown_cli;
+    const SceneDescription bare = ParseSceneDescription("scene: " + name + "\n", "bare.yaml");
+    EXPECT_EQ(bare.kind, kind);
+    const std::string yaml = ResolvedYaml(bare);
+    EXPECT_EQ(yaml, ResolvedYaml(DefaultSceneDescription(kind)));
+    std::vector<std::string> keys = TopLevelKeys(yaml);
+    ASSERT_EQ(keys.size(), common.size() + 1) << yaml;
+    EXPECT_EQ(std::vector<std::string>(keys.begin(), keys.end() - 1), common);
+    EXPECT_TRUE(sections.insert(keys.back()).second) << "section " << keys.back() << " shared";
+    // The ego drives a finite, non-negative time.
+    const double duration = EgoDriveDuration(bare);
+    EXPECT_TRUE(std::isfinite(duration) && duration >= 0.0) << duration;
+  }
+  // A kind's section in another kind's file is an unknown key.
+  for (SceneKind kind : AllSceneKinds()) {
+    for (const std::string& section : sections) {
+      const std::string own = TopLevelKeys(ResolvedYaml(DefaultSceneDescription(kind))).back();
+      if (section == own) continue;
+      const std::string e = ErrorOf("scene: " + std::string(SceneKindName(kind)) + "\n" + section + ": {}\n");
+      EXPECT_NE(e.find("key '" + section + "': unknown key"), std::string::npos) << e;
+    }
+  }
+}
+
+TEST(SceneDescription, TunnelWallDrivesToItsStopDistance) {
+  // The drive ends stop_distance_m before the wall; the other kinds drive the road.
+  SceneDescription d = DefaultSceneDescription(SceneKind::kTunnelWall);
+  d.ego.start_x_m = 5.0;
+  EXPECT_DOUBLE_EQ(EgoDriveDuration(d),
+                   (d.tunnel_wall.wall_distance_m - d.tunnel_wall.stop_distance_m - 5.0) / d.ego.speed_mps);
+  const SceneDescription city = DefaultSceneDescription(SceneKind::kCity);
+  EXPECT_DOUBLE_EQ(EgoDriveDuration(city), city.road.length_m / city.ego.speed_mps);
 }
 
 TEST(SceneDescription, OverridesApplyAndKeepTheRest) {

@@ -2,17 +2,99 @@
 // has its defining shape (shock steps at its frame, ramp is linear, ...).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <functional>
+#include <set>
+#include <string>
+#include <vector>
+
 #include "core/error.h"
+#include "core/units.h"
 #include "scenes/description.h"
 #include "scenes/drift.h"
 
 namespace calica {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = kRadPerDeg;
 const Calibration kTheta0 = DefaultSceneDescription(SceneKind::kCity).rig.theta0;
 
 double MaxAbsRotDeg(const DriftDeviation& d) { return d.rot.cwiseAbs().maxCoeff() / kDeg; }
+
+// Every kind's name, and their sum ("random-walk+thermal+shock+ramp").
+std::vector<std::string> EveryProfileAndTheirSum() {
+  std::vector<std::string> names;
+  std::string sum;
+  for (DriftKind kind : AllDriftKinds()) {
+    names.push_back(DriftKindName(kind));
+    sum += (sum.empty() ? "" : "+") + names.back();
+  }
+  names.push_back(sum);
+  return names;
+}
+
+std::string SumOfAllKinds() { return EveryProfileAndTheirSum().back(); }
+
+std::string What(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Drift, EveryKindHasItsNameAndItsDefaults) {
+  ASSERT_FALSE(AllDriftKinds().empty());
+  std::set<std::string> names;
+  for (DriftKind kind : AllDriftKinds()) {
+    const std::string name = DriftKindName(kind);
+    SCOPED_TRACE(name);
+    EXPECT_TRUE(names.insert(name).second) << "two kinds named " << name;
+    // The bare name and a file's `profile:` read back to the kind, with its defaults.
+    const DriftSpec bare = LoadDriftSpec(name);
+    ASSERT_EQ(bare.components.size(), 1u);
+    EXPECT_EQ(bare.components[0].kind, kind);
+    const DriftComponent d = DefaultDriftComponent(kind);
+    EXPECT_EQ(bare.components[0].magnitude.f_px, d.magnitude.f_px);
+    EXPECT_EQ(bare.components[0].magnitude.rot_deg, d.magnitude.rot_deg);
+    const DriftSpec file = ParseDriftSpec("components:\n  - {profile: " + name + "}\n", "k.yaml");
+    ASSERT_EQ(file.components.size(), 1u);
+    EXPECT_EQ(file.components[0].kind, kind);
+    EXPECT_EQ(DriftSpecYaml(file), DriftSpecYaml(bare));
+    // Its defaults move theta within 60 frames (a kind that does nothing is a bug).
+    const auto devs = EvaluateDrift(bare, kTheta0, 60, 0.1, 11);
+    const auto again = EvaluateDrift(bare, kTheta0, 60, 0.1, 11);  // same seed: the same theta(t)
+    for (size_t i = 0; i < devs.size(); ++i) {
+      ASSERT_EQ(devs[i].df, again[i].df);
+      ASSERT_TRUE(devs[i].rot == again[i].rot && devs[i].trans == again[i].trans);
+    }
+    double moved = 0.0;
+    for (const DriftDeviation& dev : devs) moved = std::max({moved, std::abs(dev.df), dev.rot.norm()});
+    EXPECT_GT(moved, 0.0);
+    // Both name lists of the error messages offer it.
+    EXPECT_NE(What([] { LoadDriftSpec("earthquake"); }).find(name), std::string::npos);
+    EXPECT_NE(What([] { ParseDriftSpec("components:\n  - {profile: earthquake}\n", "e.yaml"); }).find(name),
+              std::string::npos);
+  }
+}
+
+TEST(Drift, EveryKindRoundTripsItsOwnKeys) {
+  // The resolved YAML of each kind (magnitudes and the kind's own keys) reads
+  // back to the same text, and an edited magnitude survives the trip.
+  for (DriftKind kind : AllDriftKinds()) {
+    SCOPED_TRACE(DriftKindName(kind));
+    DriftSpec spec;
+    spec.components.push_back(DefaultDriftComponent(kind));
+    spec.components[0].magnitude.f_px = 12.5;
+    const std::string yaml = DriftSpecYaml(spec);
+    const DriftSpec back = ParseDriftSpec(yaml, "r.yaml");
+    ASSERT_EQ(back.components.size(), 1u);
+    EXPECT_EQ(back.components[0].kind, kind);
+    EXPECT_EQ(back.components[0].magnitude.f_px, 12.5);
+    EXPECT_EQ(DriftSpecYaml(back), yaml);
+  }
+}
 
 TEST(Drift, NoneIsTheNominal) {
   const auto thetas = DriftedCalibrations(LoadDriftSpec("none"), kTheta0, 20, 0.1, 1);
@@ -27,7 +109,7 @@ TEST(Drift, NoneIsTheNominal) {
 TEST(Drift, EveryProfileStaysWithinItsLimitsOverALongRun) {
   // Tight limits so that the random walk certainly reaches them in 3000
   // frames (its rates give ~4 px/sqrt(s): ~70 px of spread in 300 s).
-  for (const char* name : {"random-walk", "thermal", "shock", "ramp", "random-walk+thermal+shock+ramp"}) {
+  for (const std::string& name : EveryProfileAndTheirSum()) {
     DriftSpec spec = LoadDriftSpec(name);
     spec.limits = {10.0, 0.02, 0.3, 0.01};
     const auto devs = EvaluateDrift(spec, kTheta0, 3000, 0.1, 7);
@@ -41,7 +123,7 @@ TEST(Drift, EveryProfileStaysWithinItsLimitsOverALongRun) {
 }
 
 TEST(Drift, DefaultsLieWithinThePaperRanges) {
-  const auto devs = EvaluateDrift(LoadDriftSpec("random-walk+thermal+shock+ramp"), kTheta0, 600, 0.1, 3);
+  const auto devs = EvaluateDrift(LoadDriftSpec(SumOfAllKinds()), kTheta0, 600, 0.1, 3);
   for (const DriftDeviation& d : devs) {
     ASSERT_LE(std::abs(d.df), 100.0);
     ASSERT_LE(std::abs(d.dxi), 0.48);
@@ -52,6 +134,8 @@ TEST(Drift, DefaultsLieWithinThePaperRanges) {
 }
 
 TEST(Drift, DeterministicInSeedAndIndependentOfLength) {
+  // Kinds whose defaults do not depend on the length (shock: frames / 2,
+  // ramp: the last frame do).
   const DriftSpec spec = LoadDriftSpec("random-walk+thermal");
   const auto a = EvaluateDrift(spec, kTheta0, 200, 0.1, 42);
   const auto b = EvaluateDrift(spec, kTheta0, 200, 0.1, 42);
