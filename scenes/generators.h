@@ -1,5 +1,5 @@
-// Internal to scenes/: one generator per scene kind (scenes/<kind>.cc),
-// dispatched by GenerateScene (scenes/generate.cc).
+// Internal to scenes/: one generator per scene kind (scenes/<kind>.cc), each
+// the `generate` column of its row in the scene-kind table (scenes/scene_kinds.h).
 #pragma once
 
 #include <cstdint>

@@ -76,6 +76,36 @@ TEST(LidarModel, BadTablesNameFileAndLine) {
   }
   EXPECT_THROW(LoadLidarModel(path), InputError);  // elevation out of range
   EXPECT_THROW(LidarModelByName("no_such_lidar"), InputError);
+  // The keys are a field list (core/yaml_fields.h): a required key missing,
+  // a misspelt one and a mistyped one are named with their line.
+  const std::string table = "name: bad\nrotation_hz: 10\ncolumns_per_revolution: 100\nmax_range_m: 50\n";
+  auto error_of = [&](const std::string& text) {
+    std::ofstream(path) << text;
+    try {
+      LoadLidarModel(path);
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.path(), path);
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of(table).find("key 'lasers': missing"), std::string::npos);
+  EXPECT_NE(error_of(table + "detection: {min_energy: 1e-6, retro_gian: 2}\nlasers:\n  - [1.0, 0.0, 0]\n")
+                .find(":5: key 'detection.retro_gian': unknown key"),
+            std::string::npos);
+  EXPECT_NE(error_of(table + "blocks: two\nlasers:\n  - [1.0, 0.0, 0]\n").find(":5: key 'blocks': expected a number"),
+            std::string::npos);
+  {
+    std::ofstream(path) << table << "min_range_m: 0.5\ndetection: {random_dropout: 0.01}\nlasers:\n  - [1.5, -0.25, 0]\n";
+  }
+  const LidarModel ok = LoadLidarModel(path);
+  EXPECT_EQ(ok.name, "bad");
+  EXPECT_EQ(ok.columns_per_revolution, 100);
+  EXPECT_EQ(ok.min_range_m, 0.5);
+  EXPECT_EQ(ok.random_dropout, 0.01);
+  EXPECT_EQ(ok.retro_gain, LidarModel().retro_gain);  // not given: the default
+  ASSERT_EQ(ok.lasers.size(), 1u);
+  EXPECT_DOUBLE_EQ(ok.lasers[0].elevation_rad, 1.5 * M_PI / 180.0);
   std::remove(path.c_str());
 }
 
