@@ -11,7 +11,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/units.h"
-#include "scenes/yaml_fields.h"
+#include "core/yaml_fields.h"
 #include "validation/gate_metrics.h"
 
 namespace calica {
@@ -19,8 +19,8 @@ namespace calica {
 namespace {
 
 namespace fs = std::filesystem;
-using scenes_internal::LoadYamlMap;
-using scenes_internal::Reader;
+using yaml_fields::LoadYamlMap;
+using yaml_fields::Reader;
 
 constexpr int64_t kMaxSeed = int64_t(1) << 53;  // exact in a JSON number
 
