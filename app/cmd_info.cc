@@ -17,6 +17,7 @@
 #include "core/kitti_io.h"
 #include "core/point_cloud_io.h"
 #include "core/safetensors.h"
+#include "core/units.h"
 #ifdef CALICA_HAVE_NET
 #include "calica/config.h"  // a model's config, checked as the loader does
 #endif
@@ -30,11 +31,16 @@ namespace fs = std::filesystem;
 void PrintTheta(const Calibration& t, const char* label) {
   const Eigen::Quaterniond& q = t.cam_from_lidar.rotation;
   const Eigen::Vector3d& p = t.cam_from_lidar.translation;
-  const Eigen::Vector3d rpy = EulerXYZFromQuaternion(q) * (180.0 / M_PI);
+  const Eigen::Vector3d rpy = EulerXYZFromQuaternion(q) * kDegPerRad;
   std::printf("%s (camera %s):\n", label, t.camera.c_str());
   std::printf("  image size [px]: %d x %d\n", t.width, t.height);
-  std::printf("  f [px]: %.6f  xi: %.6f  cx [px]: %.6f  cy [px]: %.6f  k: %g %g %g %g\n", t.f, t.xi, t.cx, t.cy, t.k[0],
-              t.k[1], t.k[2], t.k[3]);
+  std::printf("  camera model: %s (k: %s)\n", CameraModelName(t.model).c_str(), CameraModelDistortionInfo(t.model).c_str());
+  if (CameraModelHasXi(t.model))
+    std::printf("  f [px]: %.6f  xi: %.6f  cx [px]: %.6f  cy [px]: %.6f  k: %g %g %g %g\n", t.f, t.xi, t.cx, t.cy, t.k[0],
+                t.k[1], t.k[2], t.k[3]);
+  else
+    std::printf("  f [px]: %.6f  cx [px]: %.6f  cy [px]: %.6f  k: %g %g %g %g\n", t.f, t.cx, t.cy, t.k[0], t.k[1], t.k[2],
+                t.k[3]);
   std::printf("  cam_from_lidar q [w x y z]: %.9f %.9f %.9f %.9f\n", q.w(), q.x(), q.y(), q.z());
   std::printf("  cam_from_lidar euler xyz [deg]: %.6f %.6f %.6f\n", rpy.x(), rpy.y(), rpy.z());
   std::printf("  cam_from_lidar t [m]: %.6f %.6f %.6f\n", p.x(), p.y(), p.z());

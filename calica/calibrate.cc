@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -95,8 +96,17 @@ int RunCalibrate(const CalibrateOptions& o) {
   const Dataset ds = OpenDataset(o.data_path, o.camera);
   const std::vector<DatasetFrame> frames = SelectFrames(ds.frames, o.frames, "--frames");
   if (frames.empty()) throw ConfigError("--frames: selects no frame of " + o.data_path);
+  // CaLiCaNet and the edge refinement predict USM theta: another camera
+  // model is refused at the file that declares it.
+  auto require_usm = [](const Calibration& theta, const std::string& file) {
+    if (theta.model != CameraModelId::kUsm)
+      throw InputError(file, "", "camera model " + CameraModelName(theta.model) + ": CaLiCaNet predicts USM theta only");
+  };
+  if (ds.kind == DatasetKind::kCalicaSequence)
+    for (const DatasetFrame& f : frames) require_usm(f.nominal, (std::filesystem::path(ds.root) / "calib_usm.json").string());
   std::optional<Calibration> believed_file;
   if (!o.believed_path.empty() && o.inject_seed < 0) believed_file = ReadCalibUsmJson(o.believed_path);
+  if (believed_file) require_usm(*believed_file, o.believed_path);
   DeviationRanges ranges = predictor ? predictor->label_ranges() : DeviationRanges();
   ranges.f_px *= o.inject_scale;
   ranges.xi *= o.inject_scale;

@@ -15,7 +15,14 @@ namespace {
 
 bool HasDistortion(const Calibration& t) { return t.k[0] != 0 || t.k[1] != 0 || t.k[2] != 0 || t.k[3] != 0; }
 
-// Mei radtan on m (tensors of equal shape), as UsmModel::Distort.
+// The torch geometry below is CaLiCaNet's, and CaLiCaNet is a USM net: every
+// theta here has model USM (MakeBaseFrame refuses others), and ProjectUsm /
+// Distort / PixelRays must equal core's UsmModel::Project / RadtanDistort /
+// CamFromImg (tests/calica/labels_test.cc: LabelGeometry.ProjectUsmMatchesCore,
+// PixelRaysMatchCore). A change to the USM in core/camera_models.h must be
+// made here too.
+
+// Mei radtan on m (tensors of equal shape), as core's RadtanDistort.
 void Distort(const Calibration& t, const torch::Tensor& mx, const torch::Tensor& my, torch::Tensor* dx,
              torch::Tensor* dy) {
   const torch::Tensor r2 = mx * mx + my * my;
@@ -177,6 +184,9 @@ BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_
 
 BaseFrame MakeBaseFrame(const cv::Mat& image_bgr, const torch::Tensor& cloud_in_lidar, const Calibration& theta0,
                         const Calibration& recorded, const NetConfig& config) {
+  for (const Calibration* t : {&theta0, &recorded})
+    if (t->model != CameraModelId::kUsm)
+      throw ConfigError("camera model " + CameraModelName(t->model) + ": CaLiCaNet predicts USM theta only");
   CALICA_CHECK(image_bgr.type() == CV_8UC3 && image_bgr.cols == recorded.width && image_bgr.rows == recorded.height);
   CALICA_CHECK(recorded.width == theta0.width && recorded.height == theta0.height);
   BaseFrame b;

@@ -21,6 +21,9 @@ namespace {
 constexpr const char* kInMemory = "in-memory frame";
 
 void CheckTheta(const Calibration& theta, const cv::Mat& image, const char* what) {
+  if (theta.model != CameraModelId::kUsm)
+    throw InputError(kInMemory, "", std::string(what) + " theta: camera model " + CameraModelName(theta.model) +
+                                        ": CaLiCaNet predicts USM theta only");
   if (std::string e = theta.Validate(); !e.empty()) throw InputError(kInMemory, "", std::string(what) + " theta: " + e);
   if (image.cols != theta.width || image.rows != theta.height)
     throw InputError(kInMemory, "", "image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) + ", " +

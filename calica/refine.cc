@@ -416,8 +416,11 @@ struct FrameResidual {
 
   template <typename T>
   bool operator()(const T* x, T* residuals) const {
+    // The model's parameter vector at x (Refine admits USM only: f = g (1 + xi)).
     const T g = x[6], xi = x[7];
-    T params[8] = {g * (T(1) + xi), T(base_->cx), T(base_->cy), xi, T(base_->k[0]), T(base_->k[1]), T(base_->k[2]), T(base_->k[3])};
+    const T k[4] = {T(base_->k[0]), T(base_->k[1]), T(base_->k[2]), T(base_->k[3])};
+    T params[kMaxCameraParams];
+    AssembleCameraParams(base_->model, g * (T(1) + xi), T(base_->cx), T(base_->cy), xi, k, params);
     const double umax = base_->width - 1, vmax = base_->height - 1;
     for (size_t i = 0; i < rotated_->size(); ++i) {
       const int bin = bins_[i];
@@ -433,7 +436,7 @@ struct FrameResidual {
       pc[1] += x[4];
       pc[2] += x[5];
       T uv[2];
-      if (!UsmModel::Project(params, pc, uv) || !(Scalar(uv[0]) >= 0 && Scalar(uv[0]) <= umax) ||
+      if (!ProjectWith(base_->model, params, pc, uv) || !(Scalar(uv[0]) >= 0 && Scalar(uv[0]) <= umax) ||
           !(Scalar(uv[1]) >= 0 && Scalar(uv[1]) <= vmax)) {
         residuals[i] = T((*outside_)[bin]);
         continue;
@@ -869,6 +872,11 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
   const auto t0 = std::chrono::steady_clock::now();
   const Calibration& hold = hold_in ? *hold_in : start;
   if (std::string e = o.Check(); !e.empty()) throw ConfigError(e);
+  // The parametrisation (g = f / (1 + xi), xi) and its scans are the USM's.
+  for (const Calibration* t : {&start, &hold})
+    if (t->model != CameraModelId::kUsm)
+      throw ConfigError("refine: the edge refinement optimises USM theta only; camera model is " +
+                        CameraModelName(t->model));
   if (frames_in.empty()) throw std::invalid_argument("Refine: no frame");
   for (const auto& f : frames_in) {
     if (f.width != start.width || f.height != start.height)

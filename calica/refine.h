@@ -205,7 +205,8 @@ struct RefineResult {
 // values (the believed theta, when the start is a net's guess; nullptr: the
 // start's), and so does the whole theta when nothing is observable.
 // The start's image size must be the frames'. Throws std::invalid_argument
-// for no frame or mismatched sizes, ConfigError for bad options.
+// for no frame or mismatched sizes, ConfigError for bad options or a start
+// or hold theta of a camera model other than USM.
 RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& start, const RefineOptions& options,
                     const Calibration* hold = nullptr);
 

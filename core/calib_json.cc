@@ -88,8 +88,10 @@ nlohmann::ordered_json CalibrationToJson(const Calibration& theta) {
   j["camera"] = theta.camera;
   j["width"] = theta.width;
   j["height"] = theta.height;
+  const bool usm = theta.model == CameraModelId::kUsm;
+  if (!usm) j["model"] = CameraModelName(theta.model);
   j["f"] = theta.f;
-  j["xi"] = theta.xi;
+  if (usm) j["xi"] = theta.xi;
   j["cx"] = theta.cx;
   j["cy"] = theta.cy;
   j["k"] = {theta.k[0], theta.k[1], theta.k[2], theta.k[3]};
@@ -104,7 +106,19 @@ Calibration CalibrationFromJson(const Json& j, const std::string& path, const st
   theta.camera = camera.get<std::string>();
   theta.width = PositiveInt(Member(j, "width", path, where), KeyName(where, "width"), path);
   theta.height = PositiveInt(Member(j, "height", path, where), KeyName(where, "height"), path);
+  if (j.contains("model")) {
+    const Json& model = j["model"];
+    const auto id = model.is_string() ? CameraModelFromName(model.get<std::string>()) : std::nullopt;
+    if (!id)
+      throw InputError(path, "key " + KeyName(where, "model"), "model must be one of: " + CameraModelNames());
+    theta.model = *id;
+  }
+  const bool has_xi = CameraModelHasXi(theta.model);
+  if (!has_xi && j.contains("xi"))
+    throw InputError(path, "key " + KeyName(where, "xi"),
+                     "camera model " + CameraModelName(theta.model) + " has no xi (only USM has)");
   for (const char* key : {"f", "xi", "cx", "cy"}) {
+    if (!has_xi && std::string(key) == "xi") continue;
     const double v = Number(Member(j, key, path, where), KeyName(where, key), path);
     if (std::string(key) == "f") theta.f = v;
     if (std::string(key) == "xi") theta.xi = v;

@@ -5,6 +5,14 @@
 //    "cx": 609.6, "cy": 172.9, "k": [0, 0, 0, 0],
 //    "cam_from_lidar": {"q": [w, x, y, z], "t": [x, y, z]}}
 //
+// That is a USM theta (no "model" key: every calib_usm.json of a USM camera
+// reads and writes as it always has). Another model of the camera-model
+// table carries its name and no "xi"; "k" holds its coefficients
+// (CameraModelDistortionInfo):
+//   {"camera": "02", "width": 1242, "height": 375, "model": "KANNALA_BRANDT",
+//    "f": 400, "cx": 620.5, "cy": 187, "k": [k1, k2, k3, k4], "cam_from_lidar": ...}
+// A "model": "USM" key is accepted on reading.
+//
 // Units: f, cx, cy in pixels, t in metres, q a unit quaternion (w first).
 // Readers throw InputError naming the file and the key ("key cam_from_lidar.q")
 // or the line; numbers are written with round-trip precision.

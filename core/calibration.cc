@@ -3,20 +3,40 @@
 #include <cmath>
 #include <sstream>
 
+#include "core/error.h"
 #include "core/random.h"
+#include "core/units.h"
 
 namespace calica {
 
-namespace {
-constexpr double kDegPerRad = 180.0 / M_PI;
+CameraParams Calibration::Params() const {
+  CameraParams p{};
+  AssembleCameraParams(model, f, cx, cy, xi, k.data(), p.data());
+  return p;
+}
+
+void Calibration::SetParams(const double* params) {
+  f = params[0];
+  cx = params[1];
+  cy = params[2];
+  int o = 3;
+  if (CameraModelHasXi(model)) xi = params[o++];
+  const int nk = CameraModelNumDistortion(model);
+  for (int i = 0; i < nk; ++i) k[i] = params[o + i];
+}
+
+std::array<double, UsmModel::kNumParams> Calibration::UsmParams() const {
+  CALICA_CHECK(model == CameraModelId::kUsm);
+  return {f, cx, cy, xi, k[0], k[1], k[2], k[3]};
 }
 
 std::optional<Eigen::Vector2d> Calibration::ProjectLidarPoint(const Eigen::Vector3d& point_in_lidar) const {
-  const auto params = UsmParams();
-  return ImgFromCam(CameraModelId::kUsm, params.data(), cam_from_lidar * point_in_lidar);
+  const CameraParams params = Params();
+  return ImgFromCam(model, params.data(), cam_from_lidar * point_in_lidar);
 }
 
 std::string Calibration::Validate() const {
+  if (!IsKnownCameraModel(model)) return "unknown camera model";
   const double values[] = {f, xi, cx, cy, k[0], k[1], k[2], k[3]};
   for (double v : values)
     if (!std::isfinite(v)) return "non-finite intrinsic parameter";
@@ -30,8 +50,14 @@ std::string Calibration::Validate() const {
     return s.str();
   };
   if (f > kMaxFocalPx) return bound("f [px]", kMaxFocalPx);
-  if (xi < 0) return "xi must be >= 0";
-  if (xi > kMaxXi) return bound("xi", kMaxXi);
+  if (CameraModelHasXi(model)) {
+    if (xi < 0) return "xi must be >= 0";
+    if (xi > kMaxXi) return bound("xi", kMaxXi);
+  } else if (xi != 0) {
+    return "xi must be 0 for camera model " + CameraModelName(model) + " (only USM has xi)";
+  }
+  for (int i = CameraModelNumDistortion(model); i < 4; ++i)
+    if (k[i] != 0) return "k[" + std::to_string(i) + "] must be 0 for camera model " + CameraModelName(model);
   if (width <= 0 || height <= 0) return "image size must be positive";
   if (width > kMaxImageSidePx || height > kMaxImageSidePx) return bound("image sides [px]", kMaxImageSidePx);
   return "";
@@ -40,7 +66,7 @@ std::string Calibration::Validate() const {
 Calibration ApplyCorrection(const Calibration& believed, const Correction& c) {
   Calibration out = believed;
   out.f = believed.f + c.df;
-  out.xi = believed.xi + c.dxi;
+  if (CameraModelHasXi(believed.model)) out.xi = believed.xi + c.dxi;
   out.cam_from_lidar = c.delta * believed.cam_from_lidar;
   return out;
 }
@@ -76,17 +102,17 @@ Correction SampleDeviation(const DeviationRanges& r, uint64_t key) {
 void ImageSpaceErrors(const Calibration& predicted, const Calibration& truth, double* field_rms_px,
                       double* overlay_rms_px) {
   constexpr int kCols = 33, kRows = 13;
-  const auto true_params = truth.UsmParams();
-  const auto pred_params = predicted.UsmParams();
+  const CameraParams true_params = truth.Params();
+  const CameraParams pred_params = predicted.Params();
   const Rigid3d lidar_from_cam = truth.cam_from_lidar.Inverse();
   double field_ss = 0, overlay_ss = 0;
   int field_n = 0, overlay_n = 0;
   for (int j = 0; j < kRows; ++j) {
     for (int i = 0; i < kCols; ++i) {
       const Eigen::Vector2d uv(i * (truth.width - 1.0) / (kCols - 1), j * (truth.height - 1.0) / (kRows - 1));
-      const std::optional<Eigen::Vector3d> ray = CamFromImg(CameraModelId::kUsm, true_params.data(), uv);
+      const std::optional<Eigen::Vector3d> ray = CamFromImg(truth.model, true_params.data(), uv);
       if (!ray) continue;
-      if (const auto p = ImgFromCam(CameraModelId::kUsm, pred_params.data(), *ray)) {
+      if (const auto p = ImgFromCam(predicted.model, pred_params.data(), *ray)) {
         field_ss += (*p - uv).squaredNorm();
         ++field_n;
       }

@@ -1,6 +1,10 @@
 // The calibration set theta of DESIGN.md and the correction/error conventions.
 //
-//   theta = (f, xi, cx, cy, k1 k2 p1 p2, cam_from_lidar)
+//   theta = (model, f, xi, cx, cy, k1 k2 p1 p2, cam_from_lidar)
+//   model: a row of the camera-model table (core/camera_models.h); USM (the
+//   net's model) by default. f, cx, cy mean the same for every model (its
+//   params start [f, cx, cy]); xi exists for USM only (0 otherwise); k holds
+//   the model's distortion coefficients (kDistortionInfo says which).
 //   believed theta_b, true theta*:
 //     cam_from_lidar* = delta * cam_from_lidar_b   (delta on the camera side)
 //     df = f* - f_b,  dxi = xi* - xi_b
@@ -29,28 +33,40 @@ inline constexpr double kMaxXi = 3.0;
 
 struct Calibration {
   std::string camera = "02";  // KITTI camera id
+  CameraModelId model = CameraModelId::kUsm;
   int width = 1242;
   int height = 375;
   double f = 721.5377;
   double xi = 0.0;
   double cx = 609.5593;
   double cy = 172.854;
-  std::array<double, 4> k = {0, 0, 0, 0};  // k1 k2 p1 p2 (Mei radtan)
+  // The model's distortion coefficients, unused ones 0 (USM and
+  // PINHOLE_RADTAN: k1 k2 p1 p2; KANNALA_BRANDT: k1 k2 k3 k4).
+  std::array<double, 4> k = {0, 0, 0, 0};
   Rigid3d cam_from_lidar;
 
-  // [f, cx, cy, xi, k1, k2, p1, p2] for UsmModel.
-  std::array<double, UsmModel::kNumParams> UsmParams() const { return {f, cx, cy, xi, k[0], k[1], k[2], k[3]}; }
+  // The model's parameter vector (AssembleCameraParams); entries past
+  // CameraModelNumParams(model) are 0.
+  CameraParams Params() const;
+  // The reverse: f, cx, cy, xi (USM) and k from a vector of `model`'s layout.
+  void SetParams(const double* params);
+  // [f, cx, cy, xi, k1, k2, p1, p2]: the USM-only paths (the net, its
+  // labels, tests of the USM); aborts unless model is USM.
+  std::array<double, UsmModel::kNumParams> UsmParams() const;
   std::optional<Eigen::Vector2d> ProjectLidarPoint(const Eigen::Vector3d& point_in_lidar) const;
   bool InImage(const Eigen::Vector2d& uv) const {
     return uv.x() >= -0.5 && uv.y() >= -0.5 && uv.x() < width - 0.5 && uv.y() < height - 0.5;
   }
-  // Empty when valid, else the reason: a non-finite value, a quaternion of
-  // norm off 1 by more than 1e-6, f outside (0, kMaxFocalPx], xi outside
-  // [0, kMaxXi], an image side outside [1, kMaxImageSidePx].
+  // Empty when valid, else the reason: a model outside the table, a
+  // non-finite value, a quaternion of norm off 1 by more than 1e-6, f
+  // outside (0, kMaxFocalPx], xi outside [0, kMaxXi] (USM) or not 0 (other
+  // models), a k beyond the model's kNumDistortion not 0, an image side
+  // outside [1, kMaxImageSidePx].
   std::string Validate() const;
 };
 
-// What the network predicts: theta* = Apply(theta_b, correction).
+// What the network predicts: theta* = Apply(theta_b, correction). dxi only
+// applies to models with xi (USM); for the others xi stays 0.
 struct Correction {
   double df = 0.0;
   double dxi = 0.0;

@@ -23,13 +23,13 @@ struct FieldOfView {
 };
 
 FieldOfView CameraFieldOfView(const Calibration& theta) {
-  const auto params = theta.UsmParams();
+  const CameraParams params = theta.Params();
   // The ray of the first valid pixel walking from `edge` towards the centre.
   auto ray = [&](Eigen::Vector2d edge) {
     const Eigen::Vector2d centre(theta.cx, theta.cy);
     for (int step = 0; step < 100; ++step) {
       const Eigen::Vector2d uv = edge + (centre - edge) * (step / 100.0);
-      if (const auto r = CamFromImg(CameraModelId::kUsm, params.data(), uv)) return *r;
+      if (const auto r = CamFromImg(theta.model, params.data(), uv)) return *r;
     }
     return Eigen::Vector3d(0, 0, 1);
   };

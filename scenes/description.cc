@@ -11,6 +11,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <type_traits>
 
 #include "core/error.h"
 #include "scenes/yaml_fields.h"
@@ -36,6 +37,14 @@ constexpr double kMinPoleSpacingM = 5.0;  // [m]
 
 template <typename V>
 void VisitCamera(V& v, Calibration& c) {
+  // "model": a camera-model table name (core/camera_models.h), USM when
+  // absent; written only for other models, so a USM scene resolves as ever.
+  if (!std::is_same_v<V, Writer> || c.model != CameraModelId::kUsm) {
+    std::string model = CameraModelName(c.model);
+    v.Field("model", model);
+    if (const auto id = CameraModelFromName(model)) c.model = *id;
+    else v.Fail("model", "unknown camera model '" + model + "' (known: " + CameraModelNames() + ")");
+  }
   v.Field("width", c.width, 16, kMaxImageSidePx);
   v.Field("height", c.height, 16, kMaxImageSidePx);
   v.Field("f", c.f, 1.0, kMaxFocalPx);

@@ -8,7 +8,9 @@
 //   ego:   {speed_mps: 8, lane: 0, ...}
 //   light: {sun_azimuth_deg: 35, sun_elevation_deg: 50, ...}
 //   rig:   {lidar: hdl64e, lidar_height_m: 1.73,
-//           camera: {width, height, f, xi, cx, cy, k: [k1, k2, p1, p2]},
+//           camera: {model, width, height, f, xi, cx, cy, k: [k1, k2, p1, p2]},
+//             (model: USM (default), PINHOLE_RADTAN or KANNALA_BRANDT; xi
+//             is USM's only, k the model's coefficients)
 //           cam_from_lidar: {q: [w, x, y, z], t: [x, y, z]}}
 //   city:  {...}                # the section of the kind (only that one)
 //

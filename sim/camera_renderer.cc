@@ -80,7 +80,6 @@ struct FrameContext {
   Eigen::Vector3f origin_f;        // the float origin the rays start from
   Eigen::Vector3d origin_error;    // origin_f - origin_in_world
   Eigen::Vector3f to_sun;  // unit, world frame
-  std::array<double, UsmModel::kNumParams> params;
   int tiles_x;
   std::vector<GeomInfo> geoms;  // by Embree geometry ID (triangle meshes)
 };
@@ -292,7 +291,8 @@ void SensorCodes(const SensorModel& m, const Eigen::Vector3f* radiance_sum, cons
 
 struct CameraRenderer::RayTable {
   int width = 0, height = 0;
-  std::array<double, UsmModel::kNumParams> params{};
+  CameraModelId model = CameraModelId::kUsm;
+  CameraParams params{};
   // Pixel-centre rays (unit, camera frame) in render order, so that a frame
   // streams through them: per 4 x 4 block, tiles row-major and the blocks
   // of a tile row-major, 16 x, then 16 y, then 16 z (lane i = pixel
@@ -326,7 +326,7 @@ struct CameraRenderer::RayTable {
     const size_t stride = static_cast<size_t>(width) + 1;
     const size_t c00 = static_cast<size_t>(y) * stride + x, c10 = c00 + 1, c01 = c00 + stride, c11 = c01 + 1;
     if (!(corner_valid[c00] && corner_valid[c10] && corner_valid[c01] && corner_valid[c11]))
-      return CamFromImg(CameraModelId::kUsm, params.data(), Eigen::Vector2d(x + ox, y + oy));
+      return CamFromImg(model, params.data(), Eigen::Vector2d(x + ox, y + oy));
     const double ax = ox + 0.5, ay = oy + 0.5;
     auto corner = [&](size_t c) { return Eigen::Map<const Eigen::Vector3d>(&corner_dir[3 * c]); };
     const Eigen::Vector3d d =
@@ -346,10 +346,11 @@ std::string CameraRenderOptions::Check() const {
 CameraRenderer::CameraRenderer(const EmbreeScene& scene) : scene_(&scene) {}
 
 std::shared_ptr<const CameraRenderer::RayTable> CameraRenderer::Rays(const Calibration& theta, bool corners) const {
-  const auto params = theta.UsmParams();
+  const CameraParams params = theta.Params();
   {
     std::lock_guard<std::mutex> lock(cache_mutex_);
-    if (cache_ && cache_->width == theta.width && cache_->height == theta.height && cache_->params == params &&
+    if (cache_ && cache_->width == theta.width && cache_->height == theta.height && cache_->model == theta.model &&
+        cache_->params == params &&
         (!corners || !cache_->corner_dir.empty()))
       return cache_;
   }
@@ -365,6 +366,7 @@ std::shared_ptr<const CameraRenderer::RayTable> CameraRenderer::Rays(const Calib
   if (!table) table = std::make_shared<RayTable>();
   table->width = theta.width;
   table->height = theta.height;
+  table->model = theta.model;
   table->params = params;
   table->tiles_x = (theta.width + kTileSize - 1) / kTileSize;
   const size_t blocks = static_cast<size_t>(NumTiles(theta)) * kTileSize * kTileSize / (kBlock * kBlock);
@@ -372,7 +374,7 @@ std::shared_ptr<const CameraRenderer::RayTable> CameraRenderer::Rays(const Calib
   table->valid.assign(kLanes * blocks, 0);
   tbb::parallel_for(0, theta.height, [&](int y) {
     for (int x = 0; x < theta.width; ++x) {
-      const auto ray = CamFromImg(CameraModelId::kUsm, params.data(), Eigen::Vector2d(x, y));
+      const auto ray = CamFromImg(theta.model, params.data(), Eigen::Vector2d(x, y));
       if (!ray) continue;
       const size_t block = table->Block(x - x % kBlock, y - y % kBlock);
       const int lane = (y % kBlock) * kBlock + x % kBlock;
@@ -389,7 +391,7 @@ std::shared_ptr<const CameraRenderer::RayTable> CameraRenderer::Rays(const Calib
     table->corner_valid.assign(stride * (theta.height + 1), 0);
     tbb::parallel_for(0, theta.height + 1, [&](int y) {
       for (int x = 0; x <= theta.width; ++x) {
-        const auto ray = CamFromImg(CameraModelId::kUsm, params.data(), Eigen::Vector2d(x - 0.5, y - 0.5));
+        const auto ray = CamFromImg(theta.model, params.data(), Eigen::Vector2d(x - 0.5, y - 0.5));
         if (!ray) continue;
         const size_t c = static_cast<size_t>(y) * stride + x;
         for (int k = 0; k < 3; ++k) table->corner_dir[3 * c + k] = (*ray)[k];
@@ -453,7 +455,6 @@ void CameraRenderer::RenderTiles(double time_s, int frame, const Calibration& th
   ctx.origin_error = ctx.origin_f.cast<double>() - ctx.origin_in_world;
   ctx.geoms = BuildGeomTable(scene);
   ctx.to_sun = scene.sun.direction_to_sun.normalized();
-  ctx.params = theta.UsmParams();
   ctx.tiles_x = (theta.width + kTileSize - 1) / kTileSize;
   const int spp = options.samples_per_pixel;
   const int strata_x = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(spp))));

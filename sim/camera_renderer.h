@@ -1,10 +1,11 @@
-// USM (Mei) camera rendering over an EmbreeScene.
+// Camera rendering over an EmbreeScene, for any model of the camera-model
+// table (core/camera_models.h; theta.model).
 //
 // Geometry: a frame rendered at time t uses the camera pose
 //   world_from_cam = world_from_lidar(t) * cam_from_lidar^-1
 // (theta.cam_from_lidar, the TRUE calibration of the frame) and, per pixel
 // (u, v) (centre of the top-left pixel = (0, 0)), the primary ray
-// CamFromImg(USM, theta, (u, v)) (core/camera_models.h). Pixels without a
+// CamFromImg(theta.model, theta.Params(), (u, v)) (core/camera_models.h). Pixels without a
 // valid unprojection are black in `rgb`, 0 in `valid`, 0 in `depth`.
 // A Lidar sweep with reference time t (lidar.h) and this frame see the
 // same instant, so projecting its (compensated) points with theta overlays
@@ -49,9 +50,10 @@ struct CameraRenderOptions {
 
 struct CameraFrame {
   cv::Mat rgb;        // CV_8UC3, channel order R, G, B (convert to BGR for cv::imwrite)
-  cv::Mat valid;      // CV_8UC1: 255 where the pixel unprojects (USM valid region), else 0
+  cv::Mat valid;      // CV_8UC1: 255 where the pixel unprojects (the model's valid region), else 0
   // CV_32FC1: camera-frame z [m] of the centre ray's first hit; 0 = no hit (sky)
-  // or invalid pixel. Negative for hits behind the camera plane (xi > 1 lenses).
+  // or invalid pixel. Negative for hits behind the camera plane (USM xi > 1,
+  // Kannala-Brandt beyond 90 deg).
   cv::Mat depth;
   cv::Mat normal;     // CV_32FC3 (if requested): unit normal in the camera frame, facing the camera; 0 = none
   cv::Mat object_id;  // CV_32SC1 (if requested): Mesh / Sphere object_id; -1 = none

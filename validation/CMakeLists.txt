@@ -1,6 +1,7 @@
 # calica_validation: suites, simulation-in-the-loop runner, checkerboard baseline, reports, gate.
 add_library(calica_validation
   checkerboard.cc
+  checkerboard_opencv.cc
 )
 target_link_libraries(calica_validation
   PUBLIC calica_core

@@ -8,7 +8,6 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
-#include <opencv2/ccalib/omnidir.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -209,28 +208,33 @@ std::vector<std::vector<Eigen::Vector2d>> DetectCheckerboards(const cv::Mat& bgr
 
 namespace {
 
-// Residual of one corner: detection - project(cam_from_board * corner).
+// Residual of one corner: detection - project(cam_from_board * corner),
+// projected by the model's table row; intrinsics = [f, cx, cy, xi] (xi held
+// at 0 for a model without xi), distortion = Calibration::k.
 struct CornerCost {
-  CornerCost(const Eigen::Vector3d& corner, const Eigen::Vector2d& detection) : corner_(corner), detection_(detection) {}
+  CornerCost(CameraModelId model, const Eigen::Vector3d& corner, const Eigen::Vector2d& detection)
+      : model_(model), corner_(corner), detection_(detection) {}
 
   template <typename T>
   bool operator()(const T* intrinsics, const T* distortion, const T* q_xyzw, const T* t, T* residual) const {
     const Eigen::Map<const Eigen::Quaternion<T>> q(q_xyzw);
     const Eigen::Map<const Eigen::Matrix<T, 3, 1>> trans(t);
     const Eigen::Matrix<T, 3, 1> p = q * corner_.cast<T>() + trans;
-    const T params[8] = {intrinsics[0], intrinsics[1], intrinsics[2], intrinsics[3],
-                         distortion[0], distortion[1], distortion[2], distortion[3]};
+    T params[kMaxCameraParams];
+    AssembleCameraParams(model_, intrinsics[0], intrinsics[1], intrinsics[2], intrinsics[3], distortion, params);
     T uv[2];
-    if (!UsmModel::Project(params, p.data(), uv)) return false;
+    if (!ProjectWith(model_, params, p.data(), uv)) return false;
     residual[0] = uv[0] - T(detection_.x());
     residual[1] = uv[1] - T(detection_.y());
     return true;
   }
 
-  static ceres::CostFunction* Create(const Eigen::Vector3d& corner, const Eigen::Vector2d& detection) {
-    return new ceres::AutoDiffCostFunction<CornerCost, 2, 4, 4, 4, 3>(new CornerCost(corner, detection));
+  static ceres::CostFunction* Create(CameraModelId model, const Eigen::Vector3d& corner,
+                                     const Eigen::Vector2d& detection) {
+    return new ceres::AutoDiffCostFunction<CornerCost, 2, 4, 4, 4, 3>(new CornerCost(model, corner, detection));
   }
 
+  const CameraModelId model_;
   const Eigen::Vector3d corner_;
   const Eigen::Vector2d detection_;
 };
@@ -238,11 +242,11 @@ struct CornerCost {
 // Pose of one board by PnP on the rays of the detections under the current
 // intrinsics (rays turned into z = 1 coordinates, so any central model works).
 std::optional<Rigid3d> InitialPose(const std::vector<Eigen::Vector3d>& corners, const std::vector<Eigen::Vector2d>& det,
-                                   const std::array<double, 8>& params) {
+                                   CameraModelId model, const CameraParams& params) {
   std::vector<cv::Point3d> object;
   std::vector<cv::Point2d> normalised;
   for (size_t i = 0; i < det.size(); ++i) {
-    const auto ray = CamFromImg(CameraModelId::kUsm, params.data(), det[i]);
+    const auto ray = CamFromImg(model, params.data(), det[i]);
     if (!ray || ray->z() < 1e-3) continue;
     object.emplace_back(corners[i].x(), corners[i].y(), corners[i].z());
     normalised.emplace_back(ray->x() / ray->z(), ray->y() / ray->z());
@@ -260,13 +264,13 @@ std::optional<Rigid3d> InitialPose(const std::vector<Eigen::Vector3d>& corners, 
 }
 
 double Rmse(const BoardGeometry& board, const std::vector<std::vector<Eigen::Vector2d>>& det,
-            const std::vector<Rigid3d>& poses, const std::array<double, 8>& params, int* count) {
+            const std::vector<Rigid3d>& poses, CameraModelId model, const CameraParams& params, int* count) {
   const auto corners = board.CornersInBoard();
   double sum = 0;
   int n = 0;
   for (size_t v = 0; v < det.size(); ++v) {
     for (size_t i = 0; i < det[v].size(); ++i) {
-      const auto uv = ImgFromCam(CameraModelId::kUsm, params.data(), poses[v] * corners[i]);
+      const auto uv = ImgFromCam(model, params.data(), poses[v] * corners[i]);
       if (!uv) return std::numeric_limits<double>::infinity();
       sum += (*uv - det[v][i]).squaredNorm();
       ++n;
@@ -281,7 +285,7 @@ double Rmse(const BoardGeometry& board, const std::vector<std::vector<Eigen::Vec
 double ReprojectionRmse(const BoardGeometry& board, const std::vector<std::vector<Eigen::Vector2d>>& detections,
                         const std::vector<Rigid3d>& cam_from_board, const Calibration& intrinsics) {
   CALICA_CHECK(detections.size() == cam_from_board.size());
-  return Rmse(board, detections, cam_from_board, intrinsics.UsmParams(), nullptr);
+  return Rmse(board, detections, cam_from_board, intrinsics.model, intrinsics.Params(), nullptr);
 }
 
 CheckerboardResult CalibrateCheckerboard(const BoardGeometry& board,
@@ -299,21 +303,27 @@ CheckerboardResult CalibrateCheckerboard(const BoardGeometry& board,
   // 1) Initial focal length: a log-spaced sweep at xi = initial_xi, each
   //    candidate scored by the RMSE after per-view PnP (Mei's method fixes
   //    xi = 1 and estimates f from lines; a sweep is simpler and as robust).
-  std::array<double, 8> best{};
+  const CameraModelId model = start.model;
+  const bool has_xi = CameraModelHasXi(model);
+  CameraParams best{};
   std::vector<Rigid3d> best_poses;
   double best_rmse = std::numeric_limits<double>::infinity();
   const double size = std::max(start.width, start.height);
   for (int s = 0; s < 40; ++s) {
     const double f = size * 0.1 * std::pow(50.0, s / 39.0);  // 0.1x .. 5x the image size
-    const std::array<double, 8> params = {f, start.cx, start.cy, options.initial_xi, 0, 0, 0, 0};
+    Calibration trial = start;
+    trial.f = f;
+    trial.xi = has_xi ? options.initial_xi : 0.0;
+    trial.k = {0, 0, 0, 0};
+    const CameraParams params = trial.Params();
     std::vector<Rigid3d> poses;
     for (const auto& d : detections) {
-      const auto pose = InitialPose(corners, d, params);
+      const auto pose = InitialPose(corners, d, model, params);
       if (!pose) break;
       poses.push_back(*pose);
     }
     if (poses.size() != detections.size()) continue;
-    const double rmse = Rmse(board, detections, poses, params, nullptr);
+    const double rmse = Rmse(board, detections, poses, model, params, nullptr);
     if (rmse < best_rmse) {
       best_rmse = rmse;
       best = params;
@@ -323,7 +333,7 @@ CheckerboardResult CalibrateCheckerboard(const BoardGeometry& board,
   if (!std::isfinite(best_rmse)) return result;
 
   // 2) Joint refinement: intrinsics (f, cx, cy, xi), distortion, poses.
-  double intrinsics[4] = {best[0], best[1], best[2], best[3]};
+  double intrinsics[4] = {best[0], best[1], best[2], has_xi ? best[3] : 0.0};
   double distortion[4] = {0, 0, 0, 0};
   std::vector<Eigen::Quaterniond> qs;
   std::vector<Eigen::Vector3d> ts;
@@ -334,13 +344,21 @@ CheckerboardResult CalibrateCheckerboard(const BoardGeometry& board,
   ceres::Problem problem;
   for (size_t v = 0; v < detections.size(); ++v) {
     for (size_t i = 0; i < corners.size(); ++i) {
-      problem.AddResidualBlock(CornerCost::Create(corners[i], detections[v][i]), nullptr, intrinsics, distortion,
+      problem.AddResidualBlock(CornerCost::Create(model, corners[i], detections[v][i]), nullptr, intrinsics, distortion,
                                qs[v].coeffs().data(), ts[v].data());
     }
     problem.SetManifold(qs[v].coeffs().data(), new ceres::EigenQuaternionManifold);
   }
-  problem.SetParameterLowerBound(intrinsics, 3, 0.0);
-  if (!options.estimate_distortion) problem.SetParameterBlockConstant(distortion);
+  if (has_xi) problem.SetParameterLowerBound(intrinsics, 3, 0.0);
+  else problem.SetManifold(intrinsics, new ceres::SubsetManifold(4, {3}));  // xi = 0
+  const int num_distortion = CameraModelNumDistortion(model);
+  if (!options.estimate_distortion || num_distortion == 0) {
+    problem.SetParameterBlockConstant(distortion);
+  } else if (num_distortion < 4) {
+    std::vector<int> unused;
+    for (int i = num_distortion; i < 4; ++i) unused.push_back(i);
+    problem.SetManifold(distortion, new ceres::SubsetManifold(4, unused));
+  }
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_SCHUR;
   solver.max_num_iterations = options.max_iterations;
@@ -358,109 +376,23 @@ CheckerboardResult CalibrateCheckerboard(const BoardGeometry& board,
   result.intrinsics.xi = intrinsics[3];
   for (int i = 0; i < 4; ++i) result.intrinsics.k[i] = distortion[i];
   for (size_t v = 0; v < detections.size(); ++v) result.cam_from_board.emplace_back(qs[v], ts[v]);
-  result.rmse_px = Rmse(board, detections, result.cam_from_board, result.intrinsics.UsmParams(), &result.num_corners);
+  result.rmse_px = Rmse(board, detections, result.cam_from_board, model, result.intrinsics.Params(), &result.num_corners);
   result.converged = summary.IsSolutionUsable() && std::isfinite(result.rmse_px);
   return result;
 }
 
-OmnidirCrossCheck CrossCheckWithOmnidir(const BoardGeometry& board,
-                                        const std::vector<std::vector<Eigen::Vector2d>>& detections,
-                                        const Calibration& start, const CheckerboardResult& ours) {
-  OmnidirCrossCheck out;
-  // OpenCV's initialiser (Li et al. 2013) guesses xi = 1 per view and drops
-  // every view whose mean reprojection error under that guess exceeds a
-  // fixed 100 px. On a narrow lens with xi ~ 0.5 large, close boards exceed
-  // it (measured: 15 of 24 views dropped, and the fit on the rest diverged),
-  // so OpenCV gets the corners in units of kUnitPx pixels: an exact change
-  // of units for this model (f, cx, cy scale by 1 / kUnitPx; xi and the
-  // poses do not), undone on the result.
-  constexpr double kUnitPx = 4.0;
-  const auto corners = board.CornersInBoard();
-  std::vector<cv::Mat> object_points, image_points;
-  for (const auto& view : detections) {
-    CALICA_CHECK(view.size() == corners.size());
-    const int n = static_cast<int>(view.size());
-    cv::Mat obj(1, n, CV_64FC3), img(1, n, CV_64FC2);
-    for (int i = 0; i < n; ++i) {
-      obj.at<cv::Vec3d>(0, i) = cv::Vec3d(corners[i].x(), corners[i].y(), corners[i].z());
-      img.at<cv::Vec2d>(0, i) = cv::Vec2d(view[i].x(), view[i].y()) / kUnitPx;
-    }
-    object_points.push_back(obj);
-    image_points.push_back(img);
-  }
-  cv::Mat K, D, xi, idx;
-  std::vector<cv::Mat> rvecs, tvecs;
-  const int flags = cv::omnidir::CALIB_FIX_SKEW | cv::omnidir::CALIB_FIX_K1 | cv::omnidir::CALIB_FIX_K2 |
-                    cv::omnidir::CALIB_FIX_P1 | cv::omnidir::CALIB_FIX_P2;
-  const cv::Size size(static_cast<int>(std::lround(start.width / kUnitPx)),
-                      static_cast<int>(std::lround(start.height / kUnitPx)));
-  try {
-    out.rms_px = kUnitPx * cv::omnidir::calibrate(object_points, image_points, size, K, xi, D, rvecs, tvecs, flags,
-                                                  cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-12),
-                                                  idx);
-  } catch (const cv::Exception& e) {
-    out.message = std::string("cv::omnidir::calibrate failed: ") + e.what();
-    return out;
-  }
-  out.views_used = static_cast<int>(idx.total());
-  if (K.empty() || xi.empty() || out.views_used < 3) {
-    out.message = "cv::omnidir::calibrate kept " + std::to_string(out.views_used) + " views";
-    return out;
-  }
-  out.fx = kUnitPx * K.at<double>(0, 0);
-  out.fy = kUnitPx * K.at<double>(1, 1);
-  out.f = 0.5 * (out.fx + out.fy);
-  out.cx = kUnitPx * K.at<double>(0, 2);
-  out.cy = kUnitPx * K.at<double>(1, 2);
-  out.xi = xi.at<double>(0);
-  // Compare on the same views: when OpenCV dropped some, calibrate ours
-  // again on the ones it kept.
-  CheckerboardResult same = ours;
-  if (out.views_used != static_cast<int>(detections.size())) {
-    std::vector<std::vector<Eigen::Vector2d>> kept;
-    for (int i = 0; i < out.views_used; ++i) kept.push_back(detections[static_cast<size_t>(idx.at<int>(i))]);
-    same = CalibrateCheckerboard(board, kept, start, CheckerboardOptions{});
-    out.message = "cv::omnidir::calibrate kept " + std::to_string(out.views_used) + " of " +
-                  std::to_string(detections.size()) + " views; compared with Ceres on those";
-  }
-  auto rel = [](double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-12); };
-  out.max_relative_difference = std::max({rel(same.intrinsics.f, out.f), rel(same.intrinsics.xi, out.xi),
-                                          rel(same.intrinsics.cx, out.cx), rel(same.intrinsics.cy, out.cy)});
-  out.ok = true;
-  return out;
-}
-
 std::string CheckerboardResult::BriefReport() const {
   std::ostringstream os;
-  os << "checkerboard: " << num_views << " views, " << num_corners << " corners, f=" << intrinsics.f
+  const bool usm = intrinsics.model == CameraModelId::kUsm;
+  os << "checkerboard" << (usm ? "" : " (" + CameraModelName(intrinsics.model) + ")") << ": " << num_views << " views, " << num_corners << " corners, f=" << intrinsics.f
      << " xi=" << intrinsics.xi << " cx=" << intrinsics.cx << " cy=" << intrinsics.cy << " eps0=" << rmse_px << " px"
      << (converged ? "" : " (NOT converged)");
   if (opencv) {
-    os << "; cv::omnidir: f=" << opencv->f << " xi=" << opencv->xi << " cx=" << opencv->cx << " cy=" << opencv->cy
+    os << "; " << (usm ? std::string("cv::omnidir") : opencv->method) << ": f=" << opencv->f << " xi=" << opencv->xi << " cx=" << opencv->cx << " cy=" << opencv->cy
        << " rms=" << opencv->rms_px << " px, max rel. diff " << opencv->max_relative_difference;
     if (!opencv->message.empty()) os << " (" << opencv->message << ")";
   }
   return os.str();
-}
-
-}  // namespace calica
-
-namespace calica {
-
-nlohmann::ordered_json OmnidirCrossCheckJson(const OmnidirCrossCheck& cv) {
-  nlohmann::ordered_json o;
-  o["ok"] = cv.ok;
-  o["f"] = cv.f;
-  o["fx"] = cv.fx;
-  o["fy"] = cv.fy;
-  o["xi"] = cv.xi;
-  o["cx"] = cv.cx;
-  o["cy"] = cv.cy;
-  o["rms_px"] = cv.rms_px;
-  o["views"] = cv.views_used;
-  o["max_relative_difference"] = cv.max_relative_difference;
-  if (!cv.message.empty()) o["message"] = cv.message;
-  return o;
 }
 
 CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& options) {
@@ -490,8 +422,10 @@ CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& op
   Calibration start = nominal;  // size and principal point; f, xi are searched
   CheckerboardResult result = CalibrateCheckerboard(board, detections, start, options.calibration);
   result.intrinsics.cam_from_lidar = nominal.cam_from_lidar;
-  if (options.cross_check_opencv && result.converged && !options.calibration.estimate_distortion)
-    result.opencv = CrossCheckWithOmnidir(board, detections, start, result);
+  // The USM check (cv::omnidir) compares without distortion only.
+  const bool comparable = start.model != CameraModelId::kUsm || !options.calibration.estimate_distortion;
+  if (options.cross_check_opencv && result.converged && comparable)
+    result.opencv = CrossCheckWithOpenCv(board, detections, start, result, options.calibration.estimate_distortion);
 
   nlohmann::ordered_json j;
   j["theta"] = CalibrationToJson(result.intrinsics);
@@ -505,7 +439,7 @@ CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& op
   for (const Rigid3d& p : result.cam_from_board) poses.push_back(RigidToJson(p));
   j["cam_from_board"] = poses;
   j["solver"] = result.solver_report;
-  if (result.opencv) j["opencv_omnidir"] = OmnidirCrossCheckJson(*result.opencv);
+  if (result.opencv) j[OpenCvCrossCheckKey(result.opencv->model)] = OpenCvCrossCheckJson(*result.opencv);
   if (!std::isfinite(result.rmse_px)) throw InputError(options.data, "", "checkerboard calibration failed: " + result.BriefReport());
   WriteFileAtomically(options.out, j.dump(2) + "\n");
   return result;

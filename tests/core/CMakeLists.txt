@@ -6,3 +6,5 @@ calica_add_test(core safetensors_dataset safetensors_dataset_test.cc LIBS calica
 calica_add_test(core image_io image_io_test.cc LIBS calica_core opencv_imgcodecs LABELS badinput)
 calica_add_test(core exr_header exr_header_test.cc LIBS calica_core LABELS badinput)
 calica_add_test(core point_cloud_io point_cloud_io_test.cc LIBS calica_core LABELS badinput)
+calica_add_test(core camera_model_harness camera_model_harness_test.cc LIBS calica_core Ceres::ceres ${OpenCV_LIBS})
+calica_add_test(core calib_json_models calib_json_models_test.cc LIBS calica_core)

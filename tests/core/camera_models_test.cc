@@ -1,25 +1,19 @@
-// USM camera model against an independent implementation (cv::omnidir) and
-// against automatic differentiation (ceres::Jet).
+// The USM's own validity rules and robustness, the table's names, and
+// Kannala-Brandt's fold. Every model's projection, round trip, Jacobians and
+// boundary: camera_model_harness_test.cc.
 #include "core/camera_models.h"
 
-#include <ceres/jet.h>
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
-#include <opencv2/ccalib/omnidir.hpp>
-#include <opencv2/core.hpp>
 
 #include "core/random.h"
+#include "core/units.h"
 
 namespace calica {
 namespace {
-
-struct Sample {
-  std::array<double, 8> params;  // f cx cy xi k1 k2 p1 p2
-  Eigen::Vector3d point;
-};
 
 // Random parameters: f in [200, 1500] px, principal point anywhere in a
 // 1242x375-ish frame, xi in [0, 1.5], radtan as in real lenses (|k1| <= 0.3).
@@ -52,82 +46,6 @@ Eigen::Vector3d RandomPoint(RandomStream& rng, double xi) {
     return dir * rng.Uniform(0.5, 80.0);
   }
 }
-
-std::vector<Sample> MakeSamples(int n, bool with_distortion, uint64_t seed) {
-  RandomStream rng(seed, 0, 0, "camera_test");
-  std::vector<Sample> out;
-  for (int i = 0; i < n; ++i) {
-    Sample s;
-    s.params = RandomParams(rng, with_distortion);
-    s.point = RandomPoint(rng, s.params[3]);
-    out.push_back(s);
-  }
-  return out;
-}
-
-cv::Vec2d OmnidirProject(const std::array<double, 8>& p, const Eigen::Vector3d& x) {
-  cv::Mat object(1, 1, CV_64FC3);
-  object.at<cv::Vec3d>(0, 0) = cv::Vec3d(x.x(), x.y(), x.z());
-  const cv::Matx33d K(p[0], 0, p[1], 0, p[0], p[2], 0, 0, 1);
-  const cv::Matx14d D(p[4], p[5], p[6], p[7]);
-  cv::Mat image;
-  cv::omnidir::projectPoints(object, image, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, p[3], D);
-  return image.at<cv::Vec2d>(0, 0);
-}
-
-class UsmVsOmnidir : public ::testing::TestWithParam<bool> {};
-
-TEST_P(UsmVsOmnidir, ProjectMatchesOpenCV) {
-  const auto samples = MakeSamples(10000, GetParam(), 1);
-  double max_err = 0;
-  for (const auto& s : samples) {
-    const auto uv = ImgFromCam(CameraModelId::kUsm, s.params.data(), s.point);
-    ASSERT_TRUE(uv.has_value());
-    const cv::Vec2d ref = OmnidirProject(s.params, s.point);
-    max_err = std::max(max_err, std::hypot(uv->x() - ref[0], uv->y() - ref[1]));
-  }
-  // Two double-precision evaluations of the same formula in a different
-  // order: pixel values up to ~1e4 leave ~1e-12 px of rounding; 1e-6 px is the
-  // issue's bound.
-  EXPECT_LT(max_err, 1e-6);
-}
-
-TEST_P(UsmVsOmnidir, RoundTripRecoversRay) {
-  const auto samples = MakeSamples(10000, GetParam(), 2);
-  int valid = 0, considered = 0;
-  double max_angle = 0, max_px = 0;
-  for (const auto& s : samples) {
-    const auto uv = ImgFromCam(CameraModelId::kUsm, s.params.data(), s.point);
-    ASSERT_TRUE(uv.has_value());
-    // Near and beyond the radtan fold the map is not injective and pixel ->
-    // ray is ill-conditioned (angle error ~ pixel error / slope): skip points
-    // whose radial slope 1 + 3 k1 r^2 + 5 k2 r^4 is below 0.2, i.e. outside
-    // the region a real lens calibration covers.
-    const double den = s.point.z() + s.params[3] * s.point.norm();
-    const double r2 = (s.point.x() * s.point.x() + s.point.y() * s.point.y()) / (den * den);
-    if (1 + 3 * s.params[4] * r2 + 5 * s.params[5] * r2 * r2 < 0.2) continue;
-    ++considered;
-    const auto ray = CamFromImg(CameraModelId::kUsm, s.params.data(), *uv);
-    ASSERT_TRUE(ray.has_value()) << "r2=" << r2;
-    ++valid;
-    const Eigen::Vector3d dir = s.point.normalized();
-    max_angle = std::max(max_angle, std::atan2(dir.cross(*ray).norm(), dir.dot(*ray)));
-    const auto uv2 = ImgFromCam(CameraModelId::kUsm, s.params.data(), *ray);
-    ASSERT_TRUE(uv2.has_value());
-    max_px = std::max(max_px, (*uv2 - *uv).norm());
-  }
-  // Without distortion every sample is well-conditioned; with it most are.
-  EXPECT_EQ(valid, considered);
-  if (!GetParam()) {
-    EXPECT_EQ(valid, 10000);
-  }
-  EXPECT_GT(valid, 8500);  // measured: 8955 of 10000 with radtan (seed 2)
-  EXPECT_LT(max_angle, 1e-9);
-  EXPECT_LT(max_px, 1e-6);
-}
-
-INSTANTIATE_TEST_SUITE_P(Core, UsmVsOmnidir, ::testing::Values(false, true),
-                         [](const auto& info) { return info.param ? "WithRadtan" : "NoDistortion"; });
 
 TEST(UsmModel, RejectsPointsOutsideValidRegion) {
   RandomStream rng(3, 0, 0, "invalid");
@@ -189,72 +107,51 @@ TEST(UsmModel, NeverReturnsNaN) {
   EXPECT_FALSE(CamFromImg(CameraModelId::kUsm, bad.data(), Eigen::Vector2d(1, 1)).has_value());
 }
 
-TEST(PinholeModel, IsUsmWithZeroXi) {
+// PINHOLE_RADTAN without distortion is the USM with xi = 0 (both the
+// plain pinhole u = f x / z + cx): the same formula, so equal to rounding.
+TEST(PinholeRadtanModel, WithoutDistortionIsUsmWithZeroXi) {
   RandomStream rng(4, 0, 0, "pinhole");
   for (int i = 0; i < 1000; ++i) {
-    const std::array<double, 3> pin = {rng.Uniform(200, 1500), rng.Uniform(400, 800), rng.Uniform(100, 300)};
+    const std::array<double, 7> pin = {rng.Uniform(200, 1500), rng.Uniform(400, 800), rng.Uniform(100, 300), 0, 0, 0, 0};
     const std::array<double, 8> usm = {pin[0], pin[1], pin[2], 0, 0, 0, 0, 0};
     const Eigen::Vector3d x = RandomPoint(rng, 0.0);
-    const auto a = ImgFromCam(CameraModelId::kPinhole, pin.data(), x);
+    const auto a = ImgFromCam(CameraModelId::kPinholeRadtan, pin.data(), x);
     const auto b = ImgFromCam(CameraModelId::kUsm, usm.data(), x);
     ASSERT_TRUE(a && b);
     EXPECT_LT((*a - *b).norm(), 1e-9);
-  }
-}
-
-// Analytic Jacobians against forward-mode autodiff of the templated Project.
-TEST(UsmModel, JacobiansMatchJetAutodiff) {
-  using Jet = ceres::Jet<double, 11>;  // 3 point + 8 params
-  const auto samples = MakeSamples(2000, true, 5);
-  double max_rel = 0;
-  for (const auto& s : samples) {
-    const auto jac = ImgFromCamWithJacobians(CameraModelId::kUsm, s.params.data(), s.point);
-    ASSERT_TRUE(jac.has_value());
-    Jet point[3], params[8], uv[2];
-    for (int i = 0; i < 3; ++i) point[i] = Jet(s.point[i], i);
-    for (int i = 0; i < 8; ++i) params[i] = Jet(s.params[i], 3 + i);
-    ASSERT_TRUE(UsmModel::Project(params, point, uv));
-    for (int r = 0; r < 2; ++r) {
-      for (int c = 0; c < 3; ++c) {
-        const double ref = uv[r].v[c];
-        max_rel = std::max(max_rel, std::abs(jac->d_point(r, c) - ref) / std::max(1.0, std::abs(ref)));
-      }
-      for (int c = 0; c < 8; ++c) {
-        const double ref = uv[r].v[3 + c];
-        max_rel = std::max(max_rel, std::abs(jac->d_params(r, c) - ref) / std::max(1.0, std::abs(ref)));
-      }
-    }
-  }
-  // Both are exact derivatives evaluated in double; they differ only by
-  // rounding (entries up to ~1e5 px per unit), so 1e-9 relative is ample.
-  EXPECT_LT(max_rel, 1e-9);
-}
-
-TEST(PinholeModel, JacobiansMatchJetAutodiff) {
-  using Jet = ceres::Jet<double, 6>;
-  RandomStream rng(6, 0, 0, "pinhole_jac");
-  for (int i = 0; i < 1000; ++i) {
-    const std::array<double, 3> p = {rng.Uniform(200, 1500), rng.Uniform(400, 800), rng.Uniform(100, 300)};
-    const Eigen::Vector3d x = RandomPoint(rng, 0.0);
-    const auto jac = ImgFromCamWithJacobians(CameraModelId::kPinhole, p.data(), x);
-    ASSERT_TRUE(jac.has_value());
-    Jet point[3], params[3], uv[2];
-    for (int k = 0; k < 3; ++k) point[k] = Jet(x[k], k);
-    for (int k = 0; k < 3; ++k) params[k] = Jet(p[k], 3 + k);
-    ASSERT_TRUE(PinholeModel::Project(params, point, uv));
-    for (int r = 0; r < 2; ++r) {
-      for (int c = 0; c < 3; ++c) EXPECT_NEAR(jac->d_point(r, c), uv[r].v[c], 1e-9 * std::max(1.0, std::abs(uv[r].v[c])));
-      for (int c = 0; c < 3; ++c) EXPECT_NEAR(jac->d_params(r, c), uv[r].v[3 + c], 1e-9 * std::max(1.0, std::abs(uv[r].v[3 + c])));
-    }
+    EXPECT_EQ(a->x(), pin[0] * x.x() / x.z() + pin[1]);
   }
 }
 
 TEST(CameraModelTable, NamesRoundTrip) {
-  for (auto id : {CameraModelId::kPinhole, CameraModelId::kUsm}) {
+  const std::vector<CameraModelId> all = AllCameraModels();
+  ASSERT_EQ(all.size(), 3u);
+  for (auto id : all) {
+    EXPECT_TRUE(IsKnownCameraModel(id));
     EXPECT_EQ(CameraModelFromName(CameraModelName(id)), id);
   }
   EXPECT_FALSE(CameraModelFromName("FISHEYE").has_value());
+  EXPECT_FALSE(IsKnownCameraModel(static_cast<CameraModelId>(99)));
+  EXPECT_EQ(CameraModelNumParams(static_cast<CameraModelId>(99)), 0);
   EXPECT_EQ(CameraModelNumParams(CameraModelId::kUsm), 8);
+  EXPECT_EQ(CameraModelNames(), "USM, PINHOLE_RADTAN, KANNALA_BRANDT");
+}
+
+// Kannala-Brandt's theta_max is the first zero of d theta_d / d theta in
+// (0, pi]: closed forms for one- and two-term lenses.
+TEST(KannalaBrandtModel, MaxThetaIsTheFirstFold) {
+  const double none[4] = {0.01, 0.001, 0, 0};
+  EXPECT_EQ(KannalaBrandtMaxTheta(none), kPi);
+  const double k1[4] = {-0.05, 0, 0, 0};  // 1 - 0.15 t^2
+  EXPECT_NEAR(KannalaBrandtMaxTheta(k1), std::sqrt(1 / 0.15), 1e-12);
+  const double k12[4] = {0.01, -0.01, 0, 0};  // 1 + 0.03 s - 0.05 s^2, s = t^2
+  EXPECT_NEAR(KannalaBrandtMaxTheta(k12), std::sqrt((0.03 + std::sqrt(0.0009 + 0.2)) / 0.1), 1e-12);
+  const double late[4] = {-0.001, 0, 0, 0};  // fold at 18 rad: none within pi
+  EXPECT_EQ(KannalaBrandtMaxTheta(late), kPi);
+  // p(s) = 1 + 3 k1 s + 5 k2 s^2 = (1 - s / 2)(1 - s / 3) (k1 = -5/18,
+  // k2 = 1/30) dips below 0 on (2, 3) only: the first root counts.
+  const double dip[4] = {-5.0 / 18, 1.0 / 30, 0, 0};
+  EXPECT_NEAR(KannalaBrandtMaxTheta(dip), std::sqrt(2.0), 1e-12);
 }
 
 }  // namespace

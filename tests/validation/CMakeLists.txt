@@ -20,3 +20,6 @@ if(CALICA_BUILD_NET)
   target_compile_definitions(test_validation_validate PRIVATE CALICA_EXE="$<TARGET_FILE:calica>")
   add_dependencies(test_validation_validate calica)
 endif()
+# Camera models other than the USM through `calica sim` and the baseline.
+calica_add_test(validation checkerboard_models checkerboard_models_test.cc
+  LIBS calica_validation calica_sim calica_scenes calica_core nlohmann_json::nlohmann_json ${OpenCV_LIBS})

@@ -181,7 +181,7 @@ TEST(CheckerboardRender, CrossCheckKeepsViewsOpenCvDropsInPixels) {
 
   const CheckerboardResult ours = CalibrateCheckerboard(board, views, theta, CheckerboardOptions{});
   ASSERT_TRUE(ours.converged);
-  const OmnidirCrossCheck cc = CrossCheckWithOmnidir(board, views, theta, ours);
+  const OpenCvCrossCheck cc = CrossCheckWithOmnidir(board, views, theta, ours);
   ASSERT_TRUE(cc.ok) << cc.message;
   EXPECT_EQ(cc.views_used, static_cast<int>(views.size())) << cc.message;
   // Exact corners: both reach the truth (tolerances as in checkerboard_test).

@@ -151,7 +151,7 @@ TEST(Checkerboard, CrossCheckWithOmnidirRecoversTheTruth) {
   start.xi = 0;
   const CheckerboardResult ours = CalibrateCheckerboard(board, det, start, CheckerboardOptions{});
   ASSERT_TRUE(ours.converged);
-  const OmnidirCrossCheck cv = CrossCheckWithOmnidir(board, det, start, ours);
+  const OpenCvCrossCheck cv = CrossCheckWithOmnidir(board, det, start, ours);
   ASSERT_TRUE(cv.ok) << cv.message;
   EXPECT_EQ(cv.views_used, 12);
   // Exact corners: both optimisers end at the truth up to their tolerances

@@ -1,0 +1,227 @@
+// The OpenCV cross-checks of the checkerboard baseline (checkerboard.h,
+// OpenCvCrossCheck): per camera model, OpenCV's own calibration of it.
+#include <opencv2/calib3d.hpp>
+#include <opencv2/ccalib/omnidir.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+#include "validation/checkerboard.h"
+
+namespace calica {
+
+namespace {
+
+// The board corners (CV_64FC3) and detections in units of `unit_px` pixels
+// (CV_64FC2), one 1 x n Mat per view.
+void OpenCvPoints(const BoardGeometry& board, const std::vector<std::vector<Eigen::Vector2d>>& detections,
+                  double unit_px, std::vector<cv::Mat>* object_points, std::vector<cv::Mat>* image_points) {
+  const auto corners = board.CornersInBoard();
+  for (const auto& view : detections) {
+    CALICA_CHECK(view.size() == corners.size());
+    const int n = static_cast<int>(view.size());
+    cv::Mat obj(1, n, CV_64FC3), img(1, n, CV_64FC2);
+    for (int i = 0; i < n; ++i) {
+      obj.at<cv::Vec3d>(0, i) = cv::Vec3d(corners[i].x(), corners[i].y(), corners[i].z());
+      img.at<cv::Vec2d>(0, i) = cv::Vec2d(view[i].x(), view[i].y()) / unit_px;
+    }
+    object_points->push_back(obj);
+    image_points->push_back(img);
+  }
+}
+
+double Relative(double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-12); }
+
+// f, cx, cy of `ours` against OpenCV's (pinhole-radtan and fisheye: all
+// views are kept, so the comparison is on the same views).
+void Compare(const CheckerboardResult& ours, OpenCvCrossCheck* out) {
+  out->max_relative_difference = std::max({Relative(ours.intrinsics.f, out->f), Relative(ours.intrinsics.cx, out->cx),
+                                           Relative(ours.intrinsics.cy, out->cy)});
+}
+
+// K (3x3 CV_64F) and the fit's RMS into out.
+void ReadIntrinsics(const cv::Mat& K, double rms_px, OpenCvCrossCheck* out) {
+  out->fx = K.at<double>(0, 0);
+  out->fy = K.at<double>(1, 1);
+  out->f = 0.5 * (out->fx + out->fy);
+  out->cx = K.at<double>(0, 2);
+  out->cy = K.at<double>(1, 2);
+  out->rms_px = rms_px;
+}
+
+OpenCvCrossCheck CrossCheckWithCalibrateCamera(const BoardGeometry& board,
+                                               const std::vector<std::vector<Eigen::Vector2d>>& detections,
+                                               const Calibration& start, const CheckerboardResult& ours,
+                                               bool estimate_distortion) {
+  OpenCvCrossCheck out;
+  out.method = "cv::calibrateCamera";
+  out.model = CameraModelId::kPinholeRadtan;
+  std::vector<cv::Mat> object_points, image_points;
+  OpenCvPoints(board, detections, 1.0, &object_points, &image_points);
+  // CALIB_FIX_ASPECT_RATIO keeps fx / fy of the input matrix: 1.
+  cv::Mat K = cv::Mat::eye(3, 3, CV_64F), D;
+  std::vector<cv::Mat> rvecs, tvecs;
+  int flags = cv::CALIB_FIX_ASPECT_RATIO | cv::CALIB_FIX_K3;
+  if (!estimate_distortion) flags |= cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2 | cv::CALIB_ZERO_TANGENT_DIST;
+  double rms = 0;
+  try {
+    rms = cv::calibrateCamera(object_points, image_points, cv::Size(start.width, start.height), K, D, rvecs, tvecs,
+                              flags, cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-12));
+  } catch (const cv::Exception& e) {
+    out.message = std::string("cv::calibrateCamera failed: ") + e.what();
+    return out;
+  }
+  ReadIntrinsics(K, rms, &out);
+  for (int i = 0; i < 4; ++i) out.k[i] = D.at<double>(i);  // k1 k2 p1 p2 (k3 = D[4] fixed at 0)
+  out.views_used = static_cast<int>(detections.size());
+  Compare(ours, &out);
+  out.ok = out.views_used >= 3;
+  if (!out.ok) out.message = "fewer than 3 views";
+  return out;
+}
+
+OpenCvCrossCheck CrossCheckWithFisheye(const BoardGeometry& board,
+                                       const std::vector<std::vector<Eigen::Vector2d>>& detections,
+                                       const Calibration& start, const CheckerboardResult& ours,
+                                       bool estimate_distortion) {
+  OpenCvCrossCheck out;
+  out.method = "cv::fisheye::calibrate";
+  out.model = CameraModelId::kKannalaBrandt;
+  std::vector<cv::Mat> object_points, image_points;
+  OpenCvPoints(board, detections, 1.0, &object_points, &image_points);
+  cv::Mat K, D;
+  std::vector<cv::Mat> rvecs, tvecs;
+  int flags = cv::fisheye::CALIB_RECOMPUTE_EXTRINSIC | cv::fisheye::CALIB_FIX_SKEW;
+  if (!estimate_distortion)
+    flags |= cv::fisheye::CALIB_FIX_K1 | cv::fisheye::CALIB_FIX_K2 | cv::fisheye::CALIB_FIX_K3 | cv::fisheye::CALIB_FIX_K4;
+  double rms = 0;
+  try {
+    rms = cv::fisheye::calibrate(object_points, image_points, cv::Size(start.width, start.height), K, D, rvecs, tvecs,
+                                 flags, cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-12));
+  } catch (const cv::Exception& e) {
+    out.message = std::string("cv::fisheye::calibrate failed: ") + e.what();
+    return out;
+  }
+  ReadIntrinsics(K, rms, &out);
+  for (int i = 0; i < 4; ++i) out.k[i] = D.at<double>(i);
+  out.views_used = static_cast<int>(detections.size());
+  Compare(ours, &out);
+  out.ok = out.views_used >= 3;
+  if (!out.ok) out.message = "fewer than 3 views";
+  return out;
+}
+
+}  // namespace
+
+OpenCvCrossCheck CrossCheckWithOmnidir(const BoardGeometry& board,
+                                       const std::vector<std::vector<Eigen::Vector2d>>& detections,
+                                       const Calibration& start, const CheckerboardResult& ours) {
+  OpenCvCrossCheck out;
+  out.method = "cv::omnidir::calibrate";
+  out.model = CameraModelId::kUsm;
+  // OpenCV's initialiser (Li et al. 2013) guesses xi = 1 per view and drops
+  // every view whose mean reprojection error under that guess exceeds a
+  // fixed 100 px. On a narrow lens with xi ~ 0.5 large, close boards exceed
+  // it (measured: 15 of 24 views dropped, and the fit on the rest diverged),
+  // so OpenCV gets the corners in units of kUnitPx pixels: an exact change
+  // of units for this model (f, cx, cy scale by 1 / kUnitPx; xi and the
+  // poses do not), undone on the result.
+  constexpr double kUnitPx = 4.0;
+  std::vector<cv::Mat> object_points, image_points;
+  OpenCvPoints(board, detections, kUnitPx, &object_points, &image_points);
+  cv::Mat K, D, xi, idx;
+  std::vector<cv::Mat> rvecs, tvecs;
+  const int flags = cv::omnidir::CALIB_FIX_SKEW | cv::omnidir::CALIB_FIX_K1 | cv::omnidir::CALIB_FIX_K2 |
+                    cv::omnidir::CALIB_FIX_P1 | cv::omnidir::CALIB_FIX_P2;
+  const cv::Size size(static_cast<int>(std::lround(start.width / kUnitPx)),
+                      static_cast<int>(std::lround(start.height / kUnitPx)));
+  try {
+    out.rms_px = kUnitPx * cv::omnidir::calibrate(object_points, image_points, size, K, xi, D, rvecs, tvecs, flags,
+                                                  cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-12),
+                                                  idx);
+  } catch (const cv::Exception& e) {
+    out.message = std::string("cv::omnidir::calibrate failed: ") + e.what();
+    return out;
+  }
+  out.views_used = static_cast<int>(idx.total());
+  if (K.empty() || xi.empty() || out.views_used < 3) {
+    out.message = "cv::omnidir::calibrate kept " + std::to_string(out.views_used) + " views";
+    return out;
+  }
+  out.fx = kUnitPx * K.at<double>(0, 0);
+  out.fy = kUnitPx * K.at<double>(1, 1);
+  out.f = 0.5 * (out.fx + out.fy);
+  out.cx = kUnitPx * K.at<double>(0, 2);
+  out.cy = kUnitPx * K.at<double>(1, 2);
+  out.xi = xi.at<double>(0);
+  // Compare on the same views: when OpenCV dropped some, calibrate ours
+  // again on the ones it kept.
+  CheckerboardResult same = ours;
+  if (out.views_used != static_cast<int>(detections.size())) {
+    std::vector<std::vector<Eigen::Vector2d>> kept;
+    for (int i = 0; i < out.views_used; ++i) kept.push_back(detections[static_cast<size_t>(idx.at<int>(i))]);
+    same = CalibrateCheckerboard(board, kept, start, CheckerboardOptions{});
+    out.message = "cv::omnidir::calibrate kept " + std::to_string(out.views_used) + " of " +
+                  std::to_string(detections.size()) + " views; compared with Ceres on those";
+  }
+  auto rel = [](double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-12); };
+  out.max_relative_difference = std::max({rel(same.intrinsics.f, out.f), rel(same.intrinsics.xi, out.xi),
+                                          rel(same.intrinsics.cx, out.cx), rel(same.intrinsics.cy, out.cy)});
+  out.ok = true;
+  return out;
+}
+
+OpenCvCrossCheck CrossCheckWithOpenCv(const BoardGeometry& board,
+                                      const std::vector<std::vector<Eigen::Vector2d>>& detections,
+                                      const Calibration& start, const CheckerboardResult& ours,
+                                      bool estimate_distortion) {
+  switch (ours.intrinsics.model) {
+    case CameraModelId::kUsm:
+      if (estimate_distortion) {
+        OpenCvCrossCheck out;
+        out.method = "cv::omnidir::calibrate";
+        out.message = "the cv::omnidir cross-check compares without distortion only";
+        return out;
+      }
+      return CrossCheckWithOmnidir(board, detections, start, ours);
+    case CameraModelId::kPinholeRadtan:
+      return CrossCheckWithCalibrateCamera(board, detections, start, ours, estimate_distortion);
+    case CameraModelId::kKannalaBrandt:
+      return CrossCheckWithFisheye(board, detections, start, ours, estimate_distortion);
+  }
+  OpenCvCrossCheck out;
+  out.model = ours.intrinsics.model;
+  out.message = "no OpenCV reference for camera model " + CameraModelName(ours.intrinsics.model);
+  return out;
+}
+
+std::string OpenCvCrossCheckKey(CameraModelId model) {
+  switch (model) {
+    case CameraModelId::kUsm: return "opencv_omnidir";
+    case CameraModelId::kPinholeRadtan: return "opencv_calibrate_camera";
+    case CameraModelId::kKannalaBrandt: return "opencv_fisheye";
+  }
+  return "opencv";
+}
+
+nlohmann::ordered_json OpenCvCrossCheckJson(const OpenCvCrossCheck& cv) {
+  const bool usm = cv.model == CameraModelId::kUsm;
+  nlohmann::ordered_json o;
+  o["ok"] = cv.ok;
+  if (!usm) o["method"] = cv.method;
+  o["f"] = cv.f;
+  o["fx"] = cv.fx;
+  o["fy"] = cv.fy;
+  if (usm) o["xi"] = cv.xi;
+  o["cx"] = cv.cx;
+  o["cy"] = cv.cy;
+  if (!usm) o["k"] = {cv.k[0], cv.k[1], cv.k[2], cv.k[3]};
+  o["rms_px"] = cv.rms_px;
+  o["views"] = cv.views_used;
+  o["max_relative_difference"] = cv.max_relative_difference;
+  if (!cv.message.empty()) o["message"] = cv.message;
+  return o;
+}
+
+}  // namespace calica
