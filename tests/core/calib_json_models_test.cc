@@ -48,7 +48,9 @@ TEST(CalibJsonModels, EveryModelRoundTrips) {
     const auto j = nlohmann::json::parse(ReadFileBytes(dir / "c.json"));
     EXPECT_EQ(j.contains("model"), id != CameraModelId::kUsm);
     EXPECT_EQ(j.contains("xi"), id == CameraModelId::kUsm);
-    if (id != CameraModelId::kUsm) EXPECT_EQ(j["model"], CameraModelName(id));
+    if (id != CameraModelId::kUsm) {
+      EXPECT_EQ(j["model"], CameraModelName(id));
+    }
   }
 }
 

@@ -11,6 +11,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <iostream>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/ccalib/omnidir.hpp>
 #include <opencv2/core.hpp>
@@ -213,14 +214,17 @@ TYPED_TEST(CameraModelHarness, TableRowIsConsistent) {
   EXPECT_EQ(params[0], 500.0);
   EXPECT_EQ(params[2], 200.0);
   const int o = Model::kHasXi ? 4 : 3;
-  if (Model::kHasXi) EXPECT_EQ(params[3], 0.7);
+  if (Model::kHasXi) {
+    EXPECT_EQ(params[3], 0.7);
+  }
   for (int i = 0; i < Model::kNumDistortion; ++i) EXPECT_EQ(params[o + i], k[i]);
 }
 
 // Same formula, another implementation. Pixels reach ~1e4 px, where a
 // double's ulp is 1.8e-12 px; the two evaluate a few dozen operations in a
 // different order, so their rounding differs by ~1e-11 px (measured max
-// 4e-12 px over these samples); 1e-9 px leaves two orders of margin and
+// over these samples: USM 4.1e-12, PINHOLE_RADTAN 2.8e-12, KANNALA_BRANDT
+// 5.1e-13 px); 1e-9 px leaves two orders of margin and
 // still catches any formula difference (a wrong coefficient moves pixels by
 // >> 1e-6 px).
 TYPED_TEST(CameraModelHarness, ProjectionMatchesOpenCv) {
@@ -237,6 +241,7 @@ TYPED_TEST(CameraModelHarness, ProjectionMatchesOpenCv) {
     max_err = std::max(max_err, (*uv - *ref).norm());
     ++compared;
   }
+  std::cout << TypeParam::kName << ": " << compared << " points, max |ours - OpenCV| " << max_err << " px\n";
   EXPECT_GT(compared, 3000);
   EXPECT_LT(max_err, 1e-9);
 }
@@ -261,6 +266,7 @@ TYPED_TEST(CameraModelHarness, RoundTripOverTheValidRegion) {
     ASSERT_TRUE(uv2.has_value());
     max_px = std::max(max_px, (*uv2 - *uv).norm());
   }
+  std::cout << TypeParam::kName << ": round trip max " << max_angle << " rad, " << max_px << " px\n";
   EXPECT_LT(max_angle, 1e-9);
   EXPECT_LT(max_px, 1e-6);
 }
@@ -294,6 +300,7 @@ TYPED_TEST(CameraModelHarness, JacobiansMatchJets) {
         max_rel = std::max(max_rel, std::abs(jac->d_params(r, c) - uv[r].v[3 + c]) / std::max(1.0, std::abs(uv[r].v[3 + c])));
     }
   }
+  std::cout << TypeParam::kName << ": Jacobians max relative difference " << max_rel << "\n";
   EXPECT_LT(max_rel, 1e-9);
 }
 

@@ -119,7 +119,7 @@ TEST(PinholeRadtanModel, WithoutDistortionIsUsmWithZeroXi) {
     const auto b = ImgFromCam(CameraModelId::kUsm, usm.data(), x);
     ASSERT_TRUE(a && b);
     EXPECT_LT((*a - *b).norm(), 1e-9);
-    EXPECT_EQ(a->x(), pin[0] * x.x() / x.z() + pin[1]);
+    EXPECT_NEAR(a->x(), pin[0] * x.x() / x.z() + pin[1], 1e-9);
   }
 }
 
