@@ -57,8 +57,12 @@ OpenCvCrossCheck CrossCheckWithCalibrateCamera(const BoardGeometry& board,
   OpenCvCrossCheck out;
   out.method = "cv::calibrateCamera";
   out.model = CameraModelId::kPinholeRadtan;
+  // cv::calibrateCamera takes float points only (6e-5 px rounding at
+  // 1000 px: far below corner noise and the 1e-3 comparison).
   std::vector<cv::Mat> object_points, image_points;
   OpenCvPoints(board, detections, 1.0, &object_points, &image_points);
+  for (cv::Mat& m : object_points) m.convertTo(m, CV_32FC3);
+  for (cv::Mat& m : image_points) m.convertTo(m, CV_32FC2);
   // CALIB_FIX_ASPECT_RATIO keeps fx / fy of the input matrix: 1.
   cv::Mat K = cv::Mat::eye(3, 3, CV_64F), D;
   std::vector<cv::Mat> rvecs, tvecs;
