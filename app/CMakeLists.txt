@@ -16,3 +16,4 @@ target_link_libraries(calica PRIVATE calica_core CLI11::CLI11 glog::glog)
 target_link_libraries(calica PRIVATE calica_sim)  # sim (sequence writer)
 target_link_libraries(calica PRIVATE calica_net)  # train, calibrate (CALICA_HAVE_NET when built)
 target_link_libraries(calica PRIVATE calica_validation)  # checkerboard
+target_link_libraries(calica PRIVATE calica_bench)  # bench

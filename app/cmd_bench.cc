@@ -1,11 +1,11 @@
-// calica bench [sim|net|all] [--scene NAME|FILE.yaml] [--seed S] [--repetitions N] [--threads N]
+// calica bench [sim|net|refine|all] [--scene NAME|FILE.yaml] [--seed S] [--repetitions N] [--threads N]
 //
-// sim: sensor simulation throughput on the default city (sim/bench.h): Lidar
+// sim: sensor simulation throughput on the default city (bench/sim_bench.h): Lidar
 //      sweep, camera frame at 1 and 4 spp, each beside an Embree reference
 //      ceiling measured in the same run on the same scene, plus a full
 //      `calica sim` frame (render + write).
-// net: the network benchmark (issue 5).
-// refine: geometric refinement of a rendered window (validation/refine_bench.h).
+// net: CaLiCaNet inference, training and label-generation throughput (bench/net_bench.h).
+// refine: geometric refinement of a rendered window (bench/refine_bench.h).
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -15,11 +15,11 @@
 #include "app/command.h"
 #include "core/error.h"
 #include "scenes/generate.h"
-#include "sim/bench.h"
+#include "bench/sim_bench.h"
 #include "sim/sequence_writer.h"
 #ifdef CALICA_HAVE_NET
-#include "calica/bench.h"
-#include "validation/refine_bench.h"
+#include "bench/net_bench.h"
+#include "bench/refine_bench.h"
 #endif
 
 namespace calica::app {
@@ -63,7 +63,7 @@ int RunBenchSim(const BenchArgs& args) {
 
 void RegisterBench(CLI::App& app, Runner& runner) {
   auto args = std::make_shared<BenchArgs>();
-  CLI::App* cmd = app.add_subcommand("bench", "Benchmarks: sim (sensor simulation), net (issue 5), refine (geometric refinement) or all");
+  CLI::App* cmd = app.add_subcommand("bench", "Benchmarks: sim (sensor simulation), net (CaLiCaNet throughput), refine (geometric refinement) or all");
   cmd->add_option("what", args->what, "sim, net, refine or all")->check(CLI::IsMember({"sim", "net", "refine", "all"}))->capture_default_str();
   cmd->add_option("--scene", args->scene, "Scene for `bench sim` (shipped name or YAML file)")->capture_default_str();
   cmd->add_option("--seed", args->seed, "Scene and noise seed")->capture_default_str();

@@ -19,7 +19,7 @@
 #include "core/safetensors.h"
 #include "core/units.h"
 #ifdef CALICA_HAVE_NET
-#include "calica/config.h"  // a model's config, checked as the loader does
+#include "calica/net/config.h"  // a model's config, checked as the loader does
 #endif
 
 namespace calica::app {

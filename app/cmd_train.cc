@@ -2,7 +2,7 @@
 #include "app/command.h"
 
 #ifdef CALICA_HAVE_NET
-#include "calica/train.h"
+#include "calica/net/train.h"
 #endif
 
 namespace calica::app {

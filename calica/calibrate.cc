@@ -7,9 +7,9 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
-#include "calica/data.h"
-#include "calica/predictor.h"
-#include "calica/refine.h"
+#include "calica/net/data.h"
+#include "calica/net/predictor.h"
+#include "calica/refine/refine.h"
 #include "core/atomic_file.h"
 #include "core/calib_json.h"
 #include "core/error.h"

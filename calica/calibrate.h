@@ -27,7 +27,7 @@ struct CalibrateOptions {
   std::string inject_into = "image";
   // Deviations drawn within this fraction of the label ranges (0, 1].
   double inject_scale = 1.0;
-  // Geometric refinement (calica/refine.h) over consecutive windows of
+  // Geometric refinement (calica/refine/refine.h) over consecutive windows of
   // `window` frames: one theta per window, started from the mean of the
   // net's predictions over the window (model_path "none": from the believed
   // theta). With --inject-seed the deviation is drawn once per window (from

@@ -27,7 +27,7 @@
 //  renderer, the checkerboard scene, ImageSpaceErrors and the Ceres
 //  checkerboard baseline. Optional: an OpenCV cross-check in
 //  validation/checkerboard.cc (CrossCheckWithOpenCv), which otherwise says
-//  "no OpenCV reference". The edge refinement (calica/refine.cc) and the
+//  "no OpenCV reference". The edge refinement (calica/refine/refine.cc) and the
 //  net (CaLiCaNet) are USM only and refuse other models.
 #pragma once
 

@@ -1,6 +1,6 @@
 // The tangent of theta at a reference theta: the 8 numbers a small change of
 // the estimated calibration is written in, shared by the tracker's filter
-// state (calica/tracker.h), the drift profiles' deviations (scenes/drift.h)
+// state (calica/tracker/tracker.h), the drift profiles' deviations (scenes/drift.h)
 // and the deviation plots of the reports (validation/frame_record.h).
 //
 //   x = (df [px], dxi [-], rot [rad, rotation vector, camera frame], trans [m])

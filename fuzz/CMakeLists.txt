@@ -15,8 +15,8 @@ target_link_libraries(calica_fuzz_input PUBLIC calica_core)
 # calica_net, a library that needs libtorch; the fuzz tree builds without it
 # (CALICA_BUILD_NET=OFF), so they are compiled here from calica/.
 add_library(calica_fuzz_net_parsers STATIC
-  ${CMAKE_SOURCE_DIR}/calica/config.cc
-  ${CMAKE_SOURCE_DIR}/calica/safetensors.cc)
+  ${CMAKE_SOURCE_DIR}/calica/net/config.cc
+  ${CMAKE_SOURCE_DIR}/calica/net/safetensors.cc)
 target_link_libraries(calica_fuzz_net_parsers PUBLIC calica_core PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
 
 # calica_fuzz_target(NAME LIBS...): NAME.cc -> executable NAME.

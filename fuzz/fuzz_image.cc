@@ -1,6 +1,6 @@
 // Camera images as a sequence is read: ReadPngSize (core/dataset.cc lists a
 // KITTI split by the IHDR size), then ReadImage with that expected size
-// (calica/data.cc); when the header is unreadable, ReadImage without one
+// (calica/net/data.cc); when the header is unreadable, ReadImage without one
 // (`calica info`). cv::imread sniffs the format, so any codec OpenCV was
 // built with is reachable.
 #include <optional>

@@ -1,6 +1,6 @@
 // CaLiCaNet model configuration YAML: ParseNetConfig (LoadNetConfig = file
 // bytes + ParseNetConfig; torch-free source of calica_net compiled in).
-#include "calica/config.h"
+#include "calica/net/config.h"
 #include "fuzz/fuzz_input.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

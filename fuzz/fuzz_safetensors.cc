@@ -1,9 +1,9 @@
-// .safetensors as the model loader reads it (calica/safetensors.h):
+// .safetensors as the model loader reads it (calica/net/safetensors.h):
 // DecodeSafeTensors (ReadSafeTensors = file bytes + DecodeSafeTensors), then,
-// as calica/weights.cc does, ParseNetConfig on __metadata__.config_yaml.
+// as calica/net/weights.cc does, ParseNetConfig on __metadata__.config_yaml.
 // Both are torch-free sources of calica_net compiled into this target.
-#include "calica/config.h"
-#include "calica/safetensors.h"
+#include "calica/net/config.h"
+#include "calica/net/safetensors.h"
 #include "core/safetensors.h"
 #include "fuzz/fuzz_input.h"
 

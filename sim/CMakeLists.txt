@@ -1,5 +1,5 @@
 # calica_sim: Embree ray caster, Lidar and camera models, the `calica sim`
-# sequence writer (here because it drives the sensors), benchmarks.
+# sequence writer (here because it drives the sensors).
 # Embree and TBB are PRIVATE: no public sim/ header includes them (the only
 # header that does, embree_packet.h, is an implementation detail of sim/*.cc).
 find_package(embree 3 REQUIRED)
@@ -10,7 +10,6 @@ add_library(calica_sim
   lidar.cc
   shading.cc
   camera_renderer.cc
-  bench.cc
   sequence_writer.cc
 )
 target_link_libraries(calica_sim

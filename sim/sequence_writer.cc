@@ -297,19 +297,16 @@ SequenceSummary WriteSequence(const SequenceOptions& options) {
   return summary;
 }
 
-ExtraBenchCase SequenceFrameBenchCase(const std::string& scene_name, const std::string& scratch_dir) {
+std::function<void()> SequenceFrameWriter(const std::string& scene_name, const std::string& scratch_dir) {
   constexpr int kFrames = 1000;  // frames available to successive calls (wraps)
   const SceneDescription description = LoadSceneDescription(scene_name);
   auto source = std::make_shared<FrameSource>(description, kFrames, 0, LoadDriftSpec("none"), 1, true);
   MakeFrameFolders(scratch_dir);
   auto next = std::make_shared<int>(0);
-  ExtraBenchCase c;
-  c.name = "calica sim frame (" + scene_name + ", 1242x375 1 spp + full sweep, PNG+EXR+bin written)";
-  c.run = [source, next, scratch_dir] {
+  return [source, next, scratch_dir] {
     const FrameSource::Rendered r = source->Render((*next)++ % kFrames);
     FrameSource::Write(r, scratch_dir);
   };
-  return c;
 }
 
 }  // namespace calica

@@ -35,7 +35,6 @@
 #include <string>
 
 #include "scenes/scene.h"
-#include "sim/bench.h"
 
 namespace calica {
 
@@ -71,9 +70,9 @@ void ParseShard(const std::string& text, int* index, int* count);
 // The frames of shard K of N out of `frames`: [begin, end).
 void ShardRange(int frames, int index, int count, int* begin, int* end);
 
-// A bench line for `calica bench sim`: one full `calica sim` frame (1242x375
-// camera + full sweep, PNG + EXR + .bin written) of `scene_name` rendered
-// into a scratch folder under `scratch_dir`, each call the next frame.
-ExtraBenchCase SequenceFrameBenchCase(const std::string& scene_name, const std::string& scratch_dir);
+// One full `calica sim` frame per call (the scene's camera and full sweep,
+// PNG + EXR + .bin written) of `scene_name`, rendered into `scratch_dir`,
+// each call the next frame (`calica bench sim` times it).
+std::function<void()> SequenceFrameWriter(const std::string& scene_name, const std::string& scratch_dir);
 
 }  // namespace calica

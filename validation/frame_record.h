@@ -7,7 +7,7 @@
 // those entries.
 //
 // The record holds the predictor's Prediction and the tracker's TrackerStep
-// as they came (calica/predictor.h, calica/tracker.h; both torch-free), not
+// as they came (calica/net/predictor.h, calica/tracker/tracker.h; both torch-free), not
 // a copy of their fields.
 #pragma once
 
@@ -15,12 +15,12 @@
 #include <optional>
 #include <string>
 
-#include "calica/tracker.h"
+#include "calica/tracker/tracker.h"
 #include "core/calibration.h"
 
 namespace calica {
 
-// A refinement's outcome on a KITTI sample (calica/refine.h).
+// A refinement's outcome on a KITTI sample (calica/refine/refine.h).
 struct RefineOutcome {
   std::string status;
   double alignment_ratio = 0, nid_start = 0, nid_final = 0, ms = 0;

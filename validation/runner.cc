@@ -13,9 +13,9 @@
 #include <optional>
 #include <set>
 
-#include "calica/predictor.h"
-#include "calica/refine.h"
-#include "calica/tracker.h"
+#include "calica/net/predictor.h"
+#include "calica/refine/refine.h"
+#include "calica/tracker/tracker.h"
 #include "core/calib_json.h"
 #include "core/dataset.h"
 #include "core/error.h"

@@ -5,7 +5,7 @@
 // A sim scenario: the scene is generated from (description, seed), the true
 // theta(t) from the drift profile; frame i is rendered (camera with theta(i),
 // Lidar sweep) in memory, the predictor sees it through the tracker's current
-// belief, and the tracker updates (closed loop, calica/tracker.h). Nothing is
+// belief, and the tracker updates (closed loop, calica/tracker/tracker.h). Nothing is
 // written to disk but the report. Checkerboard scenes also run the
 // target-based baseline on the same frames (validation/board_baseline.h);
 // scene kinds that need more than the sensors for their scoring get it from

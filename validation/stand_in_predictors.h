@@ -12,7 +12,7 @@
 #include <opencv2/core.hpp>
 #include <string>
 
-#include "calica/predictor.h"
+#include "calica/net/predictor.h"
 #include "core/calibration.h"
 #include "core/point_cloud_io.h"
 

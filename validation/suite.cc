@@ -36,7 +36,7 @@ void VisitScoring(V& v, ScoringOptions& o) {
   v.Field("wall_min_fraction", o.wall_min_fraction, 0.0, 1.0);
 }
 
-// The tracker's options through their one field list (calica/tracker.h):
+// The tracker's options through their one field list (calica/tracker/tracker.h):
 // the YAML type by the Reader, the domain by the tracker's own rule, the
 // message at the key's line.
 struct TrackerFieldReader {

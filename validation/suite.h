@@ -8,7 +8,7 @@
 //     camera_scale: 1.0              # scale of the scene camera (size, f, cx, cy)
 //     lidar: ""                      # Lidar table override ("" = the scene's)
 //     scoring: {warmup_frames: 10, ...}          (ScoringOptions below)
-//     tracker: {process_rot_deg: 0.02, ...}      (calica/tracker.h TrackerOptions, same names)
+//     tracker: {process_rot_deg: 0.02, ...}      (calica/tracker/tracker.h TrackerOptions, same names)
 //     thresholds: {tracking: {rot_rmse_deg: 0.3}, single_pass: {...}, robustness: {...}}
 //   tolerances:                      # for --baseline OLD.json
 //     relative: 0.1                  # worse by more than max(relative * |old|, absolute) fails
@@ -41,7 +41,7 @@
 #include <string>
 #include <vector>
 
-#include "calica/tracker.h"
+#include "calica/tracker/tracker.h"
 #include "scenes/description.h"
 #include "scenes/drift.h"
 
@@ -85,7 +85,7 @@ struct InjectedDeviation {
 enum class ScenarioKind { kSim, kKitti };
 const char* ScenarioKindName(ScenarioKind kind);  // "sim", "kitti"
 
-// Geometric refinement in the loop (calica/refine.h): every `every` frames
+// Geometric refinement in the loop (calica/refine/refine.h): every `every` frames
 // the last `window` frames are refined from the tracker's belief, and that
 // solution, with its covariance, is the tracker's measurement; the net's
 // prediction is used on the other frames only where no refinement has been

@@ -31,7 +31,7 @@ labels:          # paper ranges: f +-100 px, xi +-0.48, R +-2 deg, t +-0.2 m
   trans_m: 0.2
   max_depth_m: 80
   labels_per_frame: 8
-  rig_rot_deg: 2.0     # the whole rig turned per label (calica/config.h): the net must compare image and depth
+  rig_rot_deg: 2.0     # the whole rig turned per label (calica/net/config.h): the net must compare image and depth
   image_margin_px: 6   # and the wedges that turn leaves at the border are hidden
 gates:
   sift_min_keypoints: 150

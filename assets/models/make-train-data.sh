@@ -9,7 +9,7 @@
 # `train.believed_lens_offset: {f_px: 175, xi: -0.60}` then believes the
 # nominal lens, and no label within the ranges (f +-100 px, xi +-0.48, the rig
 # turn of 2 deg, `labels.believed_jitter` of f +-50 px and xi +-0.12)
-# re-samples from outside the rendered image (calica/config.h).
+# re-samples from outside the rendered image (calica/net/config.h).
 set -euo pipefail
 calica=${1:?path to the calica binary}
 frames=${2:-40}

@@ -4,7 +4,7 @@ calica_add_test(calica edge_alignment edge_alignment_test.cc LIBS calica_tracker
 calica_add_test(calica refine refine_test.cc LIBS calica_refine opencv_core)
 calica_add_test(calica nearest_site nearest_site_test.cc LIBS calica_refine opencv_core opencv_imgproc)
 # The net configuration reader is torch-free (as fuzz_net_config compiles it).
-calica_add_test(calica config config_test.cc ${CMAKE_SOURCE_DIR}/calica/config.cc LIBS calica_core yaml-cpp)
+calica_add_test(calica config config_test.cc ${CMAKE_SOURCE_DIR}/calica/net/config.cc LIBS calica_core yaml-cpp)
 
 # CaLiCaNet tests (need libtorch; skipped with CALICA_BUILD_NET=OFF).
 if(NOT CALICA_BUILD_NET)

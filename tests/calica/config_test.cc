@@ -1,8 +1,8 @@
-// The net configuration reader (calica/config.cc on core/yaml_fields.h): the
+// The net configuration reader (calica/net/config.cc on core/yaml_fields.h): the
 // shipped files read to the values they hold, omitted keys and empty
 // sections keep the defaults, and every problem is a ConfigError naming the
 // file, the line and the key.
-#include "calica/config.h"
+#include "calica/net/config.h"
 
 #include <gtest/gtest.h>
 

@@ -1,9 +1,9 @@
-// Edge alignment (calica/edge_alignment.h) on an analytic scene: posts in
+// Edge alignment (calica/tracker/edge_alignment.h) on an analytic scene: posts in
 // front of a far wall, the image rendered by exact ray casting through a USM
 // camera (core/camera_models.h's unprojection, itself tested against
 // cv::omnidir), the scan by the same ray caster from a spinning-Lidar grid.
 // The truth is known exactly, so the tests check where the cost's minimum is.
-#include "calica/edge_alignment.h"
+#include "calica/tracker/edge_alignment.h"
 
 #include <gtest/gtest.h>
 

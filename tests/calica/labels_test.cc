@@ -1,4 +1,4 @@
-// Label generation (calica/net.h): torch geometry against core's camera
+// Label generation (calica/net/net.h): torch geometry against core's camera
 // models, the deviation/inverse round trip on images and depth, the gates
 // and the split on real KITTI frames, and (when a calica sequence is given)
 // the depth image against the frame's ground-truth EXR depth.
@@ -10,8 +10,8 @@
 #include <memory>
 #include <opencv2/imgproc.hpp>
 
-#include "calica/data.h"
-#include "calica/net.h"
+#include "calica/net/data.h"
+#include "calica/net/net.h"
 #include "core/image_io.h"
 #include "core/point_cloud_io.h"
 #include "core/random.h"
@@ -355,7 +355,7 @@ TEST(LabelWideSource, NoLabelResamplesFromOutsideTheImage) {
     double worst_wide = 1.0, f_lo = 1e9, f_hi = 0;
     int plain_with_border = 0;
     for (uint64_t key = 0; key < 60; ++key) {
-      const BaseFrame jittered = WithBelievedLens(wide, DrawBelievedLens(cfg, wide.theta0, key));  // as calica/train.cc MakeBatch
+      const BaseFrame jittered = WithBelievedLens(wide, DrawBelievedLens(cfg, wide.theta0, key));  // as calica/net/train.cc MakeBatch
       f_lo = std::min(f_lo, jittered.theta0.f);
       f_hi = std::max(f_hi, jittered.theta0.f);
       EXPECT_LE(std::abs(jittered.theta0.f - f), 50.0);

@@ -1,8 +1,8 @@
-// Loss terms (calica/net.h): autograd gradients against central finite
+// Loss terms (calica/net/net.h): autograd gradients against central finite
 // differences in double precision, and values against core's geometry.
 #include <gtest/gtest.h>
 
-#include "calica/net.h"
+#include "calica/net/net.h"
 #include "core/error.h"
 #include "core/random.h"
 

@@ -5,7 +5,7 @@
 #include <set>
 #include <string>
 
-#include "calica/net.h"
+#include "calica/net/net.h"
 #include "core/error.h"
 
 namespace calica::net {

@@ -1,7 +1,7 @@
-// The nearest-site transform (calica/nearest_site.h) against OpenCV's exact
+// The nearest-site transform (calica/refine/nearest_site.h) against OpenCV's exact
 // Euclidean distance transform (cv::distanceTransform, DIST_MASK_PRECISE,
 // Felzenszwalb-Huttenlocher as well, but written independently in OpenCV).
-#include "calica/nearest_site.h"
+#include "calica/refine/nearest_site.h"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>

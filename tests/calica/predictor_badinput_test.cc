@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <memory>
 
-#include "calica/predictor.h"
-#include "calica/weights.h"
+#include "calica/net/predictor.h"
+#include "calica/net/weights.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "tests/core/temp_dir.h"

@@ -1,4 +1,4 @@
-// calica::Predictor (calica/predictor.h) against the per-frame path it
+// calica::Predictor (calica/net/predictor.h) against the per-frame path it
 // replaces, spelled out here with the internal net.h functions (LoadBaseFrame
 // -> MakeSample -> forward -> CorrectionFromOutputs -> ApplyCorrection, xi
 // clamped), on a real KITTI frame with a random-init model saved to disk.
@@ -13,9 +13,10 @@
 #include <nlohmann/json.hpp>
 
 #include "calica/calibrate.h"
-#include "calica/data.h"
-#include "calica/predictor.h"
-#include "calica/weights.h"
+#include "calica/net/data.h"
+#include "calica/net/predictor.h"
+#include "calica/net/weights.h"
+#include "core/units.h"
 #include "core/image_io.h"
 #include "core/point_cloud_io.h"
 #include "core/random.h"
@@ -25,7 +26,7 @@ namespace calica::net {
 namespace {
 namespace fs = std::filesystem;
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = kRadPerDeg;
 
 std::string KittiObjectTraining() { return std::string(CALICA_KITTI_ROOT) + "/object/training"; }
 

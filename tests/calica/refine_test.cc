@@ -1,13 +1,14 @@
-// Geometric refinement (calica/refine.h) on analytic scenes with known truth
+// Geometric refinement (calica/refine/refine.h) on analytic scenes with known truth
 // (tests/calica/analytic_scene.h): boxes of several sizes on a ground plane
 // in front of a far wall, rendered through a USM camera and scanned by a
 // spinning Lidar with the same exact ray caster.
-#include "calica/refine.h"
+#include "calica/refine/refine.h"
 
 #include <gtest/gtest.h>
 
 #include <random>
 
+#include "core/units.h"
 #include "core/error.h"
 #include "tests/calica/analytic_scene.h"
 
@@ -16,7 +17,7 @@ namespace {
 
 using test_scene::AnalyticScene;
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = kRadPerDeg;
 
 // The test rig with a KITTI-like lever arm.
 Calibration Truth() { return test_scene::TestRig(Eigen::Vector3d(0.06, -0.08, -0.27)); }

@@ -1,4 +1,4 @@
-// The temporal tracker (calica/tracker.h) against synthetic predictions with
+// The temporal tracker (calica/tracker/tracker.h) against synthetic predictions with
 // a known truth: no network. A synthetic prediction is the true theta plus
 // Gaussian noise of known per-axis sigma in the correction convention, and
 // reports that sigma honestly (the predictor's physical sigmas). "Realistic"
@@ -11,7 +11,7 @@
 #include <set>
 #include <vector>
 
-#include "calica/tracker.h"
+#include "calica/tracker/tracker.h"
 #include "core/error.h"
 #include "core/random.h"
 #include "core/units.h"
@@ -157,8 +157,8 @@ TEST(Tracker, RecoversFromShock) {
   }
 }
 
-// No drift, realistic noise: zero false alarms over 200 frames (issue 6
-// acceptance), repeated over 5 seeds, and no spurious resets (3 consecutive
+// No drift, realistic noise: zero false alarms over 200 frames (the release
+// criterion), repeated over 5 seeds, and no spurious resets (3 consecutive
 // 0.1 % outliers: ~1e-9 per frame) or starvation.
 TEST(Tracker, NoFalseAlarmsWithoutDrift) {
   const Calibration nominal = Nominal();

@@ -10,9 +10,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "calica/data.h"
-#include "calica/train.h"
-#include "calica/weights.h"
+#include "calica/net/data.h"
+#include "calica/net/train.h"
+#include "calica/net/weights.h"
 #include "core/error.h"
 #include "core/random.h"
 #include "tests/core/temp_dir.h"

@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "calica/weights.h"
+#include "calica/net/weights.h"
 #include "core/atomic_file.h"
 #include "tests/core/temp_dir.h"
 #include "tests/run_command.h"

@@ -1,4 +1,4 @@
-// Weights in safetensors (calica/weights.h, calica/safetensors.h).
+// Weights in safetensors (calica/net/weights.h, calica/net/safetensors.h).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -6,7 +6,7 @@
 #include <fstream>
 #include <unistd.h>
 
-#include "calica/weights.h"
+#include "calica/net/weights.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 

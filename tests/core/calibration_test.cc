@@ -1,4 +1,5 @@
 // Rigid transforms, the correction convention and the error metrics.
+#include "core/units.h"
 #include "core/calibration.h"
 
 #include <gtest/gtest.h>
@@ -10,7 +11,7 @@
 namespace calica {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = kRadPerDeg;
 
 Calibration KittiLike() {
   Calibration c;

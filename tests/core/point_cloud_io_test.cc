@@ -1,6 +1,6 @@
 // calica's own PCD / PLY readers (core/pcd_reader.cc, core/ply_reader.cc): hand-written
 // files with known values in every supported layout, and malformed input
-// (the fuzz reproducers of issue 22 and equivalent hand-made headers) that
+// (the fuzzers' reproducers and equivalent hand-made headers) that
 // must give one InputError naming the file and line/byte, never a crash or
 // an allocation the file does not justify. The round trip through PCL's
 // writers is in io_roundtrip_test.cc.
@@ -235,7 +235,7 @@ TEST(PointCloudIo, BinaryPlyBothEndiannesses) {
 // Malformed input
 
 TEST(PointCloudIo, FuzzReproducersGiveInputErrors) {
-  // The repro-* inputs of /tmp/fuzz-findings (issue 22): PCL 1.13 overflowed
+  // The fuzzers' reproducers: PCL 1.13 overflowed
   // a heap buffer, allocated 24 GB .. 4 EB, or bound a null reference.
   Files f;
   EXPECT_EQ(f.Error("alloc.pcd",

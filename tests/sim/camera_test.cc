@@ -97,7 +97,7 @@ void CheckSphereCentres(const Calibration& theta, const char* label) {
     const Eigen::Vector2d centroid = a.head<2>() / a.z();
     const double err = (centroid - Eigen::Vector2d(truth[i].x, truth[i].y)).norm();
     worst = std::max(worst, err);
-    // 0.5 px (issue 3). The centroid of a projected sphere is not exactly its
+    // 0.5 px (the simulator's accuracy contract). The centroid of a projected sphere is not exactly its
     // centre's projection: the offset is second order in the angular radius,
     // f tan(b) sec^2(b) a^2 ~ 0.08 px in the pinhole corners (b ~ 40 deg,
     // a = 6 px / f); sampling a 6 px disc at pixel centres adds ~0.1 px. The

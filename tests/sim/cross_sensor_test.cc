@@ -1,4 +1,4 @@
-// Cross-sensor consistency (issue 3): a Lidar sweep and a camera frame of the
+// Cross-sensor consistency (the simulator's accuracy contract): a Lidar sweep and a camera frame of the
 // same instant, both rendered with the true theta and no noise, must agree:
 // projecting each Lidar point with theta lands it on a pixel whose depth is
 // the point's camera z. The truth here is the other sensor: the two share
@@ -46,7 +46,7 @@ Agreement Compare(const LidarSweep& sweep, const cv::Mat& depth, const Calibrati
     const auto d = InterpolatedDepth(depth, *uv);
     if (!d) continue;
     ++a.compared;
-    // 1% (issue 3). Bilinear interpolation of z on a plane between pixel
+    // 1% (the simulator's accuracy contract). Bilinear interpolation of z on a plane between pixel
     // centres errs by < 0.1% except at grazing road pixels near the horizon.
     if (std::abs(*d - point_in_cam.z()) <= 0.01 * point_in_cam.z()) ++a.agree;
   }

@@ -124,7 +124,7 @@ TEST(Lidar, PlaneRangesEqualTruthWithoutNoise) {
   for (size_t i = 0; i < sweep.points.size(); ++i) {
     const Eigen::Vector3d d = LaserDirection(m, sweep.laser[i], sweep.column[i]);
     const Eigen::Vector3d p(sweep.points[i][0], sweep.points[i][1], sweep.points[i][2]);
-    // Truth: range 10 / d_x along d. 1e-4 m (issue 3): float output storage
+    // Truth: range 10 / d_x along d. 1e-4 m (the simulator's accuracy contract): float output storage
     // (< 1e-5 m at 120 m) plus double re-intersection leave far less.
     ASSERT_NEAR(p.norm(), 10.0 / d.x(), 1e-4) << "laser " << sweep.laser[i] << " column " << sweep.column[i];
     ASSERT_LT((p - p.norm() * d).norm(), 1e-4);

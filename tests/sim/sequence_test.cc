@@ -149,7 +149,7 @@ TEST_F(SequenceTest, TruthAlignsAndNominalDoesNotAfterTheShock) {
     const double with_truth = Agreement(cloud, depth, truth[frame].theta);
     const double with_nominal = Agreement(cloud, depth, nominal);
     std::cout << "frame " << frame << ": agreement with truth " << with_truth << ", with nominal " << with_nominal << "\n";
-    EXPECT_GT(with_truth, 0.95) << frame;  // issue 3's cross-sensor bar
+    EXPECT_GT(with_truth, 0.95) << frame;  // the cross-sensor agreement bar (cross_sensor_test.cc)
     if (frame < kShockFrame) {
       EXPECT_EQ(with_truth, with_nominal);  // no drift yet: the same theta
     } else {

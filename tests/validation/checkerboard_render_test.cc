@@ -1,5 +1,5 @@
-// The checkerboard baseline on rendered, noise-free images (issue 6's
-// acceptance): first the detected corners against the projection of the
+// The checkerboard baseline on rendered, noise-free images (the baseline's
+// accuracy contract): first the detected corners against the projection of the
 // scene's known 3-D corners with the true theta (core USM model, pixel
 // centre (0, 0)), then a short `calica sim --no-camera-noise` sequence
 // through RunSequenceCheckerboard: f, xi and eps0 against the issue's

@@ -5,6 +5,7 @@
 #include <functional>
 #include <optional>
 
+#include "core/units.h"
 #include "core/calib_json.h"
 #include "core/dataset.h"
 #include "core/image_io.h"
@@ -16,7 +17,6 @@ namespace calica::report_fixture {
 namespace {
 
 using Json = nlohmann::ordered_json;
-constexpr double kRadPerDeg = M_PI / 180.0;
 
 Calibration NominalTheta() {
   Calibration c;

@@ -194,7 +194,7 @@ INSTANTIATE_TEST_SUITE_P(
                 "scenarios[0].tracker.process_rot_dg", "unknown key"},
         BadCase{"scenarios:\n  - name: a\n    scene: city\n    tracker: {outlier_probability: 1.0}\n", "s.yaml:4:",
                 "tracker.outlier_probability", "(0, 1)"},
-        // The tracker's own domain (calica/tracker.h's field list), at the key.
+        // The tracker's own domain (calica/tracker/tracker.h's field list), at the key.
         BadCase{"scenarios:\n  - name: a\n    scene: city\n    tracker:\n      flag_rot_deg: 60\n", "s.yaml:5:",
                 "scenarios[0].tracker.flag_rot_deg", "<= 45 (degrees)"},
         BadCase{"scenarios:\n  - name: a\n    scene: city\n    tracker:\n      starved_frames: 0\n", "s.yaml:5:",

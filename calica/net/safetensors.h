@@ -5,7 +5,7 @@
 //   rest     raw little-endian tensor bytes; offsets are relative to it.
 // Hand-written: the format is that small and no Debian package ships a C++
 // implementation. Tensors here are plain byte buffers so this file stays
-// torch-free; calica/weights.cc converts to and from torch tensors.
+// torch-free; calica/net/weights.cc converts to and from torch tensors.
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-#include "calica/data.h"
+#include "calica/net/data.h"
 
 #include <algorithm>
 #include <atomic>

@@ -1,4 +1,4 @@
-// The closed-loop temporal filter of issue 6 (torch-free).
+// The closed-loop temporal filter (torch-free).
 //
 // The tracker holds a believed theta_b. Per frame the caller builds the
 // network input with belief(), runs Predictor::Predict and hands the
@@ -61,7 +61,7 @@
 #include <Eigen/Core>
 #include <string>
 
-#include "calica/predictor.h"
+#include "calica/tracker/prediction.h"
 #include "core/calibration.h"
 
 namespace calica {

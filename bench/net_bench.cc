@@ -1,10 +1,10 @@
-#include "calica/bench.h"
+#include "bench/net_bench.h"
 
 #include <chrono>
 #include <cstdio>
 
-#include "calica/net.h"
-#include "calica/weights.h"
+#include "calica/net/net.h"
+#include "calica/net/weights.h"
 #include "core/random.h"
 
 namespace calica {

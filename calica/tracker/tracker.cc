@@ -1,4 +1,4 @@
-#include "calica/tracker.h"
+#include "calica/tracker/tracker.h"
 
 #include <Eigen/Cholesky>
 #include <algorithm>

@@ -5,7 +5,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "calica/net.h"
+#include "calica/net/net.h"
 #include "core/error.h"
 #include "core/calibration.h"
 #include "core/random.h"

@@ -1,4 +1,4 @@
-#include "calica/weights.h"
+#include "calica/net/weights.h"
 
 #include <algorithm>
 #include <cstring>

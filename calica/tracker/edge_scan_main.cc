@@ -12,7 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "calica/edge_alignment.h"
+#include "calica/tracker/edge_alignment.h"
 #include "core/calib_json.h"
 #include "core/dataset.h"
 #include "core/error.h"

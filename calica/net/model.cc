@@ -1,7 +1,7 @@
 // CaLiCaNet model and loss (see net.h).
 #include <cmath>
 
-#include "calica/net.h"
+#include "calica/net/net.h"
 #include "core/error.h"
 
 namespace calica::net {

@@ -1,4 +1,4 @@
-// `calica bench refine`: the cost of geometric refinement (calica/refine.h)
+// `calica bench refine`: the cost of geometric refinement (calica/refine/refine.h)
 // on a rendered window. A `calica sim` sequence of the scene is written to a
 // scratch folder; its frames are turned into RefineFrames (timed per frame:
 // Canny, sub-pixel distance field, Lidar edge points) and one window theta is

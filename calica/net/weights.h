@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "calica/net.h"
-#include "calica/safetensors.h"
+#include "calica/net/net.h"
+#include "calica/net/safetensors.h"
 
 namespace calica::net {
 

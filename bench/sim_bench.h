@@ -60,7 +60,7 @@ struct SimBenchResult {
   double scene_build_ms = 0.0;
   BenchLine lidar, camera_1spp, camera_4spp, lidar_ceiling, camera_ceiling;
   std::vector<BenchLine> extra;
-  // Targets of issue 3 on the 2-core reference machine.
+  // Speed targets on the 2-core reference machine.
   bool LidarWithinTarget() const { return lidar.median_ms <= 2.0 * lidar_ceiling.median_ms; }
   bool CameraWithinTarget() const { return camera_1spp.median_ms <= 3.0 * camera_ceiling.median_ms; }
   std::string Report() const;  // the lines `calica bench sim` prints
@@ -69,5 +69,11 @@ struct SimBenchResult {
 // Runs the benchmark on `scene` with the camera of `theta` (its intrinsics,
 // image size and cam_from_lidar). Throws ConfigError for bad options.
 SimBenchResult RunSimBench(const Scene& scene, const Calibration& theta, const SimBenchOptions& options);
+
+// A bench line for `calica bench sim`: one full `calica sim` frame (1242x375
+// camera + full sweep, PNG + EXR + .bin written) of `scene_name` rendered
+// into a scratch folder `scratch_dir`, each call the next frame
+// (sim/sequence_writer.h SequenceFrameWriter).
+ExtraBenchCase SequenceFrameBenchCase(const std::string& scene_name, const std::string& scratch_dir);
 
 }  // namespace calica

@@ -1,4 +1,4 @@
-#include "calica/predictor.h"
+#include "calica/net/predictor.h"
 
 #include <torch/torch.h>
 
@@ -6,8 +6,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "calica/data.h"
-#include "calica/weights.h"
+#include "calica/net/data.h"
+#include "calica/net/weights.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/sha256.h"

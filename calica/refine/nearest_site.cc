@@ -1,4 +1,4 @@
-#include "calica/nearest_site.h"
+#include "calica/refine/nearest_site.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "calica/config.h"
+#include "calica/net/config.h"
 
 #include <yaml-cpp/yaml.h>
 

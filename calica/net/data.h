@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "calica/net.h"
+#include "calica/net/net.h"
 #include "core/dataset.h"
 #include "core/point_cloud_io.h"
 

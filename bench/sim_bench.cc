@@ -1,4 +1,4 @@
-#include "sim/bench.h"
+#include "bench/sim_bench.h"
 
 #include <tbb/info.h>
 #include <tbb/global_control.h>
@@ -16,6 +16,7 @@
 #include "sim/camera_renderer.h"
 #include "sim/embree_scene.h"
 #include "sim/lidar.h"
+#include "sim/sequence_writer.h"
 
 namespace calica {
 
@@ -168,6 +169,13 @@ std::string SimBenchResult::Report() const {
   for (const BenchLine& e : extra)
     s += Line("  %-30s %8.2f ms  %.2f %s", e.name.c_str(), e.median_ms, 1000.0 / e.median_ms, e.rate_unit.c_str());
   return s;
+}
+
+ExtraBenchCase SequenceFrameBenchCase(const std::string& scene_name, const std::string& scratch_dir) {
+  ExtraBenchCase c;
+  c.name = "calica sim frame (" + scene_name + ", 1242x375 1 spp + full sweep, PNG+EXR+bin written)";
+  c.run = SequenceFrameWriter(scene_name, scratch_dir);
+  return c;
 }
 
 }  // namespace calica

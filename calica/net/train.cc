@@ -1,4 +1,4 @@
-#include "calica/train.h"
+#include "calica/net/train.h"
 
 #include <unistd.h>
 
@@ -12,8 +12,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "calica/data.h"
-#include "calica/weights.h"
+#include "calica/net/data.h"
+#include "calica/net/weights.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/log.h"

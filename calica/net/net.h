@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-#include "calica/config.h"
+#include "calica/net/config.h"
 #include "core/calibration.h"
 
 namespace calica::net {

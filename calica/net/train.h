@@ -1,4 +1,4 @@
-// `calica train`: trains CaLiCaNet from a YAML config (calica/config.h).
+// `calica train`: trains CaLiCaNet from a YAML config (calica/net/config.h).
 //
 // Run folder (default MODEL + ".run"): checkpoint.pt (model, Adam state,
 // step; written every train.checkpoint_every steps, at each epoch end and on

@@ -1,4 +1,4 @@
-#include "calica/safetensors.h"
+#include "calica/net/safetensors.h"
 
 #include <algorithm>
 #include <cstring>

@@ -1,4 +1,4 @@
-#include "calica/edge_alignment.h"
+#include "calica/tracker/edge_alignment.h"
 
 #include <cmath>
 #include <limits>

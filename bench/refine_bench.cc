@@ -1,4 +1,4 @@
-#include "validation/refine_bench.h"
+#include "bench/refine_bench.h"
 
 #include <algorithm>
 #include <chrono>
@@ -6,7 +6,7 @@
 #include <fmt/format.h>
 #include <vector>
 
-#include "calica/refine.h"
+#include "calica/refine/refine.h"
 #include "core/dataset.h"
 #include "core/error.h"
 #include "core/image_io.h"
