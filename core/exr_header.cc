@@ -5,6 +5,7 @@
 #include <fstream>
 #include <vector>
 
+#include "core/calibration.h"
 #include "core/error.h"
 
 namespace calica {
@@ -80,7 +81,7 @@ void CheckExrHeaderBounds(const std::string& path) {
     if (!in.read(reinterpret_cast<char*>(out), static_cast<std::streamsize>(n))) Fail(path, pos, std::string("the file ends inside ") + what);
     pos += n;
   };
-  int64_t y_min = 0, y_max = -1;
+  int64_t x_min = 0, x_max = 0, y_min = 0, y_max = -1;
   int compression = -1;
   for (int attributes = 0;; ++attributes) {
     const std::string name = read_string(max_name, "name");
@@ -98,7 +99,9 @@ void CheckExrHeaderBounds(const std::string& path) {
     if (name == "dataWindow" && type == "box2i" && size == 16) {
       unsigned char box[16];
       read_bytes(box, 16, "dataWindow");
+      x_min = static_cast<int32_t>(LittleEndian32(box));
       y_min = static_cast<int32_t>(LittleEndian32(box + 4));
+      x_max = static_cast<int32_t>(LittleEndian32(box + 8));
       y_max = static_cast<int32_t>(LittleEndian32(box + 12));
     } else if (name == "compression" && type == "compression" && size == 1) {
       unsigned char c;
@@ -113,7 +116,13 @@ void CheckExrHeaderBounds(const std::string& path) {
   // chunk (int32 y, int32 size, data) must lie inside the file, or OpenEXR
   // allocates the size it declares before reading it.
   const int lines = LinesPerChunk(compression);
-  if (lines == 0 || y_max < y_min) Fail(path, pos, "no valid dataWindow / compression in the header");
+  if (lines == 0 || y_max < y_min || x_max < x_min) Fail(path, pos, "no valid dataWindow / compression in the header");
+  // OpenEXR sizes its decompression buffers from the data window before it
+  // reads a chunk (a 619-byte file made it allocate 2.2 GB; fuzz_exr): the
+  // window's sides are bounded like every image calica reads.
+  if (int64_t(x_max) - x_min + 1 > kMaxImageSidePx || int64_t(y_max) - y_min + 1 > kMaxImageSidePx)
+    Fail(path, pos, "the dataWindow is " + std::to_string(int64_t(x_max) - x_min + 1) + "x" + std::to_string(int64_t(y_max) - y_min + 1) +
+                        " px, more than " + std::to_string(kMaxImageSidePx) + " a side");
   const uint64_t chunks = static_cast<uint64_t>((y_max - y_min) / lines + 1);
   if (chunks > (file_bytes - pos) / 8) Fail(path, pos, "the line offset table of " + std::to_string(chunks) + " chunks does not fit in the file");
   std::vector<uint64_t> offsets(chunks);

@@ -182,6 +182,12 @@ bool PngChunksFitInFile(const std::string& bytes) {
   return true;  // no IEND, or a partial chunk header: libpng decides
 }
 
+// JPEG's start-of-image marker and the first marker's prefix (ITU T.81 B.1.1.2).
+bool HasJpegSignature(const std::string& bytes) {
+  return bytes.size() >= 3 && static_cast<unsigned char>(bytes[0]) == 0xFF && static_cast<unsigned char>(bytes[1]) == 0xD8 &&
+         static_cast<unsigned char>(bytes[2]) == 0xFF;
+}
+
 bool HasPngSignature(const std::string& bytes) {
   return bytes.size() >= 8 && png_sig_cmp(reinterpret_cast<png_const_bytep>(bytes.data()), 0, 8) == 0;
 }
@@ -202,14 +208,19 @@ cv::Mat ReadImage(const std::string& path, std::optional<cv::Size> expected_size
     if (!PngChunksFitInFile(bytes)) throw InputError(path, "", "not a readable image (PNG: unexpected end of file)");
     if (!DecodePngInto(&reader, &image))
       throw InputError(path, "", std::string("not a readable image (PNG: ") + reader.error + ")");
-  } else {
-    // Other formats (OpenCV sniffs them): calica writes and ships only PNG.
+  } else if (HasJpegSignature(bytes)) {
+    // JPEG, as a camera may record: OpenCV's libjpeg. Every other format
+    // OpenCV would sniff (DICOM through GDCM, TIFF, WebP, ...) is refused:
+    // calica writes and ships only PNG, and GDCM aborts the process on a
+    // malformed DICOM file (fuzz_image).
     try {
       image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())),
                            cv::IMREAD_UNCHANGED);
     } catch (const cv::Exception&) {
       image.release();
     }
+  } else {
+    throw InputError(path, "", "not a readable image (calica reads PNG and JPEG)");
   }
   if (image.empty()) throw InputError(path, "", "not a readable image");
   if (expected_size && image.size() != *expected_size)

@@ -134,7 +134,16 @@ class Reader {
   template <typename T>
   void Field(const char* key, T& value, T lo, T hi) {
     const YAML::Node node = Lookup(key);
-    if (!node) return;
+    if (!node) {
+      // A range may depend on keys read before it (a lot narrower than the
+      // default houses): the value kept, the default, must lie in it too.
+      if (value < lo || value > hi) {
+        std::ostringstream s;
+        s << "default " << value << " outside [" << lo << ", " << hi << "]: set it";
+        Throw(stack_.back().node, key, s.str());
+      }
+      return;
+    }
     if (!node.IsScalar()) Throw(node, key, "expected a number");
     T parsed{};
     if (!YAML::convert<T>::decode(node, parsed)) Throw(node, key, "expected a number, got '" + node.Scalar() + "'");

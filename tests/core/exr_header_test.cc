@@ -1,6 +1,7 @@
 // The EXR header bounds check (core/exr_header.h) on files OpenEXR wrote and
 // on those same files with an attribute size raised past the end of the file
 // (the fuzz_exr finding: OpenEXR 3.1 would allocate the declared size first).
+#include "core/calibration.h"
 #include "core/exr_header.h"
 
 #include <gtest/gtest.h>
@@ -83,6 +84,29 @@ TEST(ExrHeader, AFixedSizeTypeWithAnotherSizeIsRejected) {
     EXPECT_NE(std::string(e.what()).find("attribute 'dataWindow' of type box2i declares 7 bytes, not 16"), std::string::npos)
         << e.what();
   }
+}
+
+// fuzz_exr: a 619-byte file whose data window was millions of pixels wide
+// made OpenEXR size its decompression buffer at 2.2 GB before reading a
+// chunk. The window's sides are bounded like every image (kMaxImageSidePx).
+TEST(ExrHeader, ADataWindowWiderThanAnyImageIsRejected) {
+  const testing_util::TempDir dir("calica_exr_");
+  std::string bytes = Slurp(WriteSmallExr(dir));
+  const std::string key("dataWindow\0box2i\0", 17);
+  ASSERT_NE(bytes.find(key), std::string::npos);
+  const size_t box = bytes.find(key) + key.size() + 4;  // after the int32 size: xMin, yMin, xMax, yMax
+  const int32_t x_max = kMaxImageSidePx;                 // xMin 0: one pixel too wide
+  std::memcpy(&bytes[box + 8], &x_max, 4);
+  const std::string bad = dir / "wide.exr";
+  std::ofstream(bad, std::ios::binary) << bytes;
+  try {
+    CheckExrHeaderBounds(bad);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("the dataWindow is 16385x3 px, more than 16384 a side"), std::string::npos) << e.what();
+  }
+  // The window of a file OpenEXR wrote stays accepted.
+  EXPECT_NO_THROW(CheckExrHeaderBounds(WriteSmallExr(dir)));
 }
 
 TEST(ExrHeader, TruncatedAndForeignFilesAreRejected) {

@@ -106,7 +106,31 @@ TEST(ImageIo, BadPngsNameLibpngsReason) {
   std::ofstream(dir / "splt.png", std::ios::binary).write(reinterpret_cast<const char*>(splt), sizeof(splt));
   EXPECT_EQ(Error(dir / "splt.png"), dir / "splt.png" + ": not a readable image (PNG: unexpected end of file)");
   std::ofstream(dir / "gif.png", std::ios::binary) << "GIF89a not a gif either";
-  EXPECT_EQ(Error(dir / "gif.png"), dir / "gif.png" + ": not a readable image");
+  EXPECT_EQ(Error(dir / "gif.png"), dir / "gif.png" + ": not a readable image (calica reads PNG and JPEG)");
+  // fuzz_image: 135 bytes with "DICM" at offset 128 made cv::imdecode hand
+  // them to GDCM, whose failed assertion aborted the process. Only PNG and
+  // JPEG reach a decoder now.
+  const unsigned char dicom[] = {
+                                 0xb1, 0x33, 0x50, 0x36, 0x00, 0x00, 0x06, 0x10, 0x00, 0x00, 0x00, 0x00, 0xbf, 0x87, 0x9d,
+                                 0x78, 0x00, 0x00, 0x00, 0x8f, 0x49, 0x44, 0x41, 0x54, 0x08, 0x1d, 0x05, 0xc1, 0xb1, 0x6e,
+                                 0x41, 0x51, 0x00, 0x00, 0xd0, 0x73, 0x2f, 0x1e, 0xd5, 0x48, 0x18, 0x3b, 0x0c, 0xb5, 0x93,
+                                 0x5a, 0x11, 0x89, 0xd9, 0xa2, 0x4b, 0x3b, 0x48, 0x17, 0x61, 0xea, 0x66, 0xf5, 0xb7, 0xfd,
+                                 0x09, 0x83, 0x58, 0x58, 0x84, 0x8a, 0x41, 0x5e, 0x9e, 0xf6, 0x12, 0xc5, 0x39, 0xe1, 0x4b,
+                                 0x45, 0x55, 0x52, 0x68, 0x98, 0xfa, 0x30, 0xb7, 0xc2, 0xd6, 0x59, 0x52, 0x97, 0xe8, 0x2e,
+                                 0x84, 0x92, 0xf3, 0x29, 0x6c, 0x66, 0xeb, 0x5b, 0x5d, 0xcf, 0x41, 0x52, 0x93, 0x0b, 0x43,
+                                 0x0d, 0x35, 0xc1, 0xd5, 0x4d, 0x4b, 0xdf, 0xda, 0x8f, 0x81, 0xbd, 0xe4, 0xa6, 0xe2, 0x2c,
+                                 0x7c, 0xfa, 0xc7, 0x8b, 0xa3, 0x42, 0x26, 0x6a, 0x44, 0x49, 0x43, 0x4d, 0x95, 0x3d, 0xf9};
+  std::ofstream(dir / "dicom.png", std::ios::binary).write(reinterpret_cast<const char*>(dicom), sizeof(dicom));
+  EXPECT_EQ(Error(dir / "dicom.png"), dir / "dicom.png" + ": not a readable image (calica reads PNG and JPEG)");
+  // JPEG still reads (OpenCV's libjpeg), and another format OpenCV knows is refused.
+  cv::Mat grey(16, 24, CV_8UC1, cv::Scalar(90));
+  std::vector<uchar> jpg, bmp;
+  ASSERT_TRUE(cv::imencode(".jpg", grey, jpg));
+  ASSERT_TRUE(cv::imencode(".bmp", grey, bmp));
+  std::ofstream(dir / "a.jpg", std::ios::binary).write(reinterpret_cast<const char*>(jpg.data()), jpg.size());
+  std::ofstream(dir / "a.bmp", std::ios::binary).write(reinterpret_cast<const char*>(bmp.data()), bmp.size());
+  EXPECT_EQ(ReadImage(dir / "a.jpg").size(), cv::Size(24, 16));
+  EXPECT_EQ(Error(dir / "a.bmp"), dir / "a.bmp" + ": not a readable image (calica reads PNG and JPEG)");
 }
 
 // ReadImageBgr8 gives what cv::imread(IMREAD_COLOR) gives for 8-bit files

@@ -298,7 +298,7 @@ TEST(ImageIo, PngRoundTripAndSizeCheck) {
   EXPECT_EQ(ReadPngSize(dir / "a.png"), cv::Size(53, 37));
   EXPECT_EQ(ErrorOf([&] { ReadImage(dir / "a.png", cv::Size(1242, 375)); }), dir / "a.png" + ": image size 53x37, expected 1242x375");
   WriteText(dir / "fake.png", "this is not a png");
-  EXPECT_EQ(ErrorOf([&] { ReadImage(dir / "fake.png"); }), dir / "fake.png" + ": not a readable image");
+  EXPECT_EQ(ErrorOf([&] { ReadImage(dir / "fake.png"); }), dir / "fake.png" + ": not a readable image (calica reads PNG and JPEG)");
   EXPECT_NE(ErrorOf([&] { ReadPngSize(dir / "fake.png"); }).find("not a readable image"), std::string::npos);
 }
 

@@ -146,6 +146,12 @@ TEST(SceneDescription, BadValuesNameFileLineAndKey) {
   // A range that depends on another key: max below min.
   e = ErrorOf("scene: city\ncity:\n  building_height_min_m: 20\n  building_height_max_m: 10\n");
   EXPECT_NE(e.find("test.yaml:4:"), std::string::npos) << e;
+  // ... and a default that falls outside a range set by another key (fuzz_scene_yaml:
+  // a 9 m lot kept the 13 m default house, and the resolved YAML did not read back).
+  e = ErrorOf("scene: residential\nresidential:\n  lot_width_m: 9.0\n");
+  EXPECT_NE(e.find("test.yaml:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("residential.house_width_max_m': default 13 outside [8, 9]: set it"), std::string::npos) << e;
+  EXPECT_NO_THROW(ParseSceneDescription("scene: residential\nresidential:\n  lot_width_m: 9.0\n  house_width_max_m: 8.5\n", "ok.yaml"));
   // The ego lane must exist.
   e = ErrorOf("scene: city\nego:\n  lane: 1\n");
   EXPECT_NE(e.find("ego.lane"), std::string::npos) << e;
