@@ -47,7 +47,7 @@ int RunValidate(const ValidateArgs& a) {
   const GateResult gate = ApplyGate(&run.report, suite, baseline ? &*baseline : nullptr, a.baseline);
   const std::string json_path = WriteReportJson(a.out, run.report);
   const std::string html_path = (std::filesystem::path(a.out) / "report.html").string();
-  WriteReportHtml(html_path, run.report, run.images);
+  WriteReportHtml(html_path, run.report, run.frames, run.images);
 
   for (const auto& s : run.report["scenarios"])
     std::printf("%-24s %s\n", s["name"].get<std::string>().c_str(), s["pass"].get<bool>() ? "pass" : "FAIL");

@@ -51,11 +51,11 @@ void WriteFileAtomically(const std::string& path, const std::string& bytes) {
   });
 }
 
-std::string ReadFileBytes(const std::string& path) {
+std::string ReadFileBytes(const std::string& path, const std::string& what) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) throw InputError(path, "", "is a directory, expected a file");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "cannot open for reading");
+  if (!in) throw InputError(path, "", "cannot open " + (what.empty() ? std::string("for reading") : what));
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();

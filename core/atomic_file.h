@@ -23,7 +23,9 @@ void WriteAtomically(const std::string& path, const std::function<void(const std
 // Writes `bytes` to `path` atomically.
 void WriteFileAtomically(const std::string& path, const std::string& bytes);
 
-// The whole file as bytes; InputError(path) if it cannot be opened.
-std::string ReadFileBytes(const std::string& path);
+// The whole file as bytes; InputError "PATH: cannot open WHAT" (`what`:
+// "scene description", ...; empty: "for reading") if it cannot be opened,
+// "PATH: is a directory, expected a file" for a folder.
+std::string ReadFileBytes(const std::string& path, const std::string& what = "");
 
 }  // namespace calica

@@ -299,6 +299,32 @@ std::optional<Eigen::Vector3d> KannalaBrandtModel::Unproject(const double* param
 // ---------------------------------------------------------------------------
 // Jacobians (out->uv already set by the caller).
 
+namespace {
+
+// The shared tail of the radtan models, uv = f * distort(m) + (cx, cy) with
+// m = (mx, my) a function of the camera point (dm_dX): fills d_point and the
+// columns f, cx, cy and k1 k2 p1 p2 (the model's last four parameters) of
+// d_params (zero elsewhere, num_params wide); returns dd_dm, so a model's own
+// parameters of m (the USM's xi) chain through f * dd_dm.
+Eigen::Matrix2d RadtanStageJacobians(const double* k, double f, double mx, double my,
+                                     const Eigen::Matrix<double, 2, 3>& dm_dX, int num_params,
+                                     ProjectionJacobians* out) {
+  Eigen::Matrix2d dd_dm;
+  Eigen::Matrix<double, 2, 4> dd_dk;
+  RadtanJacobians(k, mx, my, &dd_dm, &dd_dk);
+  double dx, dy;
+  RadtanDistort(k, mx, my, &dx, &dy);
+  out->d_point = f * dd_dm * dm_dX;
+  out->d_params.setZero(2, num_params);
+  out->d_params.col(0) << dx, dy;
+  out->d_params(0, 1) = 1.0;
+  out->d_params(1, 2) = 1.0;
+  out->d_params.rightCols<4>() = f * dd_dk;
+  return dd_dm;
+}
+
+}  // namespace
+
 bool UsmModel::Jacobians(const double* params, const Eigen::Vector3d& point_in_cam, ProjectionJacobians* out) {
   const double x = point_in_cam.x(), y = point_in_cam.y(), z = point_in_cam.z();
   const double f = params[0];
@@ -313,18 +339,8 @@ bool UsmModel::Jacobians(const double* params, const Eigen::Vector3d& point_in_c
   dm_dX.row(0) = Eigen::RowVector3d(1.0 / den, 0.0, 0.0) - (mx / den) * dden;
   dm_dX.row(1) = Eigen::RowVector3d(0.0, 1.0 / den, 0.0) - (my / den) * dden;
   const Eigen::Vector2d dm_dxi(-mx * d / den, -my * d / den);
-  Eigen::Matrix2d dd_dm;
-  Eigen::Matrix<double, 2, 4> dd_dk;
-  RadtanJacobians(k, mx, my, &dd_dm, &dd_dk);
-  double dx, dy;
-  RadtanDistort(k, mx, my, &dx, &dy);
-  out->d_point = f * dd_dm * dm_dX;
-  out->d_params.setZero(2, kNumParams);
-  out->d_params.col(0) << dx, dy;
-  out->d_params(0, 1) = 1.0;
-  out->d_params(1, 2) = 1.0;
+  const Eigen::Matrix2d dd_dm = RadtanStageJacobians(k, f, mx, my, dm_dX, kNumParams, out);
   out->d_params.col(3) = f * dd_dm * dm_dxi;
-  out->d_params.rightCols<4>() = f * dd_dk;
   return true;
 }
 
@@ -335,17 +351,7 @@ bool PinholeRadtanModel::Jacobians(const double* params, const Eigen::Vector3d& 
   const double mx = x / z, my = y / z;
   Eigen::Matrix<double, 2, 3> dm_dX;
   dm_dX << 1.0 / z, 0.0, -x / (z * z), 0.0, 1.0 / z, -y / (z * z);
-  Eigen::Matrix2d dd_dm;
-  Eigen::Matrix<double, 2, 4> dd_dk;
-  RadtanJacobians(k, mx, my, &dd_dm, &dd_dk);
-  double dx, dy;
-  RadtanDistort(k, mx, my, &dx, &dy);
-  out->d_point = f * dd_dm * dm_dX;
-  out->d_params.setZero(2, kNumParams);
-  out->d_params.col(0) << dx, dy;
-  out->d_params(0, 1) = 1.0;
-  out->d_params(1, 2) = 1.0;
-  out->d_params.rightCols<4>() = f * dd_dk;
+  RadtanStageJacobians(k, f, mx, my, dm_dX, kNumParams, out);
   return true;
 }
 

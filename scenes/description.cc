@@ -5,14 +5,13 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <functional>
 #include <map>
 #include <optional>
 #include <set>
-#include <sstream>
 #include <type_traits>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/yaml_fields.h"
 #include "scenes/scene_kinds.h"
@@ -195,11 +194,7 @@ SceneDescription LoadSceneDescription(const std::string& name_or_path) {
                         "; or give a .yaml file)");
     path = SceneAssetsDir() + "/scenes/" + name_or_path + ".yaml";
   }
-  std::ifstream in(path);
-  if (!in) throw InputError(path, "", "cannot open scene description");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return ParseSceneDescription(buffer.str(), path);
+  return ParseSceneDescription(ReadFileBytes(path, "scene description"), path);
 }
 
 std::string ResolvedYaml(const SceneDescription& description) {

@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <iterator>
 #include <optional>
 #include <sstream>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/random.h"
 #include "core/units.h"
@@ -275,11 +275,7 @@ DriftSpec LoadDriftSpec(const std::string& name) {
     return name.size() >= s.size() && name.compare(name.size() - s.size(), s.size(), s) == 0;
   };
   if (ends_with(".yaml") || ends_with(".yml")) {
-    std::ifstream in(name);
-    if (!in) throw InputError(name, "", "cannot open drift profile");
-    std::stringstream buffer;
-    buffer << in.rdbuf();
-    return ParseDriftSpec(buffer.str(), name);
+    return ParseDriftSpec(ReadFileBytes(name, "drift profile"), name);
   }
   DriftSpec spec;
   spec.name = name;

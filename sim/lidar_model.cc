@@ -4,9 +4,8 @@
 
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/units.h"
 #include "core/yaml_fields.h"
@@ -82,11 +81,7 @@ long LidarModel::NumRaysPerSweep() const {
 }
 
 LidarModel LoadLidarModel(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, "", "cannot open Lidar table");
-  std::stringstream text;
-  text << in.rdbuf();
-  const YAML::Node root = yaml_fields::LoadYamlMap(text.str(), path, "the keys of a Lidar table");
+  const YAML::Node root = yaml_fields::LoadYamlMap(ReadFileBytes(path, "Lidar table"), path, "the keys of a Lidar table");
   Reader reader(root, path);
   for (const char* key : {"name", "columns_per_revolution", "rotation_hz", "max_range_m", "lasers"}) reader.Require(key);
   LidarModel m;

@@ -33,87 +33,81 @@ void OpenCvPoints(const BoardGeometry& board, const std::vector<std::vector<Eige
 
 double Relative(double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-12); }
 
-// f, cx, cy of `ours` against OpenCV's (pinhole-radtan and fisheye: all
-// views are kept, so the comparison is on the same views).
-void Compare(const CheckerboardResult& ours, OpenCvCrossCheck* out) {
-  out->max_relative_difference = std::max({Relative(ours.intrinsics.f, out->f), Relative(ours.intrinsics.cx, out->cx),
-                                           Relative(ours.intrinsics.cy, out->cy)});
+// The pinhole-family cross-checks (cv::calibrateCamera, cv::fisheye):
+// `calibrate(K, D)` runs OpenCV on every view and returns its RMS [px]; K,
+// the first four coefficients of D and the RMS are read back, and f, cx, cy
+// compared with ours, which used the same views.
+template <typename Calibrate>
+OpenCvCrossCheck PinholeFamilyCrossCheck(const char* method, CameraModelId model, int views,
+                                         const CheckerboardResult& ours, Calibrate calibrate) {
+  OpenCvCrossCheck out;
+  out.method = method;
+  out.model = model;
+  cv::Mat K = cv::Mat::eye(3, 3, CV_64F), D;
+  double rms = 0;
+  try {
+    rms = calibrate(K, D);
+  } catch (const cv::Exception& e) {
+    out.message = std::string(method) + " failed: " + e.what();
+    return out;
+  }
+  out.fx = K.at<double>(0, 0);
+  out.fy = K.at<double>(1, 1);
+  out.f = 0.5 * (out.fx + out.fy);
+  out.cx = K.at<double>(0, 2);
+  out.cy = K.at<double>(1, 2);
+  out.rms_px = rms;
+  for (int i = 0; i < 4; ++i) out.k[i] = D.at<double>(i);  // k1 k2 p1 p2 / k1..k4
+  out.views_used = views;
+  out.max_relative_difference = std::max({Relative(ours.intrinsics.f, out.f), Relative(ours.intrinsics.cx, out.cx),
+                                           Relative(ours.intrinsics.cy, out.cy)});
+  out.ok = out.views_used >= 3;
+  if (!out.ok) out.message = "fewer than 3 views";
+  return out;
 }
 
-// K (3x3 CV_64F) and the fit's RMS into out.
-void ReadIntrinsics(const cv::Mat& K, double rms_px, OpenCvCrossCheck* out) {
-  out->fx = K.at<double>(0, 0);
-  out->fy = K.at<double>(1, 1);
-  out->f = 0.5 * (out->fx + out->fy);
-  out->cx = K.at<double>(0, 2);
-  out->cy = K.at<double>(1, 2);
-  out->rms_px = rms_px;
-}
+const cv::TermCriteria kOpenCvCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-12);
 
 OpenCvCrossCheck CrossCheckWithCalibrateCamera(const BoardGeometry& board,
                                                const std::vector<std::vector<Eigen::Vector2d>>& detections,
                                                const Calibration& start, const CheckerboardResult& ours,
                                                bool estimate_distortion) {
-  OpenCvCrossCheck out;
-  out.method = "cv::calibrateCamera";
-  out.model = CameraModelId::kPinholeRadtan;
   // cv::calibrateCamera takes float points only (6e-5 px rounding at
   // 1000 px: far below corner noise and the 1e-3 comparison).
   std::vector<cv::Mat> object_points, image_points;
   OpenCvPoints(board, detections, 1.0, &object_points, &image_points);
   for (cv::Mat& m : object_points) m.convertTo(m, CV_32FC3);
   for (cv::Mat& m : image_points) m.convertTo(m, CV_32FC2);
-  // CALIB_FIX_ASPECT_RATIO keeps fx / fy of the input matrix: 1.
-  cv::Mat K = cv::Mat::eye(3, 3, CV_64F), D;
-  std::vector<cv::Mat> rvecs, tvecs;
+  // CALIB_FIX_ASPECT_RATIO keeps fx / fy of the input matrix (identity): 1;
+  // k3 = D[4] stays 0.
   int flags = cv::CALIB_FIX_ASPECT_RATIO | cv::CALIB_FIX_K3;
   if (!estimate_distortion) flags |= cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2 | cv::CALIB_ZERO_TANGENT_DIST;
-  double rms = 0;
-  try {
-    rms = cv::calibrateCamera(object_points, image_points, cv::Size(start.width, start.height), K, D, rvecs, tvecs,
-                              flags, cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-12));
-  } catch (const cv::Exception& e) {
-    out.message = std::string("cv::calibrateCamera failed: ") + e.what();
-    return out;
-  }
-  ReadIntrinsics(K, rms, &out);
-  for (int i = 0; i < 4; ++i) out.k[i] = D.at<double>(i);  // k1 k2 p1 p2 (k3 = D[4] fixed at 0)
-  out.views_used = static_cast<int>(detections.size());
-  Compare(ours, &out);
-  out.ok = out.views_used >= 3;
-  if (!out.ok) out.message = "fewer than 3 views";
-  return out;
+  return PinholeFamilyCrossCheck(
+      "cv::calibrateCamera", CameraModelId::kPinholeRadtan, static_cast<int>(detections.size()), ours,
+      [&](cv::Mat& K, cv::Mat& D) {
+        std::vector<cv::Mat> rvecs, tvecs;
+        return cv::calibrateCamera(object_points, image_points, cv::Size(start.width, start.height), K, D, rvecs,
+                                   tvecs, flags, kOpenCvCriteria);
+      });
 }
 
 OpenCvCrossCheck CrossCheckWithFisheye(const BoardGeometry& board,
                                        const std::vector<std::vector<Eigen::Vector2d>>& detections,
                                        const Calibration& start, const CheckerboardResult& ours,
                                        bool estimate_distortion) {
-  OpenCvCrossCheck out;
-  out.method = "cv::fisheye::calibrate";
-  out.model = CameraModelId::kKannalaBrandt;
   std::vector<cv::Mat> object_points, image_points;
   OpenCvPoints(board, detections, 1.0, &object_points, &image_points);
-  cv::Mat K, D;
-  std::vector<cv::Mat> rvecs, tvecs;
   int flags = cv::fisheye::CALIB_RECOMPUTE_EXTRINSIC | cv::fisheye::CALIB_FIX_SKEW;
   if (!estimate_distortion)
     flags |= cv::fisheye::CALIB_FIX_K1 | cv::fisheye::CALIB_FIX_K2 | cv::fisheye::CALIB_FIX_K3 | cv::fisheye::CALIB_FIX_K4;
-  double rms = 0;
-  try {
-    rms = cv::fisheye::calibrate(object_points, image_points, cv::Size(start.width, start.height), K, D, rvecs, tvecs,
-                                 flags, cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-12));
-  } catch (const cv::Exception& e) {
-    out.message = std::string("cv::fisheye::calibrate failed: ") + e.what();
-    return out;
-  }
-  ReadIntrinsics(K, rms, &out);
-  for (int i = 0; i < 4; ++i) out.k[i] = D.at<double>(i);
-  out.views_used = static_cast<int>(detections.size());
-  Compare(ours, &out);
-  out.ok = out.views_used >= 3;
-  if (!out.ok) out.message = "fewer than 3 views";
-  return out;
+  return PinholeFamilyCrossCheck(
+      "cv::fisheye::calibrate", CameraModelId::kKannalaBrandt, static_cast<int>(detections.size()), ours,
+      [&](cv::Mat& K, cv::Mat& D) {
+        std::vector<cv::Mat> rvecs, tvecs;
+        K.release();  // cv::fisheye initialises K itself (no CALIB_USE_INTRINSIC_GUESS)
+        return cv::fisheye::calibrate(object_points, image_points, cv::Size(start.width, start.height), K, D, rvecs,
+                                      tvecs, flags, kOpenCvCriteria);
+      });
 }
 
 }  // namespace
@@ -142,8 +136,7 @@ OpenCvCrossCheck CrossCheckWithOmnidir(const BoardGeometry& board,
                       static_cast<int>(std::lround(start.height / kUnitPx)));
   try {
     out.rms_px = kUnitPx * cv::omnidir::calibrate(object_points, image_points, size, K, xi, D, rvecs, tvecs, flags,
-                                                  cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-12),
-                                                  idx);
+                                                  kOpenCvCriteria, idx);
   } catch (const cv::Exception& e) {
     out.message = std::string("cv::omnidir::calibrate failed: ") + e.what();
     return out;
@@ -169,9 +162,8 @@ OpenCvCrossCheck CrossCheckWithOmnidir(const BoardGeometry& board,
     out.message = "cv::omnidir::calibrate kept " + std::to_string(out.views_used) + " of " +
                   std::to_string(detections.size()) + " views; compared with Ceres on those";
   }
-  auto rel = [](double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-12); };
-  out.max_relative_difference = std::max({rel(same.intrinsics.f, out.f), rel(same.intrinsics.xi, out.xi),
-                                          rel(same.intrinsics.cx, out.cx), rel(same.intrinsics.cy, out.cy)});
+  out.max_relative_difference = std::max({Relative(same.intrinsics.f, out.f), Relative(same.intrinsics.xi, out.xi),
+                                           Relative(same.intrinsics.cx, out.cx), Relative(same.intrinsics.cy, out.cy)});
   out.ok = true;
   return out;
 }

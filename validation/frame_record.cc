@@ -10,8 +10,7 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
-Json ErrorJson(const Calibration& theta, const Calibration& truth) {
-  const CalibrationErrors e = ComputeErrors(theta, truth);
+Json ErrorJson(const CalibrationErrors& e) {
   return {{"rot_deg", e.rot_geodesic_deg}, {"trans_m", e.trans_norm_m}, {"f_px", e.f_err_px}, {"xi", e.xi_err}};
 }
 
@@ -21,13 +20,21 @@ Json GatesJson(const Prediction& p) {
 
 }  // namespace
 
+FrameErrors FrameErrorsOf(const FrameRecord& r) {
+  FrameErrors e;
+  e.believed = ComputeErrors(r.believed(), r.truth);
+  if (r.has_prediction) e.predicted = ComputeErrors(r.predicted(), r.truth);
+  if (r.net) e.net = ComputeErrors(*r.net, r.truth);
+  return e;
+}
+
 nlohmann::ordered_json DeviationJson(const Calibration& theta, const Calibration& nominal) {
   const ThetaTangent x = ThetaTangent::Between(nominal, theta);
   const Eigen::Vector3d r = x.rot * kDegPerRad;
   return {{"f_px", x.df}, {"xi", x.dxi}, {"rot_deg", {r.x(), r.y(), r.z()}}, {"trans_m", {x.trans.x(), x.trans.y(), x.trans.z()}}};
 }
 
-nlohmann::ordered_json PerFrameJson(const FrameRecord& r, const Calibration& nominal) {
+nlohmann::ordered_json PerFrameJson(const FrameRecord& r, const FrameErrors& e, const Calibration& nominal) {
   const Prediction& p = r.prediction;
   Json j;
   j["frame"] = r.frame;
@@ -47,13 +54,12 @@ nlohmann::ordered_json PerFrameJson(const FrameRecord& r, const Calibration& nom
   j["deviation"] = {{"true", DeviationJson(r.truth, nominal)},
                     {"believed", DeviationJson(r.believed(), nominal)},
                     {"predicted", r.has_prediction ? DeviationJson(r.predicted(), nominal) : Json(nullptr)}};
-  j["errors"] = {{"believed", ErrorJson(r.believed(), r.truth)},
-                 {"predicted", r.has_prediction ? ErrorJson(r.predicted(), r.truth) : Json(nullptr)}};
+  j["errors"] = {{"believed", ErrorJson(e.believed)}, {"predicted", e.predicted ? ErrorJson(*e.predicted) : Json(nullptr)}};
   if (r.wall_fraction >= 0) j["wall_fraction"] = r.wall_fraction;
   return j;
 }
 
-nlohmann::ordered_json KittiPerFrameJson(const FrameRecord& r) {
+nlohmann::ordered_json KittiPerFrameJson(const FrameRecord& r, const FrameErrors& e) {
   Json j;
   j["frame"] = r.kitti_frame;
   j["deviation"] = r.deviation;
@@ -61,15 +67,15 @@ nlohmann::ordered_json KittiPerFrameJson(const FrameRecord& r) {
   j["believed"] = CalibrationToJson(r.believed());
   if (r.net) {
     j["net"] = CalibrationToJson(*r.net);
-    j["net_errors"] = CalibrationErrorsToJson(ComputeErrors(*r.net, r.truth));
+    j["net_errors"] = CalibrationErrorsToJson(*e.net);
     j["refine"] = {{"status", r.refine.status}, {"alignment_ratio", r.refine.alignment_ratio},
                    {"nid_start", r.refine.nid_start}, {"nid_final", r.refine.nid_final}, {"ms", r.refine.ms}};
   }
   j["predicted"] = CalibrationToJson(r.predicted());
   j["accepted"] = r.gates_passed();
   j["gates"] = GatesJson(r.prediction);
-  j["errors"] = CalibrationErrorsToJson(ComputeErrors(r.predicted(), r.truth));
-  j["no_correction_errors"] = CalibrationErrorsToJson(ComputeErrors(r.believed(), r.truth));
+  j["errors"] = CalibrationErrorsToJson(*e.predicted);
+  j["no_correction_errors"] = CalibrationErrorsToJson(e.believed);
   return j;
 }
 

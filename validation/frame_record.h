@@ -1,10 +1,11 @@
 // One frame of a validation scenario, as the runner saw it: the one record
 // that scoring (validation/scoring.h), report.json's per_frame and the
 // report page read. A frame's path: runner.cc fills a FrameRecord per frame
-// (sim: rendered, predicted, tracked; kitti: one per injected deviation),
-// scoring.cc scores the scenario's records, PerFrameJson below writes each
-// as one per_frame entry (DESIGN.md "report.json"), report_html.cc plots
-// those entries.
+// (sim: rendered, predicted, tracked; kitti: one per injected deviation);
+// scoring.cc computes each record's FrameErrors once and scores the
+// scenario; PerFrameJson below writes record and errors as one per_frame
+// entry (DESIGN.md "report.json"); report_html.cc plots the same records and
+// errors.
 //
 // The record holds the predictor's Prediction and the tracker's TrackerStep
 // as they came (calica/net/predictor.h, calica/tracker/tracker.h; both torch-free), not
@@ -60,6 +61,16 @@ struct FrameRecord {
   bool any_update() const { return step.intrinsics.updated || step.rotation.updated || step.translation.updated; }
 };
 
+// A frame's errors against its truth (core's ComputeErrors), computed once
+// per frame (FrameErrorsOf, called by scoring.cc) and read by the metrics,
+// the per_frame entries and the page's plots.
+struct FrameErrors {
+  CalibrationErrors believed;                  // believed(): sim the tracked belief, kitti no correction
+  std::optional<CalibrationErrors> predicted;  // predicted(), on every frame with a prediction
+  std::optional<CalibrationErrors> net;        // kitti with refinement: the net's theta
+};
+FrameErrors FrameErrorsOf(const FrameRecord& record);
+
 // The deviation of `theta` from `nominal` in drift units (plots): the theta
 // tangent (core/theta_tangent.h) with the rotation in degrees,
 // {"f_px", "xi", "rot_deg": [3] (rotation vector, camera frame), "trans_m": [3]}.
@@ -70,12 +81,12 @@ nlohmann::ordered_json DeviationJson(const Calibration& theta, const Calibration
 // passed}, rejected_by, miscalibrated, starved, deviation{true, believed,
 // predicted}, errors{believed, predicted}{rot_deg, trans_m, f_px, xi},
 // wall_fraction (when measured)}.
-nlohmann::ordered_json PerFrameJson(const FrameRecord& record, const Calibration& nominal);
+nlohmann::ordered_json PerFrameJson(const FrameRecord& record, const FrameErrors& errors, const Calibration& nominal);
 
 // One per_frame entry of a kitti scenario: {frame ("FOLDER/ID"), deviation,
 // true, believed, [net, net_errors, refine{status, alignment_ratio,
 // nid_start, nid_final, ms}], predicted, accepted, gates, errors,
 // no_correction_errors} (errors: core's CalibrationErrorsToJson).
-nlohmann::ordered_json KittiPerFrameJson(const FrameRecord& record);
+nlohmann::ordered_json KittiPerFrameJson(const FrameRecord& record, const FrameErrors& errors);
 
 }  // namespace calica

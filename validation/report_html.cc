@@ -9,7 +9,7 @@
 #include "core/atomic_file.h"
 #include "core/calibration.h"
 #include "core/error.h"
-#include "core/rigid3.h"
+#include "core/theta_tangent.h"
 #include "core/units.h"
 #include "validation/report_assets.h"
 
@@ -28,8 +28,8 @@ constexpr const char* kColorPredicted = "#ff7f0e";
 constexpr const char* kColorFlag = "#d62728";
 
 // ---------------------------------------------------------------------------
-// Lenient readers: a report may lack any optional key, so every accessor
-// answers "no value" instead of throwing.
+// Lenient readers of report.json's tables: a report may lack any optional
+// key, so every accessor answers "no value" instead of throwing.
 
 const Json* Find(const Json& j, const char* key) {
   if (!j.is_object()) return nullptr;
@@ -37,52 +37,9 @@ const Json* Find(const Json& j, const char* key) {
   return it == j.end() || it->is_null() ? nullptr : &*it;
 }
 
-std::optional<double> FiniteNumber(const Json* j) {
-  if (j == nullptr || !j->is_number()) return std::nullopt;
-  const double v = j->get<double>();
-  if (!std::isfinite(v)) return std::nullopt;
-  return v;
-}
-
-std::optional<double> FiniteNumber(const Json& j, const char* key) { return FiniteNumber(Find(j, key)); }
-
-template <int N>
-std::optional<Eigen::Matrix<double, N, 1>> FiniteVector(const Json* j) {
-  if (j == nullptr || !j->is_array() || j->size() != N) return std::nullopt;
-  Eigen::Matrix<double, N, 1> v;
-  for (int i = 0; i < N; ++i) {
-    const auto x = FiniteNumber(&(*j)[i]);
-    if (!x) return std::nullopt;
-    v[i] = *x;
-  }
-  return v;
-}
-
 std::string StringOr(const Json& j, const char* key, const std::string& fallback) {
   const Json* v = Find(j, key);
   return v != nullptr && v->is_string() ? v->get<std::string>() : fallback;
-}
-
-// The parts of a theta JSON object that are present and well-formed.
-struct ThetaView {
-  std::optional<double> f, xi;
-  std::optional<Eigen::Quaterniond> q;  // cam_from_lidar rotation, normalised
-  std::optional<Eigen::Vector3d> t;     // cam_from_lidar translation [m]
-};
-
-ThetaView ReadTheta(const Json* j) {
-  ThetaView v;
-  if (j == nullptr || !j->is_object()) return v;
-  v.f = FiniteNumber(*j, "f");
-  v.xi = FiniteNumber(*j, "xi");
-  if (const Json* e = Find(*j, "cam_from_lidar")) {
-    // A quaternion far from unit norm is not a rotation; 1e-3 is lenient on
-    // rounding in hand-edited files and still rejects garbage.
-    if (const auto q = FiniteVector<4>(Find(*e, "q")); q && std::abs(q->norm() - 1.0) < 1e-3)
-      v.q = Eigen::Quaterniond((*q)[0], (*q)[1], (*q)[2], (*q)[3]).normalized();
-    v.t = FiniteVector<3>(Find(*e, "t"));
-  }
-  return v;
 }
 
 // ---------------------------------------------------------------------------
@@ -125,131 +82,73 @@ bool AddPlot(Json* plots, const std::string& id, const std::string& group, const
   return true;
 }
 
-// One frame of per_frame[], read once.
-struct FrameView {
-  double x = 0;
-  ThetaView truth, believed, predicted;
-  std::optional<double> accepted, flag;
-  Json confidence;  // number, object or null
+// One frame as the plots read it: the record, its errors, and its three
+// thetas as tangents at the scenario's reference (per_frame "deviation").
+struct FrameValues {
+  const FrameRecord* record;
+  const FrameErrors* errors;
+  ThetaTangent truth, believed, predicted;
 };
 
-std::vector<FrameView> ReadFrames(const Json& scenario) {
-  std::vector<FrameView> frames;
-  const Json* per_frame = Find(scenario, "per_frame");
-  if (per_frame == nullptr || !per_frame->is_array()) return frames;
-  for (size_t i = 0; i < per_frame->size(); ++i) {
-    const Json& j = (*per_frame)[i];
-    FrameView f;
-    f.x = FiniteNumber(j, "frame").value_or(static_cast<double>(i));
-    f.truth = ReadTheta(Find(j, "true"));
-    f.believed = ReadTheta(Find(j, "believed"));
-    f.predicted = ReadTheta(Find(j, "predicted"));
-    if (const Json* a = Find(j, "accepted"); a && a->is_boolean()) f.accepted = a->get<bool>() ? 1.0 : 0.0;
-    for (const char* key : {"miscalibrated", "flag"})  // TrackerStep's name first, the short one second
-      if (const Json* a = Find(j, key); a && a->is_boolean() && !f.flag) f.flag = a->get<bool>() ? 1.0 : 0.0;
-    if (const Json* c = Find(j, "confidence")) f.confidence = *c;
-    frames.push_back(std::move(f));
-  }
-  // uPlot needs ascending x; a report lists frames in order, but do not rely on it.
-  std::stable_sort(frames.begin(), frames.end(), [](const FrameView& a, const FrameView& b) { return a.x < b.x; });
-  return frames;
-}
-
-// Reference rotation of the deviation plots (see the header).
-std::optional<Eigen::Quaterniond> ReferenceRotation(const Json& scenario, const std::vector<FrameView>& frames) {
-  if (const auto q = ReadTheta(Find(scenario, "nominal")).q) return q;
-  for (const auto member : {&FrameView::believed, &FrameView::truth, &FrameView::predicted})
-    for (const FrameView& f : frames)
-      if ((f.*member).q) return (f.*member).q;
-  return std::nullopt;
-}
-
-// Three series (true, believed, predicted) of one quantity of a theta.
+// Three series (true, believed, predicted) of one quantity:
+// get(theta, tangent at the reference).
 template <typename Getter>
-std::vector<Series> ThetaSeries(const std::vector<FrameView>& frames, Getter get) {
-  std::vector<Series> s = {{"true", "line", kColorTrue, {}},
-                           {"believed (tracked)", "line", kColorBelieved, {}},
-                           {"predicted (single pass)", "points", kColorPredicted, {}}};
-  for (const FrameView& f : frames) {
-    s[0].values.push_back(get(f.truth));
-    s[1].values.push_back(get(f.believed));
-    s[2].values.push_back(get(f.predicted));
+std::vector<Series> ThetaSeries(const ScenarioFrames& s, const std::vector<FrameValues>& frames, Getter get) {
+  std::vector<Series> out = {{"true", "line", kColorTrue, {}},
+                             {s.tracked ? "believed (tracked)" : "believed (no correction)", "line", kColorBelieved, {}},
+                             {"predicted (single pass)", "points", kColorPredicted, {}}};
+  for (const FrameValues& f : frames) {
+    out[0].values.push_back(get(f.record->truth, f.truth));
+    out[1].values.push_back(get(f.record->believed(), f.believed));
+    out[2].values.push_back(f.record->has_prediction ? std::optional<double>(get(f.record->predicted(), f.predicted))
+                                                     : std::nullopt);
   }
-  return s;
-}
-
-// Core's error metrics of `estimate` against `truth`, for the parts both have.
-struct FrameErrors {
-  std::optional<double> rot_deg, trans_m, f_px, xi;
-};
-
-FrameErrors ErrorsAgainstTruth(const ThetaView& estimate, const ThetaView& truth) {
-  FrameErrors out;
-  Calibration a, b;
-  a.f = estimate.f.value_or(1.0);
-  b.f = truth.f.value_or(1.0);
-  a.xi = estimate.xi.value_or(0.0);
-  b.xi = truth.xi.value_or(0.0);
-  a.cam_from_lidar = Rigid3d(estimate.q.value_or(Eigen::Quaterniond::Identity()), estimate.t.value_or(Eigen::Vector3d::Zero()));
-  b.cam_from_lidar = Rigid3d(truth.q.value_or(Eigen::Quaterniond::Identity()), truth.t.value_or(Eigen::Vector3d::Zero()));
-  const CalibrationErrors e = ComputeErrors(a, b);
-  const bool rotations = estimate.q && truth.q;
-  if (rotations) out.rot_deg = e.rot_geodesic_deg;
-  if (rotations && estimate.t && truth.t) out.trans_m = e.trans_norm_m;  // t_E needs both rotations
-  if (estimate.f && truth.f) out.f_px = e.f_err_px;
-  if (estimate.xi && truth.xi) out.xi = e.xi_err;
   return out;
 }
 
-void AddParameterPlots(const Json& scenario, const std::vector<FrameView>& frames, const std::vector<double>& x,
+void AddParameterPlots(const ScenarioFrames& s, const std::vector<FrameValues>& frames, const std::vector<double>& x,
                        Json* plots) {
   AddPlot(plots, "f", "parameters", "focal length f", "frame", "f [px]", x,
-          ThetaSeries(frames, [](const ThetaView& t) { return t.f; }));
-  AddPlot(plots, "xi", "parameters", "USM distortion xi", "frame", "xi", x,
-          ThetaSeries(frames, [](const ThetaView& t) { return t.xi; }));
-  if (const auto ref = ReferenceRotation(scenario, frames)) {
-    const char* names[] = {"roll", "pitch", "yaw"};
-    for (int axis = 0; axis < 3; ++axis) {
-      const auto deviation = [&](const ThetaView& t) -> std::optional<double> {
-        if (!t.q) return std::nullopt;
-        return EulerXYZFromQuaternion(*t.q * ref->conjugate())[axis] * kDegPerRad;
-      };
-      AddPlot(plots, names[axis], "parameters",
-              std::string(names[axis]) + " deviation from the reference", "frame",
-              std::string(names[axis]) + " [deg]", x, ThetaSeries(frames, deviation));
-    }
-  }
-  const char* axes[] = {"t_x", "t_y", "t_z"};
+          ThetaSeries(s, frames, [](const Calibration& theta, const ThetaTangent&) { return theta.f; }));
+  if (s.reference.model == CameraModelId::kUsm)
+    AddPlot(plots, "xi", "parameters", "USM distortion xi", "frame", "xi", x,
+            ThetaSeries(s, frames, [](const Calibration& theta, const ThetaTangent&) { return theta.xi; }));
+  const char* rotations[] = {"roll", "pitch", "yaw"};
+  const char* translations[] = {"t_x", "t_y", "t_z"};
+  const char* axes = "xyz";
   for (int axis = 0; axis < 3; ++axis) {
-    const auto component = [&](const ThetaView& t) -> std::optional<double> {
-      if (!t.t) return std::nullopt;
-      return (*t.t)[axis];
-    };
-    AddPlot(plots, axes[axis], "parameters", std::string(axes[axis]) + " of cam_from_lidar", "frame",
-            std::string(axes[axis]) + " [m]", x, ThetaSeries(frames, component));
+    const std::string about = std::string(" (camera ") + axes[axis] + ")";
+    AddPlot(plots, rotations[axis], "parameters", std::string(rotations[axis]) + " deviation from the reference" + about,
+            "frame", std::string(rotations[axis]) + " [deg]", x,
+            ThetaSeries(s, frames, [&](const Calibration&, const ThetaTangent& d) { return d.rot[axis] * kDegPerRad; }));
   }
+  for (int axis = 0; axis < 3; ++axis)
+    AddPlot(plots, translations[axis], "parameters", std::string(translations[axis]) + " deviation from the reference",
+            "frame", std::string(translations[axis]) + " [m]", x,
+            ThetaSeries(s, frames, [&](const Calibration&, const ThetaTangent& d) { return d.trans[axis]; }));
 }
 
-void AddErrorPlots(const std::vector<FrameView>& frames, const std::vector<double>& x, Json* plots) {
-  Series rot_b{"believed (tracked)", "line", kColorBelieved, {}}, rot_p{"predicted (single pass)", "points", kColorPredicted, {}};
+void AddErrorPlots(const ScenarioFrames& s, const std::vector<FrameValues>& frames, const std::vector<double>& x,
+                   Json* plots) {
+  Series rot_b{s.tracked ? "believed (tracked)" : "believed (no correction)", "line", kColorBelieved, {}};
+  Series rot_p{"predicted (single pass)", "points", kColorPredicted, {}};
   Series tr_b = rot_b, tr_p = rot_p;
   std::vector<double> sp_rot, sp_trans, sp_f, sp_xi;
-  for (const FrameView& f : frames) {
-    const FrameErrors b = ErrorsAgainstTruth(f.believed, f.truth);
-    const FrameErrors p = ErrorsAgainstTruth(f.predicted, f.truth);
-    rot_b.values.push_back(b.rot_deg);
-    rot_p.values.push_back(p.rot_deg);
-    tr_b.values.push_back(b.trans_m);
-    tr_p.values.push_back(p.trans_m);
-    if (p.rot_deg) sp_rot.push_back(*p.rot_deg);
-    if (p.trans_m) sp_trans.push_back(*p.trans_m);
-    if (p.f_px) sp_f.push_back(*p.f_px);
-    if (p.xi) sp_xi.push_back(*p.xi);
+  for (const FrameValues& f : frames) {
+    const CalibrationErrors& b = f.errors->believed;
+    const std::optional<CalibrationErrors>& p = f.errors->predicted;
+    rot_b.values.push_back(b.rot_geodesic_deg);
+    tr_b.values.push_back(b.trans_norm_m);
+    rot_p.values.push_back(p ? std::optional<double>(p->rot_geodesic_deg) : std::nullopt);
+    tr_p.values.push_back(p ? std::optional<double>(p->trans_norm_m) : std::nullopt);
+    if (!p) continue;
+    sp_rot.push_back(p->rot_geodesic_deg);
+    sp_trans.push_back(p->trans_norm_m);
+    sp_f.push_back(p->f_err_px);
+    sp_xi.push_back(p->xi_err);
   }
-  AddPlot(plots, "rot_err", "errors", "rotation error (geodesic)", "frame", "error [deg]", x,
-          {rot_b, rot_p});
-  AddPlot(plots, "trans_err", "errors", "translation error |t_E|", "frame", "error [m]", x,
-          {tr_b, tr_p});
+  AddPlot(plots, "rot_err", "errors", "rotation error (geodesic)", "frame", "error [deg]", x, {rot_b, rot_p});
+  AddPlot(plots, "trans_err", "errors", "translation error |t_E|", "frame", "error [m]", x, {tr_b, tr_p});
 
   const auto histogram = [&](const std::string& id, const std::string& title, const std::string& unit,
                              const std::vector<double>& values) {
@@ -263,38 +162,54 @@ void AddErrorPlots(const std::vector<FrameView>& frames, const std::vector<doubl
   histogram("hist_rot", "rotation error", "geodesic error [deg]", sp_rot);
   histogram("hist_trans", "translation error", "|t_E| [m]", sp_trans);
   histogram("hist_f", "focal length error", "|f_pred - f*| [px]", sp_f);
-  histogram("hist_xi", "xi error", "|xi_pred - xi*|", sp_xi);
+  if (s.reference.model == CameraModelId::kUsm) histogram("hist_xi", "xi error", "|xi_pred - xi*|", sp_xi);
 }
 
-void AddTrackerPlots(const std::vector<FrameView>& frames, const std::vector<double>& x, Json* plots) {
+void AddTrackerPlots(const std::vector<FrameValues>& frames, const std::vector<double>& x, Json* plots) {
   Series accepted{"accepted", "step", kColorBelieved, {}}, flag{"miscalibration flag", "step", kColorFlag, {}};
-  for (const FrameView& f : frames) {
-    accepted.values.push_back(f.accepted);
-    flag.values.push_back(f.flag);
+  for (const FrameValues& f : frames) {
+    accepted.values.push_back(f.record->accepted() ? 1.0 : 0.0);
+    flag.values.push_back(f.record->step.miscalibrated ? 1.0 : 0.0);
   }
   if (AddPlot(plots, "tracker", "tracker", "accepted frames and miscalibration flag", "frame", "0 / 1", x,
               {accepted, flag}))
     plots->back()["y_range"] = {-0.1, 1.1};  // both series are 0/1: keep them apart from the frame
 
-  // confidence: a number, or an object whose numeric members are series (in
-  // the order they first appear).
-  std::vector<Series> confidence;
-  const auto series_for = [&](const std::string& label) -> Series& {
-    for (Series& s : confidence)
-      if (s.label == label) return s;
-    confidence.push_back({label, "line", "", std::vector<std::optional<double>>(frames.size())});
-    return confidence.back();
-  };
-  for (size_t i = 0; i < frames.size(); ++i) {
-    const Json& c = frames[i].confidence;
-    if (const auto v = FiniteNumber(&c)) series_for("confidence").values[i] = v;
-    if (c.is_object())
-      for (auto it = c.begin(); it != c.end(); ++it)
-        if (const auto v = FiniteNumber(&it.value())) series_for(it.key()).values[i] = v;
+  // The predictor's 1-sigma (per_frame "confidence"), each in its own unit.
+  std::vector<Series> sigmas = {{"sigma_f_px", "line", "#2ca02c", {}},
+                                {"sigma_xi", "line", "#9467bd", {}},
+                                {"sigma_rot_deg", "line", "#8c564b", {}},
+                                {"sigma_trans_m", "line", "#e377c2", {}}};
+  const auto finite = [](double v) { return std::isfinite(v) ? std::optional<double>(v) : std::nullopt; };
+  for (const FrameValues& f : frames) {
+    const Prediction& p = f.record->prediction;
+    const bool has = f.record->has_prediction;
+    sigmas[0].values.push_back(has ? finite(p.sigma_f_px) : std::nullopt);
+    sigmas[1].values.push_back(has ? finite(p.sigma_xi) : std::nullopt);
+    sigmas[2].values.push_back(has ? finite(p.sigma_rot_rad * kDegPerRad) : std::nullopt);
+    sigmas[3].values.push_back(has ? finite(p.sigma_trans_m) : std::nullopt);
   }
-  const char* palette[] = {"#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
-  for (size_t i = 0; i < confidence.size(); ++i) confidence[i].color = palette[i % 7];
-  AddPlot(plots, "confidence", "tracker", "confidence", "frame", "", x, confidence);
+  AddPlot(plots, "confidence", "tracker", "predicted 1-sigma (confidence)", "frame", "", x, sigmas);
+}
+
+Json ScenarioPlots(const ScenarioFrames& s) {
+  CALICA_CHECK(s.errors.size() == s.records.size());
+  std::vector<FrameValues> frames;
+  for (size_t i = 0; i < s.records.size(); ++i) {
+    const FrameRecord& r = s.records[i];
+    frames.push_back({&r, &s.errors[i], ThetaTangent::Between(s.reference, r.truth),
+                      ThetaTangent::Between(s.reference, r.believed()),
+                      r.has_prediction ? ThetaTangent::Between(s.reference, r.predicted()) : ThetaTangent{}});
+  }
+  // uPlot needs ascending x: the runner records frames in order.
+  std::vector<double> x;
+  for (const FrameValues& f : frames) x.push_back(f.record->frame);
+  CALICA_CHECK(std::is_sorted(x.begin(), x.end()));
+  Json plots = Json::array();
+  AddParameterPlots(s, frames, x, &plots);
+  AddErrorPlots(s, frames, x, &plots);
+  if (s.tracked) AddTrackerPlots(frames, x, &plots);
+  return plots;
 }
 
 // ---------------------------------------------------------------------------
@@ -457,27 +372,24 @@ Histogram MakeHistogram(const std::vector<double>& values, int bins) {
   return h;
 }
 
-Json BuildReportPlots(const Json& report) {
+Json BuildReportPlots(const Json& report, const std::vector<ScenarioFrames>& frames) {
   Json out;
   out["scenarios"] = Json::array();
   const Json* scenarios = Find(report, "scenarios");
   if (scenarios == nullptr || !scenarios->is_array()) return out;
   for (size_t i = 0; i < scenarios->size(); ++i) {
-    const Json& scenario = (*scenarios)[i];
-    const std::vector<FrameView> frames = ReadFrames(scenario);
-    std::vector<double> x;
-    for (const FrameView& f : frames) x.push_back(f.x);
+    const std::string name = ScenarioName((*scenarios)[i], i);
     Json plots = Json::array();
-    AddParameterPlots(scenario, frames, x, &plots);
-    AddErrorPlots(frames, x, &plots);
-    AddTrackerPlots(frames, x, &plots);
-    out["scenarios"].push_back({{"name", ScenarioName(scenario, i)}, {"plots", std::move(plots)}});
+    for (const ScenarioFrames& s : frames)
+      if (s.name == name) plots = ScenarioPlots(s);
+    out["scenarios"].push_back({{"name", name}, {"plots", std::move(plots)}});
   }
   return out;
 }
 
-std::string RenderReportHtml(const Json& report, const std::vector<ReportImage>& images) {
-  const Json plot_data = BuildReportPlots(report);
+std::string RenderReportHtml(const Json& report, const std::vector<ScenarioFrames>& frames,
+                             const std::vector<ReportImage>& images) {
+  const Json plot_data = BuildReportPlots(report, frames);
   const Json* found = Find(report, "scenarios");
   const Json scenarios = found && found->is_array() ? *found : Json::array();
 
@@ -544,8 +456,9 @@ std::string RenderReportHtml(const Json& report, const std::vector<ReportImage>&
   return out.str();
 }
 
-void WriteReportHtml(const std::string& path, const Json& report, const std::vector<ReportImage>& images) {
-  WriteFileAtomically(path, RenderReportHtml(report, images));
+void WriteReportHtml(const std::string& path, const Json& report, const std::vector<ScenarioFrames>& frames,
+                     const std::vector<ReportImage>& images) {
+  WriteFileAtomically(path, RenderReportHtml(report, frames, images));
 }
 
 std::string EscapeJsonForScript(std::string_view json_text) {

@@ -114,7 +114,7 @@ Prediction MeasurementFromRefine(const RefineResult& r, const Calibration& belie
 }
 
 Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor& predictor, const RunnerOptions& o,
-                    Progress* progress, Totals* totals, std::vector<ReportImage>* images) {
+                    Progress* progress, Totals* totals, SuiteRun* run) {
   const auto start = Clock::now();
   const SceneDescription& d = s.description;
   const Calibration& nominal = d.rig.theta0;
@@ -216,7 +216,7 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   j["robustness"] = score.robustness;
   if (board) j["checkerboard"] = boards.json;
   Json per_frame = Json::array();
-  for (const FrameRecord& r : records) per_frame.push_back(PerFrameJson(r, nominal));
+  for (size_t i = 0; i < records.size(); ++i) per_frame.push_back(PerFrameJson(records[i], score.frames[i], nominal));
   j["per_frame"] = std::move(per_frame);
   if (!boards.errors.empty()) j["errors"] = boards.errors;
   j["timing"] = TimingJson(sim_ms, prep_ms, net_ms, s.frames, std::chrono::duration<double>(Clock::now() - start).count());
@@ -226,9 +226,10 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   if (o.images && !last_bgr.empty()) {
     const FrameRecord& last = records.back();
     const std::string at = "frame " + std::to_string(last.frame) + ": ";
-    images->push_back({s.name, at + "Lidar through the nominal theta0", EncodeJpeg(DrawLidarOverlay(last_bgr, last_cloud, nominal))});
-    images->push_back({s.name, at + "Lidar through the tracked theta", EncodeJpeg(DrawLidarOverlay(last_bgr, last_cloud, last.believed()))});
+    run->images.push_back({s.name, at + "Lidar through the nominal theta0", EncodeJpeg(DrawLidarOverlay(last_bgr, last_cloud, nominal))});
+    run->images.push_back({s.name, at + "Lidar through the tracked theta", EncodeJpeg(DrawLidarOverlay(last_bgr, last_cloud, last.believed()))});
   }
+  run->frames.push_back({s.name, /*tracked=*/true, nominal, std::move(records), score.frames});
   return j;
 }
 
@@ -270,7 +271,7 @@ int FramesOf(const Scenario& s) {
 // --refine --window 1`), groups it cannot see kept at the believed values.
 // `no_correction` holds the believed theta's errors, the start to beat.
 Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const RunnerOptions& o, Progress* progress,
-                      Totals* totals) {
+                      Totals* totals, SuiteRun* run) {
   const auto start = Clock::now();
   const std::string root =
       !s.data.empty() ? s.data : DefaultKittiRoot(o.kitti_root.empty() ? CALICA_KITTI_DEFAULT_ROOT : o.kitti_root);
@@ -346,11 +347,13 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
   j["tracking"] = score.tracking;
   j["paper_table"] = score.paper_table;
   Json per_frame = Json::array();
-  for (const FrameRecord& r : records) per_frame.push_back(KittiPerFrameJson(r));
+  for (size_t i = 0; i < records.size(); ++i) per_frame.push_back(KittiPerFrameJson(records[i], score.frames[i]));
   j["per_frame"] = std::move(per_frame);
   j["timing"] = TimingJson(0, prep_ms, net_ms, samples, std::chrono::duration<double>(Clock::now() - start).count());
   if (s.refine.enabled) j["timing"]["refine_ms"] = refine_ms;
   totals->prep_ms += prep_ms, totals->net_ms += net_ms, totals->frames += samples;
+  const Calibration reference = records.empty() ? Calibration{} : records.front().believed();
+  run->frames.push_back({s.name, /*tracked=*/false, reference, std::move(records), score.frames});
   return j;
 }
 
@@ -393,8 +396,8 @@ SuiteRun RunSuite(const Suite& suite, const RunnerOptions& o) {
   Totals totals;
   for (const Scenario* s : chosen) {
     report["scenarios"].push_back(s->kind == ScenarioKind::kSim
-                                      ? RunSimScenario(suite, *s, predictor, o, &progress, &totals, &run.images)
-                                      : RunKittiScenario(*s, predictor, o, &progress, &totals));
+                                      ? RunSimScenario(suite, *s, predictor, o, &progress, &totals, &run)
+                                      : RunKittiScenario(*s, predictor, o, &progress, &totals, &run));
   }
   report["gate"] = nullptr;  // ApplyGate (report.h)
   const int sim_frames = [&] {

@@ -18,9 +18,11 @@
 //
 // A frame's path: runner.cc renders it and fills one FrameRecord
 // (validation/frame_record.h) from the prediction and the tracker's step;
-// scoring.cc scores the scenario's records (each metric's formula in
-// validation/gate_metrics.cc); frame_record.cc writes each record as a
-// per_frame entry; report.h gates the report, report_html.h draws it.
+// scoring.cc computes each record's errors once and scores the scenario's
+// records (each metric's formula in validation/gate_metrics.cc);
+// frame_record.cc writes each record and its errors as a per_frame entry;
+// report.h gates the report; report_html.h draws the report with the same
+// records and errors (SuiteRun::frames).
 //
 // Only built with CALICA_BUILD_NET (the tracker and predictor live in calica_net).
 #pragma once
@@ -48,7 +50,8 @@ struct RunnerOptions {
 };
 
 struct SuiteRun {
-  nlohmann::ordered_json report;  // every key but the gate's verdict ("gate": null)
+  nlohmann::ordered_json report;      // every key but the gate's verdict ("gate": null)
+  std::vector<ScenarioFrames> frames;  // per scenario: its records and their errors (report.html's plots)
   std::vector<ReportImage> images;
 };
 

@@ -26,15 +26,19 @@ std::vector<bool> ScoredMask(int n, const std::vector<int>& shocks, const Scorin
   return scored;
 }
 
-// The per-frame errors every metric reads (gate_metrics.h), once per frame.
-// `gated`: a single pass counts only when its depth gates passed.
-ScoredFrames ScoreFrames(const std::vector<FrameRecord>& records, bool gated) {
+// The per-frame errors every metric reads (gate_metrics.h), from each
+// frame's FrameErrors (computed once, in `errors`). `gated`: a single pass
+// counts only when its depth gates passed.
+ScoredFrames ScoreFrames(const std::vector<FrameRecord>& records, bool gated, std::vector<FrameErrors>* errors) {
   ScoredFrames f;
   f.records = &records;
+  errors->clear();
   for (const FrameRecord& r : records) {
-    f.belief.push_back(ComputeErrors(r.believed(), r.truth));
+    errors->push_back(FrameErrorsOf(r));
+    const FrameErrors& e = errors->back();
+    f.belief.push_back(e.believed);
     const bool counts = r.has_prediction && (!gated || r.gates_passed());
-    f.single_pass.push_back(counts ? std::optional<CalibrationErrors>(ComputeErrors(r.predicted(), r.truth)) : std::nullopt);
+    f.single_pass.push_back(counts ? e.predicted : std::nullopt);
   }
   return f;
 }
@@ -52,14 +56,14 @@ std::vector<int> ShockFrames(const DriftSpec& drift, int frames) {
 SequenceScore ScoreSequence(const std::vector<FrameRecord>& records, const Calibration& nominal,
                             const std::vector<int>& shock_frames, const FlagThresholds& flags,
                             const ScoringOptions& o, const ReprojectionScore& reprojection) {
-  ScoredFrames f = ScoreFrames(records, /*gated=*/true);
+  SequenceScore score;
+  ScoredFrames f = ScoreFrames(records, /*gated=*/true, &score.frames);
   for (const FrameRecord& r : records) f.truth_deviation.push_back(DeviationFrom(r.truth, nominal));
   f.scored = ScoredMask(f.size(), shock_frames, o);
   f.shocks = shock_frames;
   f.flags = flags;
   f.options = o;
   f.reprojection = reprojection;
-  SequenceScore score;
   score.single_pass = SectionJson(f, "single_pass");
   score.tracking = SectionJson(f, "tracking");
   score.robustness = SectionJson(f, "robustness");
@@ -68,10 +72,10 @@ SequenceScore ScoreSequence(const std::vector<FrameRecord>& records, const Calib
 
 KittiScore ScoreKitti(const std::vector<FrameRecord>& records) {
   // The paper evaluates every injected sample (the gates are reported, not applied).
-  ScoredFrames f = ScoreFrames(records, /*gated=*/false);
+  KittiScore k;
+  ScoredFrames f = ScoreFrames(records, /*gated=*/false, &k.frames);
   f.tracked = false;
   f.scored.assign(records.size(), false);
-  KittiScore k;
   k.single_pass = SectionJson(f, "single_pass");
   k.tracking = SectionJson(f, "tracking");
   CalibrationErrorSums single, none, net;
@@ -79,7 +83,7 @@ KittiScore ScoreKitti(const std::vector<FrameRecord>& records) {
   for (size_t i = 0; i < records.size(); ++i) {
     single.Add(*f.single_pass[i]);
     none.Add(f.belief[i]);
-    if (records[i].net) net.Add(ComputeErrors(*records[i].net, records[i].truth));
+    if (k.frames[i].net) net.Add(*k.frames[i].net);
     gates_passed += records[i].gates_passed() ? 1 : 0;
   }
   k.no_correction = CalibrationErrorsToJson(none.Mean());

@@ -4,7 +4,8 @@
 // and a KITTI scenario's paper table. Torch-free (the runner fills the
 // records), so the definitions are tested on hand-made sequences.
 //
-// Errors are core's ComputeErrors (E = cam_from_lidar_pred * (cam_from_lidar*)^-1):
+// Errors are core's ComputeErrors (E = cam_from_lidar_pred * (cam_from_lidar*)^-1),
+// computed once per record (FrameErrorsOf) and returned beside the sections:
 //   single_pass.*   mean over the frames whose prediction passed the depth
 //                   gates (the paper drops the others; a KITTI scenario
 //                   counts every injected sample, as the paper evaluates
@@ -54,6 +55,7 @@ struct SequenceScore {
   nlohmann::ordered_json single_pass;  // DESIGN.md keys (+ frames_scored)
   nlohmann::ordered_json tracking;     // DESIGN.md keys (+ ratios, missed_detections, settled, frames_scored)
   nlohmann::ordered_json robustness;
+  std::vector<FrameErrors> frames;     // per record (per_frame entries, the page's plots)
 };
 
 // A tracked sim sequence. `reprojection`: the checkerboard baseline's
@@ -71,6 +73,7 @@ struct KittiScore {
   nlohmann::ordered_json no_correction;  // mean errors of the believed theta (the start to beat)
   nlohmann::ordered_json net;            // mean errors of the net's theta; null without refinement
   nlohmann::ordered_json paper_table;    // the paper's single-pass table: per-axis means beside its numbers
+  std::vector<FrameErrors> frames;       // per record
 };
 KittiScore ScoreKitti(const std::vector<FrameRecord>& records);
 

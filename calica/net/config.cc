@@ -3,9 +3,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/threads.h"
 #include "core/yaml_fields.h"
@@ -202,11 +201,13 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
 }
 
 NetConfig LoadNetConfig(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path + ": cannot open the configuration file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ParseNetConfig(ss.str(), path);
+  std::string text;
+  try {
+    text = ReadFileBytes(path, "the configuration file");
+  } catch (const InputError& e) {
+    throw ConfigError(e.what());  // the configuration's contract: ConfigError
+  }
+  return ParseNetConfig(text, path);
 }
 
 }  // namespace calica

@@ -79,18 +79,19 @@ TEST(ReportChromium, RendersEveryPlotWithoutScriptErrors) {
   const std::string sequence = EnvOr("CALICA_REPORT_FIXTURE_SEQ", "");
   const report_fixture::FixtureSource source =
       sequence.empty() ? report_fixture::SyntheticSource(60) : report_fixture::SequenceSource(sequence);
-  const Json report = report_fixture::MakeFixtureReport(source, 7);
+  const report_fixture::FixtureRun run = report_fixture::MakeFixtureRun(source, 7);
+  const Json& report = run.report;
   const std::string html_path = (out / "report.html").string();
   WriteFileAtomically((out / "report.json").string(), report.dump(2) + "\n");
-  const std::vector<ReportImage> images = report_fixture::MakeFixtureImages(report, source);
-  WriteReportHtml(html_path, report, images);
+  const std::vector<ReportImage> images = report_fixture::MakeFixtureImages(run, source);
+  WriteReportHtml(html_path, report, run.frames, images);
   for (size_t i = 0; i < images.size(); ++i)  // the overlays at full size, to look at
     cv::imwrite((out / ("overlay_" + std::to_string(i) + ".png")).string(), cv::imdecode(images[i].jpeg, cv::IMREAD_COLOR));
 
   const std::string html = ReadFileBytes(html_path);
   const int placeholders = Count(html, "<div class=\"plot\" ");
   int planned = 0;
-  const Json plot_data = BuildReportPlots(report);
+  const Json plot_data = BuildReportPlots(report, run.frames);
   for (const Json& s : plot_data["scenarios"]) planned += static_cast<int>(s["plots"].size());
   ASSERT_EQ(placeholders, planned);
   ASSERT_GT(planned, 40);  // four scenarios of 14-16 plots

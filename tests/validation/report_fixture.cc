@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <map>
 #include <optional>
 
 #include "core/units.h"
@@ -10,7 +11,10 @@
 #include "core/dataset.h"
 #include "core/image_io.h"
 #include "core/random.h"
+#include "calica/tracker/tracker.h"
 #include "validation/overlay.h"
+#include "validation/report.h"
+#include "validation/scoring.h"
 
 namespace calica::report_fixture {
 
@@ -36,17 +40,6 @@ Correction MakeCorrection(const Eigen::Vector3d& euler_deg, const Eigen::Vector3
   c.dxi = dxi;
   c.delta = Rigid3d(QuaternionFromEulerXYZ(euler_deg * kRadPerDeg), t_m);
   return c;
-}
-
-// `gain` of a correction (rotation vector and translation scaled), the step
-// of the fixture's exponential tracker.
-Correction Scaled(const Correction& c, double gain) {
-  Correction out;
-  out.df = gain * c.df;
-  out.dxi = gain * c.dxi;
-  out.delta = Rigid3d(QuaternionFromRotationVector(gain * RotationVectorFromQuaternion(c.delta.rotation)),
-                      gain * c.delta.translation);
-  return out;
 }
 
 // --- Truth over frames -------------------------------------------------------
@@ -86,10 +79,9 @@ std::vector<Calibration> RandomWalk(const Calibration& nominal, int frames, uint
 // What the single pass and the gates do on frame i.
 struct PassModel {
   double noise = 1.0;                                    // x the paper-sized noise
-  std::function<bool(int)> net_runs = [](int) { return true; };  // false: rejected before the pass
+  std::function<bool(int)> net_runs = [](int) { return true; };  // false: no prediction (Tracker::Skip)
   std::function<Correction(int)> bias = [](int) { return Correction(); };  // scene-induced error
   std::function<bool(int)> gate_accepts = [](int) { return true; };
-  enum class Confidence { kNone, kNumber, kObject } confidence = Confidence::kObject;
 };
 
 struct ScenarioSpec {
@@ -98,173 +90,71 @@ struct ScenarioSpec {
   Calibration nominal;
   std::vector<Calibration> truth;
   PassModel pass;
-  bool has_tracking_block = true;
-  std::optional<std::pair<int, int>> wall_frames;  // tunnel-wall: [begin, end) with the wall in view
+  std::vector<int> shocks;                          // shock frames (scoring's fixed windows)
+  std::optional<std::pair<int, int>> wall_frames;   // tunnel-wall: [begin, end) with the wall in view
+  std::map<std::string, double> thresholds;         // the suite's, for the gate
 };
 
-struct SimulatedFrame {
-  Calibration truth, believed;
-  std::optional<Calibration> predicted;
-  bool accepted = false, miscalibrated = false;
-  Json confidence;
-};
-
-bool OverFlagThreshold(const Calibration& nominal, const Calibration& believed) {
-  const CalibrationErrors e = ComputeErrors(believed, nominal);
-  return e.rot_geodesic_deg > 0.25 || e.trans_norm_m > 0.10;  // the literature defaults
-}
-
-std::vector<SimulatedFrame> Simulate(const ScenarioSpec& spec) {
-  constexpr double kGain = 0.25;
-  constexpr int kPersistence = 3;
-  std::vector<SimulatedFrame> out;
-  Calibration believed = spec.nominal;
-  int over = 0;
+// The runner's loop with a simulated single pass: truth plus noise of about
+// the paper's size (0.15 deg, 0.06 m per axis), with the sigmas that say so,
+// into calica's own tracker (default options).
+std::vector<FrameRecord> Simulate(const ScenarioSpec& spec) {
+  Tracker tracker(spec.nominal);
+  std::vector<FrameRecord> records;
   for (int i = 0; i < static_cast<int>(spec.truth.size()); ++i) {
-    SimulatedFrame f;
-    f.truth = spec.truth[i];
-    f.believed = believed;
+    FrameRecord r;
+    r.frame = i;
+    r.truth = spec.truth[i];
     RandomStream rng(spec.seed, i, 0, "fixture_pass");
     const double n = spec.pass.noise;
     if (spec.pass.net_runs(i)) {
-      // About the paper's single-pass errors: 0.15 deg, 0.06 m per axis.
+      Prediction p;
+      p.believed = tracker.belief();
       const Correction noise = MakeCorrection(0.12 * n * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()),
                                               0.04 * n * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()),
                                               4.0 * n * rng.Normal(), 0.01 * n * rng.Normal());
-      Calibration p = ApplyCorrection(ApplyCorrection(f.truth, spec.pass.bias(i)), noise);
-      p.xi = std::max(0.0, p.xi);
-      f.predicted = p;
-      f.accepted = spec.pass.gate_accepts(i);
-      const double sigma = 0.12 * n * (1.0 + 0.3 * rng.Uniform());
-      if (spec.pass.confidence == PassModel::Confidence::kNumber)
-        f.confidence = std::exp(-sigma);
-      else if (spec.pass.confidence == PassModel::Confidence::kObject)
-        f.confidence = {{"rot_sigma_deg", sigma}, {"trans_sigma_m", sigma / 3.0}};
+      p.predicted = ApplyCorrection(ApplyCorrection(r.truth, spec.pass.bias(i)), noise);
+      p.predicted.xi = std::max(0.0, p.predicted.xi);
+      p.correction = CorrectionBetween(p.believed, p.predicted);
+      const double spread = 1.0 + 0.3 * rng.Uniform();
+      p.sigma_f_px = 4.0 * n * spread;
+      p.sigma_xi = 0.01 * n * spread;
+      p.sigma_rot_rad = 0.12 * std::sqrt(3.0) * n * spread * kRadPerDeg;
+      p.sigma_trans_m = 0.04 * n * spread;
+      p.passed_iou = spec.pass.gate_accepts(i);
+      r.step = tracker.Update(p);
+      r.has_prediction = true;
+      r.prediction = p;
+    } else {
+      r.step = tracker.Skip();
+      r.prediction.believed = r.step.belief;
     }
-    if (f.accepted) believed = ApplyCorrection(believed, Scaled(CorrectionBetween(believed, *f.predicted), kGain));
-    over = OverFlagThreshold(spec.nominal, f.believed) ? over + 1 : 0;
-    f.miscalibrated = over >= kPersistence;
-    out.push_back(std::move(f));
+    if (spec.wall_frames) r.wall_fraction = i >= spec.wall_frames->first && i < spec.wall_frames->second ? 0.6 : 0.0;
+    records.push_back(std::move(r));
   }
-  return out;
+  return records;
 }
 
-// --- Metrics ------------------------------------------------------------------
-
-double Mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return v.empty() ? 0.0 : s / v.size();
-}
-
-double Rms(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x * x;
-  return v.empty() ? 0.0 : std::sqrt(s / v.size());
-}
-
-Json SinglePass(const std::vector<SimulatedFrame>& frames) {
-  std::vector<double> rot_axis, rot_geo, trans_axis, trans_norm, f_err, xi_err;
-  for (const SimulatedFrame& f : frames) {
-    if (!f.predicted) continue;
-    const CalibrationErrors e = ComputeErrors(*f.predicted, f.truth);
-    rot_axis.push_back(e.rot_axis_mean_deg);
-    rot_geo.push_back(e.rot_geodesic_deg);
-    trans_axis.push_back(e.trans_axis_mean_m);
-    trans_norm.push_back(e.trans_norm_m);
-    f_err.push_back(e.f_err_px);
-    xi_err.push_back(e.xi_err);
-  }
-  return {{"rot_axis_mean_deg", Mean(rot_axis)}, {"rot_geodesic_deg", Mean(rot_geo)},
-          {"trans_axis_mean_m", Mean(trans_axis)}, {"trans_norm_m", Mean(trans_norm)},
-          {"f_err_px", Mean(f_err)}, {"xi_err", Mean(xi_err)},
-          {"reproj_rmse_px", nullptr}, {"reproj_rmse_baseline_px", nullptr}};
-}
-
-Json Tracking(const ScenarioSpec& spec, const std::vector<SimulatedFrame>& frames) {
-  std::vector<double> rot, trans, f_err, xi_err;
-  for (const SimulatedFrame& f : frames) {
-    const CalibrationErrors e = ComputeErrors(f.believed, f.truth);
-    rot.push_back(e.rot_geodesic_deg);
-    trans.push_back(e.trans_norm_m);
-    f_err.push_back(e.f_err_px);
-    xi_err.push_back(e.xi_err);
-  }
-  // The largest jump of the truth between frames is the shock (if any).
-  int shock = -1;
-  double largest = 0.5;  // deg: anything smaller is drift, not a shock
-  for (size_t i = 1; i < frames.size(); ++i) {
-    const double jump = ComputeErrors(frames[i].truth, frames[i - 1].truth).rot_geodesic_deg;
-    if (jump > largest) largest = jump, shock = static_cast<int>(i);
-  }
-  Json settle = nullptr, delay = nullptr;
-  if (shock >= 0) {
-    for (size_t i = shock; i < frames.size(); ++i)
-      if (rot[i] < 0.3) { settle = static_cast<int>(i) - shock; break; }
-    for (size_t i = shock; i < frames.size(); ++i)
-      if (frames[i].miscalibrated) { delay = static_cast<int>(i) - shock; break; }
-  }
-  int false_alarms = 0;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    const bool rising = frames[i].miscalibrated && (i == 0 || !frames[i - 1].miscalibrated);
-    if (rising && !OverFlagThreshold(spec.nominal, frames[i].truth)) ++false_alarms;
-  }
-  Json t = {{"rot_rmse_deg", Rms(rot)}, {"trans_rmse_m", Rms(trans)}, {"f_rmse_px", Rms(f_err)},
-            {"xi_rmse", Rms(xi_err)}, {"final_rot_err_deg", rot.back()}, {"final_trans_err_m", trans.back()},
-            {"settle_frames", settle}, {"detect_delay_frames", delay}, {"false_alarms", false_alarms}};
-  if (spec.wall_frames) {
-    const auto [begin, end] = *spec.wall_frames;
-    const int last = std::min(end, static_cast<int>(frames.size()) - 1);
-    t["wall_belief_change_deg"] = ComputeErrors(frames[last].believed, frames[begin].believed).rot_geodesic_deg;
-  }
-  return t;
-}
-
-// Thresholds of the fixture's suite; a failure line as report.h phrases it.
-void Judge(const std::string& name, Json* scenario) {
-  Json failures = Json::array();
-  const auto limit = [&](const char* section, const char* key, double max) {
-    if (!scenario->contains(section) || !(*scenario)[section].contains(key)) return;
-    const double v = (*scenario)[section][key].get<double>();
-    if (v > max) {
-      char line[200];
-      std::snprintf(line, sizeof(line), "%s: %s.%s = %.3g > %.3g (threshold)", name.c_str(), section, key, v, max);
-      failures.push_back(line);
-    }
-  };
-  limit("tracking", "rot_rmse_deg", 0.6);
-  limit("tracking", "trans_rmse_m", 0.1);
-  limit("tracking", "wall_belief_change_deg", 0.2);
-  (*scenario)["pass"] = failures.empty();
-  (*scenario)["failures"] = failures;
-}
-
-Json ScenarioJson(const ScenarioSpec& spec) {
-  const std::vector<SimulatedFrame> frames = Simulate(spec);
+// One scenario as the runner writes it (validation/runner.cc), scored by
+// calica's scoring.
+Json ScenarioJson(const ScenarioSpec& spec, ScenarioFrames* frames) {
+  std::vector<FrameRecord> records = Simulate(spec);
+  const SequenceScore score = ScoreSequence(records, spec.nominal, spec.shocks, FlagThresholds{}, ScoringOptions{});
   Json s;
   s["name"] = spec.name;
+  s["kind"] = "sim";
   s["scene"] = spec.scene;
   s["drift"] = spec.drift;
-  s["frames"] = static_cast<int>(frames.size());
+  s["frames"] = static_cast<int>(records.size());
   s["seed"] = spec.seed;
   s["nominal"] = CalibrationToJson(spec.nominal);
-  s["single_pass"] = SinglePass(frames);
-  if (spec.has_tracking_block) s["tracking"] = Tracking(spec, frames);
+  s["single_pass"] = score.single_pass;
+  s["tracking"] = score.tracking;
+  s["robustness"] = score.robustness;
   Json per_frame = Json::array();
-  for (size_t i = 0; i < frames.size(); ++i) {
-    const SimulatedFrame& f = frames[i];
-    Json j;
-    j["frame"] = static_cast<int>(i);
-    j["true"] = CalibrationToJson(f.truth);
-    j["believed"] = CalibrationToJson(f.believed);
-    j["predicted"] = f.predicted ? CalibrationToJson(*f.predicted) : Json(nullptr);
-    j["accepted"] = f.accepted;
-    j["miscalibrated"] = f.miscalibrated;
-    if (!f.confidence.is_null()) j["confidence"] = f.confidence;
-    per_frame.push_back(std::move(j));
-  }
+  for (size_t i = 0; i < records.size(); ++i) per_frame.push_back(PerFrameJson(records[i], score.frames[i], spec.nominal));
   s["per_frame"] = std::move(per_frame);
-  Judge(spec.name, &s);
+  *frames = {spec.name, /*tracked=*/true, spec.nominal, std::move(records), score.frames};
   return s;
 }
 
@@ -373,65 +263,68 @@ FixtureSource SequenceSource(const std::string& sequence_dir) {
   return s;
 }
 
-Json MakeFixtureReport(const FixtureSource& city, uint64_t seed) {
+FixtureRun MakeFixtureRun(const FixtureSource& city, uint64_t seed) {
   const int frames = static_cast<int>(city.truth.size());
   std::vector<ScenarioSpec> specs;
 
-  ScenarioSpec c{"city-shock", "city", "thermal+shock", seed, city.nominal, city.truth, {}, true, std::nullopt};
+  ScenarioSpec c{"city-shock", "city", "thermal+shock", seed, city.nominal, city.truth, {}, {frames / 2}, std::nullopt,
+                 {{"tracking.rot_rmse_deg", 2.0}, {"tracking.trans_rmse_m", 0.5}}};
   specs.push_back(c);
 
   ScenarioSpec r{"residential-walk", "residential", "random_walk+thermal", seed + 1, city.nominal,
-                 RandomWalk(city.nominal, frames, seed + 1), {}, true, std::nullopt};
-  r.pass.confidence = PassModel::Confidence::kNumber;
+                 RandomWalk(city.nominal, frames, seed + 1), {}, {}, std::nullopt, {{"tracking.rot_rmse_deg", 2.0}}};
   specs.push_back(r);
 
   // Feature-poor: the net often does not run, is noisier, and some of its
-  // answers are gated away; this scenario also omits optional keys.
+  // answers are gated away.
   ScenarioSpec h{"highway", "highway", "none", seed + 2, city.nominal,
-                 std::vector<Calibration>(frames, city.nominal), {}, false, std::nullopt};
+                 std::vector<Calibration>(frames, city.nominal), {}, {}, std::nullopt, {}};
   h.pass.noise = 2.5;
   h.pass.net_runs = [](int i) { return i % 3 != 0; };
   h.pass.gate_accepts = [](int i) { return i % 4 != 1; };
-  h.pass.confidence = PassModel::Confidence::kNone;
   specs.push_back(h);
 
   // The painted wall drags the single pass by 1 deg pitch and 0.3 m; the
-  // gates reject most of those frames but not all, so the belief moves.
+  // gates reject most of those frames but not all. Its threshold on the
+  // single pass (0.1 deg, below the fixture's noise alone) fails the gate.
   const int wall_begin = frames / 3, wall_end = 2 * frames / 3;
   ScenarioSpec t{"tunnel-wall", "tunnel-wall", "none", seed + 3, city.nominal,
-                 std::vector<Calibration>(frames, city.nominal), {}, true, std::make_pair(wall_begin, wall_end)};
+                 std::vector<Calibration>(frames, city.nominal), {}, {}, std::make_pair(wall_begin, wall_end),
+                 {{"single_pass.rot_geodesic_deg", 0.1}}};
   const auto in_wall = [=](int i) { return i >= wall_begin && i < wall_end; };
-  t.pass.bias = [=](int i) {
-    return in_wall(i) ? MakeCorrection({0, 1.0, 0}, {0, 0, 0.3}, 0, 0) : Correction();
-  };
+  t.pass.bias = [=](int i) { return in_wall(i) ? MakeCorrection({0, 1.0, 0}, {0, 0, 0.3}, 0, 0) : Correction(); };
   t.pass.gate_accepts = [=](int i) { return !in_wall(i) || i % 4 == 0; };
   specs.push_back(t);
 
-  Json report;
+  FixtureRun run;
+  Json& report = run.report;
   report["calica_version"] = "0.1.0";
   report["model"] = {{"path", "assets/models/calica-s.safetensors"}, {"sha256", "fixture-model-no-file"}};
   report["suite"] = {{"path", "assets/suites/default.yaml"}, {"sha256", "fixture-suite-no-file"}};
   report["scenarios"] = Json::array();
-  Json gate_failures = Json::array();
+  Suite suite;
   for (const ScenarioSpec& spec : specs) {
-    Json s = ScenarioJson(spec);
-    for (const Json& f : s["failures"]) gate_failures.push_back(f);
-    report["scenarios"].push_back(std::move(s));
+    run.frames.emplace_back();
+    report["scenarios"].push_back(ScenarioJson(spec, &run.frames.back()));
+    Scenario scenario;
+    scenario.name = spec.name;
+    scenario.thresholds = spec.thresholds;
+    suite.scenarios.push_back(scenario);
   }
-  report["gate"] = {{"pass", gate_failures.empty()}, {"failures", gate_failures}};
+  report["gate"] = nullptr;
   report["timing"] = {{"sim_ms_per_frame", 850.0}, {"net_ms_per_frame", 120.0}, {"total_s", 4.0 * frames * 0.97}};
-  return report;
+  ApplyGate(&report, suite, nullptr);
+  return run;
 }
 
-std::vector<ReportImage> MakeFixtureImages(const Json& report, const FixtureSource& city) {
-  const Json& last = report["scenarios"][0]["per_frame"].back();
-  const Calibration tracked = CalibrationFromJson(last["believed"], "fixture", "believed");
-  const std::string frame = std::to_string(last["frame"].get<int>());
+std::vector<ReportImage> MakeFixtureImages(const FixtureRun& run, const FixtureSource& city) {
+  const FrameRecord& last = run.frames.at(0).records.back();
+  const std::string frame = std::to_string(last.frame);
   return {
       {"city-shock", "frame " + frame + ", nominal theta0 (what an uncorrected system believes)",
        EncodeJpeg(DrawLidarOverlay(city.image, city.cloud, city.nominal), 85)},
       {"city-shock", "frame " + frame + ", tracked (believed) theta",
-       EncodeJpeg(DrawLidarOverlay(city.image, city.cloud, tracked), 85)},
+       EncodeJpeg(DrawLidarOverlay(city.image, city.cloud, last.believed()), 85)},
   };
 }
 

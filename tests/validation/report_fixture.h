@@ -1,11 +1,12 @@
-// A realistic report.json for the report.html tests, generated rather than
-// written by hand: four scenarios (city with thermal drift and a 1.5 deg
-// shock, residential random walk, highway with rejected frames and missing
-// optional keys, tunnel-wall with a dragged single pass and a failed gate).
-// Truth follows DESIGN.md's correction convention (ApplyCorrection on the
-// nominal theta0), the single pass is truth plus noise of about the paper's
-// size, and the belief follows a simple exponential tracker over the accepted
-// frames; metrics are computed from those frames with core's ComputeErrors.
+// A realistic validation run for the report.html tests, generated rather
+// than written by hand: four scenarios (city with thermal drift and a 1.5 deg
+// shock, residential random walk, highway with skipped and gated frames,
+// tunnel-wall with a dragged single pass and a failed gate). Truth follows
+// DESIGN.md's correction convention (ApplyCorrection on the nominal theta0);
+// the single pass is truth plus noise of about the paper's size, with sigmas
+// that say so; calica's own Tracker, ScoreSequence, PerFrameJson and
+// ApplyGate do the rest, so the report is one the validator could have
+// written and the page gets the records it would get.
 #pragma once
 
 #include <cstdint>
@@ -36,9 +37,15 @@ FixtureSource SyntheticSource(int frames);
 // and last frame (for the README screenshot; the tests use SyntheticSource).
 FixtureSource SequenceSource(const std::string& sequence_dir);
 
-nlohmann::ordered_json MakeFixtureReport(const FixtureSource& city, uint64_t seed);
+// report.json (gate applied) and the scenarios' records and errors, as
+// RunSuite and ApplyGate return them.
+struct FixtureRun {
+  nlohmann::ordered_json report;
+  std::vector<ScenarioFrames> frames;
+};
+FixtureRun MakeFixtureRun(const FixtureSource& city, uint64_t seed);
 
 // Nominal vs tracked overlays of the city scenario's last frame.
-std::vector<ReportImage> MakeFixtureImages(const nlohmann::ordered_json& report, const FixtureSource& city);
+std::vector<ReportImage> MakeFixtureImages(const FixtureRun& run, const FixtureSource& city);
 
 }  // namespace calica::report_fixture

@@ -99,8 +99,13 @@ TEST(ReportHtml, EmbeddedAssetsAreTheVendoredFiles) {
 
 // A three-frame scenario built here: nominal identity rotation; the truth
 // rolls by 0.3 deg about the camera x axis, the prediction of frame 1 by 0.5
-// deg; frame 2 has no prediction; a believed theta lacks its quaternion.
-Json TinyReport() {
+// deg; frame 2 has no prediction; frame 1 is rejected, frame 2 flagged.
+struct Tiny {
+  Json report;
+  std::vector<ScenarioFrames> frames;
+};
+
+Tiny TinyRun() {
   Calibration nominal;
   nominal.f = 700;
   nominal.xi = 0.2;
@@ -109,37 +114,42 @@ Json TinyReport() {
   Calibration predicted = rolled;
   predicted.cam_from_lidar.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(0.5 * M_PI / 180, Eigen::Vector3d::UnitX()));
   predicted.f = 703;
-  Json believed_no_q = CalibrationToJson(nominal);
-  believed_no_q["cam_from_lidar"].erase("q");
-  Json s;
-  s["name"] = "tiny";
-  s["nominal"] = CalibrationToJson(nominal);
-  s["per_frame"] = {
-      {{"frame", 0}, {"true", CalibrationToJson(rolled)}, {"believed", CalibrationToJson(nominal)},
-       {"predicted", CalibrationToJson(rolled)}, {"accepted", true}, {"confidence", 0.9}},
-      {{"frame", 1}, {"true", CalibrationToJson(rolled)}, {"believed", believed_no_q},
-       {"predicted", CalibrationToJson(predicted)}, {"accepted", false}},
-      {{"frame", 2}, {"true", CalibrationToJson(rolled)}, {"believed", CalibrationToJson(nominal)},
-       {"predicted", nullptr}, {"accepted", true}, {"miscalibrated", true}}};
-  Json report;
-  report["scenarios"] = {s};
-  return report;
+  ScenarioFrames s{"tiny", true, nominal, {}, {}};
+  for (int i = 0; i < 3; ++i) {
+    FrameRecord r;
+    r.frame = i;
+    r.truth = rolled;
+    r.step.belief = nominal;
+    r.step.accepted = i != 1;
+    r.step.miscalibrated = i == 2;
+    r.has_prediction = i != 2;
+    r.prediction.believed = nominal;
+    r.prediction.predicted = i == 0 ? rolled : predicted;
+    r.prediction.sigma_rot_rad = (0.9 + i) * M_PI / 180;
+    s.records.push_back(r);
+    s.errors.push_back(FrameErrorsOf(r));
+  }
+  Tiny tiny;
+  tiny.report["scenarios"] = {{{"name", "tiny"}, {"nominal", CalibrationToJson(nominal)}}};
+  tiny.frames = {s};
+  return tiny;
 }
 
-TEST(ReportHtml, PlotDataFollowsTheReport) {
-  const Json plots = BuildReportPlots(TinyReport())["scenarios"][0]["plots"];
+TEST(ReportHtml, PlotDataFollowsTheRecords) {
+  const Tiny tiny = TinyRun();
+  const Json plots = BuildReportPlots(tiny.report, tiny.frames)["scenarios"][0]["plots"];
 
   const Json& f = PlotById(plots, "f");
   EXPECT_EQ(f["x"], Json({0.0, 1.0, 2.0}));
   EXPECT_EQ(SeriesByLabel(f, "predicted (single pass)")["values"], Json({700.0, 703.0, nullptr}));
 
   // Roll deviation from the nominal (identity): 0.3 deg truth, 0.5 deg
-  // prediction; pitch and yaw 0; believed frame 1 has no rotation -> gap.
+  // prediction, 0 believed; pitch and yaw 0.
   const Json& roll = PlotById(plots, "roll");
   const Json& roll_true = SeriesByLabel(roll, "true")["values"];
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(roll_true[i].get<double>(), 0.3, 1e-12);
   EXPECT_NEAR(SeriesByLabel(roll, "predicted (single pass)")["values"][1].get<double>(), 0.5, 1e-12);
-  EXPECT_TRUE(SeriesByLabel(roll, "believed (tracked)")["values"][1].is_null());
+  EXPECT_NEAR(SeriesByLabel(roll, "believed (tracked)")["values"][1].get<double>(), 0.0, 1e-12);
   EXPECT_NEAR(SeriesByLabel(PlotById(plots, "yaw"), "true")["values"][2].get<double>(), 0.0, 1e-12);
 
   // Errors against the truth: believed (identity) is 0.3 deg off, the
@@ -156,15 +166,43 @@ TEST(ReportHtml, PlotDataFollowsTheReport) {
 
   const Json& tracker = PlotById(plots, "tracker");
   EXPECT_EQ(SeriesByLabel(tracker, "accepted")["values"], Json({1.0, 0.0, 1.0}));
-  EXPECT_EQ(SeriesByLabel(tracker, "miscalibration flag")["values"], Json({nullptr, nullptr, 1.0}));
-  EXPECT_EQ(SeriesByLabel(PlotById(plots, "confidence"), "confidence")["values"], Json({0.9, nullptr, nullptr}));
+  EXPECT_EQ(SeriesByLabel(tracker, "miscalibration flag")["values"], Json({0.0, 0.0, 1.0}));
+  const Json& sigma_rot = SeriesByLabel(PlotById(plots, "confidence"), "sigma_rot_deg")["values"];
+  EXPECT_NEAR(sigma_rot[0].get<double>(), 0.9, 1e-12);
+  EXPECT_NEAR(sigma_rot[1].get<double>(), 1.9, 1e-12);
+  EXPECT_TRUE(sigma_rot[2].is_null());  // no prediction, no sigma
+}
+
+// The page plots what report.json's per_frame entries say: the same records
+// and errors, not a second reading or computation.
+TEST(ReportHtml, PlotsAgreeWithThePerFrameEntries) {
+  const auto source = report_fixture::SyntheticSource(40);
+  const report_fixture::FixtureRun run = report_fixture::MakeFixtureRun(source, 3);
+  const Json plots = BuildReportPlots(run.report, run.frames);
+  for (size_t k = 0; k < run.frames.size(); ++k) {
+    const Json& per_frame = run.report["scenarios"][k]["per_frame"];
+    const Json& p = plots["scenarios"][k]["plots"];
+    const Json& rot_err_b = SeriesByLabel(PlotById(p, "rot_err"), "believed (tracked)")["values"];
+    const Json& rot_err_p = SeriesByLabel(PlotById(p, "rot_err"), "predicted (single pass)")["values"];
+    const Json& yaw_true = SeriesByLabel(PlotById(p, "yaw"), "true")["values"];
+    const Json& t_x_believed = SeriesByLabel(PlotById(p, "t_x"), "believed (tracked)")["values"];
+    ASSERT_EQ(rot_err_b.size(), per_frame.size());
+    for (size_t i = 0; i < per_frame.size(); ++i) {
+      const Json& j = per_frame[i];
+      EXPECT_EQ(rot_err_b[i], j["errors"]["believed"]["rot_deg"]) << k << " " << i;
+      EXPECT_EQ(rot_err_p[i].is_null() ? Json(nullptr) : rot_err_p[i],
+                j["errors"]["predicted"].is_null() ? Json(nullptr) : j["errors"]["predicted"]["rot_deg"]);
+      EXPECT_EQ(yaw_true[i], j["deviation"]["true"]["rot_deg"][2]);
+      EXPECT_EQ(t_x_believed[i], j["deviation"]["believed"]["trans_m"][0]);
+    }
+  }
 }
 
 TEST(ReportHtml, FixturePlotsCoverEveryGroup) {
   const auto source = report_fixture::SyntheticSource(40);
-  const Json report = report_fixture::MakeFixtureReport(source, 3);
-  const Json plots = BuildReportPlots(report);
-  ASSERT_EQ(plots["scenarios"].size(), report["scenarios"].size());
+  const report_fixture::FixtureRun run = report_fixture::MakeFixtureRun(source, 3);
+  const Json plots = BuildReportPlots(run.report, run.frames);
+  ASSERT_EQ(plots["scenarios"].size(), run.report["scenarios"].size());
   std::vector<std::string> ids;
   for (const Json& p : plots["scenarios"][0]["plots"]) ids.push_back(p["id"]);
   const std::vector<std::string> expected = {"f", "xi", "roll", "pitch", "yaw", "t_x", "t_y", "t_z", "rot_err",
@@ -174,16 +212,19 @@ TEST(ReportHtml, FixturePlotsCoverEveryGroup) {
   // Every series of a frame plot has one value per frame.
   for (const Json& p : plots["scenarios"][0]["plots"])
     for (const Json& s : p["series"]) EXPECT_EQ(s["values"].size(), p["x"].size()) << p["id"];
-  // The fixture's highway has no confidence key at all: no such plot.
-  for (const Json& p : plots["scenarios"][2]["plots"]) EXPECT_NE(p["id"], "confidence");
+  // The fixture's highway skips every third frame: gaps in the predicted series.
+  const Json& f_predicted = SeriesByLabel(PlotById(plots["scenarios"][2]["plots"], "f"), "predicted (single pass)");
+  EXPECT_TRUE(f_predicted["values"][0].is_null());
+  EXPECT_FALSE(f_predicted["values"][1].is_null());
 }
 
 TEST(ReportHtml, PageIsSelfContainedAndEmbedsTheReport) {
   const auto source = report_fixture::SyntheticSource(30);
-  Json report = report_fixture::MakeFixtureReport(source, 5);
+  report_fixture::FixtureRun run = report_fixture::MakeFixtureRun(source, 5);
+  Json& report = run.report;
   report["scenarios"][0]["failures"].push_back("odd name </script><b>x</b>");
-  const auto images = report_fixture::MakeFixtureImages(report, source);
-  const std::string html = RenderReportHtml(report, images);
+  const auto images = report_fixture::MakeFixtureImages(run, source);
+  const std::string html = RenderReportHtml(report, run.frames, images);
 
   // Five script elements (error catcher, two JSON blocks, uPlot, the page
   // script), nothing loaded from elsewhere.
@@ -196,13 +237,16 @@ TEST(ReportHtml, PageIsSelfContainedAndEmbedsTheReport) {
 
   EXPECT_EQ(Json::parse(ScriptJson(html, "report-data")), report);
   const Json plot_data = Json::parse(ScriptJson(html, "plot-data"));
-  EXPECT_EQ(plot_data, BuildReportPlots(report));
+  EXPECT_EQ(plot_data, BuildReportPlots(report, run.frames));
   size_t plots = 0;
   for (const Json& s : plot_data["scenarios"]) plots += s["plots"].size();
   EXPECT_EQ(static_cast<size_t>(Count(html, "<div class=\"plot\" ")), plots);
 
-  // The gate failed (tunnel-wall) and says so; each image is in city's section.
+  // The gate failed (tunnel-wall, by calica's ApplyGate) and says so; each
+  // image is in city's section.
   EXPECT_FALSE(report["gate"]["pass"].get<bool>());
+  for (size_t k = 0; k < 3; ++k) EXPECT_TRUE(report["scenarios"][k]["pass"].get<bool>()) << k;
+  EXPECT_FALSE(report["scenarios"][3]["pass"].get<bool>());
   EXPECT_NE(html.find("<h1>calica validation report <span class=\"badge fail\">FAIL</span>"), std::string::npos);
   const size_t city = html.find("<section class=\"scenario\" id=\"scenario-0\">");
   const size_t next = html.find("<section class=\"scenario\" id=\"scenario-1\">");
@@ -214,35 +258,45 @@ TEST(ReportHtml, PageIsSelfContainedAndEmbedsTheReport) {
 }
 
 TEST(ReportHtml, MissingKeysLeaveGapsNotErrors) {
-  // Nothing at all, a scenario without per_frame, and frames with broken thetas.
-  const std::string empty = RenderReportHtml(Json::object(), {});
+  // Nothing at all, and a report whose scenarios lack keys and records.
+  const std::string empty = RenderReportHtml(Json::object(), {}, {});
   EXPECT_NE(empty.find("no verdict"), std::string::npos);
   EXPECT_EQ(Count(empty, "<div class=\"plot\" "), 0);
 
   Json report;
   report["scenarios"] = Json::array();
   report["scenarios"].push_back({{"name", "bare"}, {"seed", 1234567890123}});
-  Json broken_theta = {{"f", "not a number"}, {"cam_from_lidar", {{"q", {1, 1, 1, 1}}, {"t", {0, 0}}}}};
-  report["scenarios"].push_back({{"per_frame", {{{"true", broken_theta}, {"accepted", "yes"}}, 7}}});
-  const std::string html = RenderReportHtml(report, {{"elsewhere", "loose image", EncodeJpeg(cv::Mat(4, 4, CV_8UC3, cv::Scalar(1, 2, 3)))}});
+  report["scenarios"].push_back({{"per_frame", {7, "not a frame"}}, {"single_pass", "not a block"}});
+  const Tiny tiny = TinyRun();  // records of a scenario the report does not have: not drawn
+  const std::string html = RenderReportHtml(report, tiny.frames,
+                                            {{"elsewhere", "loose image", EncodeJpeg(cv::Mat(4, 4, CV_8UC3, cv::Scalar(1, 2, 3)))}});
   EXPECT_NE(html.find("No per-frame data to plot."), std::string::npos);
   EXPECT_NE(html.find("<td>1234567890123</td>"), std::string::npos);  // integers keep every digit
   EXPECT_NE(html.find("scenario 1"), std::string::npos);  // unnamed: named by index
   EXPECT_NE(html.find("<h2>Other images</h2>"), std::string::npos);
-  const Json plots = BuildReportPlots(report);
-  EXPECT_TRUE(plots["scenarios"][1]["plots"].empty());  // nothing usable: no plot, no throw
+  const Json plots = BuildReportPlots(report, tiny.frames);
+  ASSERT_EQ(plots["scenarios"].size(), 2u);
+  EXPECT_TRUE(plots["scenarios"][0]["plots"].empty());
+  EXPECT_TRUE(plots["scenarios"][1]["plots"].empty());
 }
 
 TEST(ReportHtml, WriteReportHtmlWritesTheRenderedPage) {
   testing_util::TempDir dir("report_html");
-  const Json report = TinyReport();
+  const Tiny tiny = TinyRun();
   const std::string path = dir / "report.html";
-  WriteReportHtml(path, report, {});
-  EXPECT_EQ(ReadFileBytes(path), RenderReportHtml(report, {}));
+  WriteReportHtml(path, tiny.report, tiny.frames, {});
+  EXPECT_EQ(ReadFileBytes(path), RenderReportHtml(tiny.report, tiny.frames, {}));
 }
 
 TEST(ReportHtmlDeathTest, NonJpegImageIsABug) {
-  EXPECT_DEATH(RenderReportHtml(TinyReport(), {{"tiny", "png", {0x89, 'P', 'N', 'G'}}}), "check failed");
+  const Tiny tiny = TinyRun();
+  EXPECT_DEATH(RenderReportHtml(tiny.report, tiny.frames, {{"tiny", "png", {0x89, 'P', 'N', 'G'}}}), "check failed");
+}
+
+TEST(ReportHtmlDeathTest, ErrorsThatDoNotMatchTheRecordsAreABug) {
+  Tiny tiny = TinyRun();
+  tiny.frames[0].errors.pop_back();
+  EXPECT_DEATH(BuildReportPlots(tiny.report, tiny.frames), "check failed");
 }
 
 }  // namespace

@@ -148,6 +148,13 @@ TEST(Scoring, GatedFramesLeaveTheSinglePassMean) {
   const SequenceScore s = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
   EXPECT_NEAR(s.single_pass["rot_geodesic_deg"].get<double>(), 0.4, 1e-9);
   EXPECT_EQ(s.single_pass["frames_scored"].get<int>(), 3);
+  // The per-frame errors (per_frame entries, the page's plots) keep every
+  // prediction, the gated one too: one per record, core's ComputeErrors.
+  ASSERT_EQ(s.frames.size(), records.size());
+  ASSERT_TRUE(s.frames[1].predicted.has_value());
+  EXPECT_NEAR(s.frames[1].predicted->rot_geodesic_deg, 5.0, 1e-9);
+  EXPECT_NEAR(s.frames[0].predicted->rot_geodesic_deg, 0.4, 1e-9);
+  EXPECT_FALSE(s.frames[0].net.has_value());
 }
 
 TEST(Scoring, ShockFramesResolveTheDefault) {
@@ -159,7 +166,7 @@ TEST(Scoring, ShockFramesResolveTheDefault) {
 
 TEST(Scoring, PerFrameJsonHasTheContractKeys) {
   const auto records = Sequence({0.0}, {0.2}, 0.4);
-  const auto j = PerFrameJson(records[0], Calibration{});
+  const auto j = PerFrameJson(records[0], FrameErrorsOf(records[0]), Calibration{});
   for (const char* k : {"frame", "true", "believed", "predicted", "accepted", "confidence"}) EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_NEAR(j["errors"]["believed"]["rot_deg"].get<double>(), 0.2, 1e-9);
   // Deviation from nominal in degrees about camera z.
@@ -204,7 +211,8 @@ TEST(Scoring, KittiCountsEverySampleAgainstNoCorrection) {
   EXPECT_NEAR(k.paper_table["roll_deg"].get<double>(), 0.0, 1e-12);
   EXPECT_NEAR(k.paper_table["rot_axis_mean_deg"].get<double>(), k.single_pass["rot_axis_mean_deg"].get<double>(), 0);
   // The per_frame entry writes the same record.
-  const auto j = KittiPerFrameJson(records[1]);
+  ASSERT_EQ(k.frames.size(), records.size());
+  const auto j = KittiPerFrameJson(records[1], k.frames[1]);
   EXPECT_EQ(j["accepted"].get<bool>(), false);
   EXPECT_NEAR(j["errors"]["rot_geodesic_deg"].get<double>(), 0.3, 1e-9);
   EXPECT_NEAR(j["no_correction_errors"]["rot_geodesic_deg"].get<double>(), 2.0, 1e-9);
