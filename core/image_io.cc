@@ -8,6 +8,7 @@
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
 #include <ImfCompressionAttribute.h>
+#include <jpeglib.h>
 #include <png.h>
 
 #include <cmath>
@@ -182,6 +183,77 @@ bool PngChunksFitInFile(const std::string& bytes) {
   return true;  // no IEND, or a partial chunk header: libpng decides
 }
 
+// JPEG files are decoded here with libjpeg(-turbo) rather than through
+// cv::imdecode, for the reasons PNG is (OpenCV lets libjpeg print "Corrupt
+// JPEG data: ..." on stderr) and one more: libjpeg only warns about corrupt
+// or missing entropy data and then decodes the declared frame from nothing,
+// so a 242-byte file declaring 16724 x 18756 px cost OpenCV's path a 941 MB
+// image and 5 s (found by fuzz_image). Here a warning ends the decode like an
+// error, the declared size is checked before anything is allocated (at most
+// kMaxPngSide a side and kMaxPngPixels in all, as for PNG), and libjpeg's own
+// memory is capped. Otherwise it is OpenCV's IMREAD_UNCHANGED decode
+// (grfmt_jpeg.cpp): libjpeg's defaults, 1 channel for greyscale files, BGR
+// (JCS_EXT_BGR) for colour ones, no EXIF rotation; so the same cv::Mat.
+struct JpegError {
+  jpeg_error_mgr mgr;  // first: libjpeg hands back a pointer to it
+  std::jmp_buf jump;
+  char message[JMSG_LENGTH_MAX] = "";
+};
+
+[[noreturn]] void JpegFail(j_common_ptr cinfo) {
+  auto* e = reinterpret_cast<JpegError*>(cinfo->err);
+  (*cinfo->err->format_message)(cinfo, e->message);
+  std::longjmp(e->jump, 1);
+}
+
+// msg_level -1 is a warning (corrupt data, premature end of file): fatal
+// here; trace messages (>= 0) are dropped.
+void JpegMessage(j_common_ptr cinfo, int msg_level) {
+  if (msg_level < 0) JpegFail(cinfo);
+}
+
+constexpr long kMaxJpegLibraryBytes = 512l << 20;  // libjpeg's own buffers (progressive coefficients)
+
+// Decodes into *image; false with e->message set. As in DecodePngInto, no
+// non-trivial local lives across setjmp: *image belongs to the caller.
+bool DecodeJpegInto(const std::string& bytes, JpegError* e, cv::Mat* image) {
+  jpeg_decompress_struct cinfo{};
+  cinfo.err = jpeg_std_error(&e->mgr);
+  e->mgr.error_exit = JpegFail;
+  e->mgr.emit_message = JpegMessage;
+  if (setjmp(e->jump)) {
+    jpeg_destroy_decompress(&cinfo);
+    return false;
+  }
+  jpeg_create_decompress(&cinfo);
+  cinfo.mem->max_memory_to_use = kMaxJpegLibraryBytes;
+  jpeg_mem_src(&cinfo, reinterpret_cast<const unsigned char*>(bytes.data()), static_cast<unsigned long>(bytes.size()));
+  jpeg_read_header(&cinfo, TRUE);
+  if (cinfo.image_width > kMaxPngSide || cinfo.image_height > kMaxPngSide ||
+      uint64_t(cinfo.image_width) * cinfo.image_height > kMaxPngPixels) {
+    std::snprintf(e->message, sizeof(e->message), "%ux%u px, larger than 2^27 pixels", cinfo.image_width,
+                  cinfo.image_height);
+    jpeg_destroy_decompress(&cinfo);
+    return false;
+  }
+  const bool grey = cinfo.num_components == 1;
+  if (!grey && cinfo.jpeg_color_space != JCS_YCbCr && cinfo.jpeg_color_space != JCS_RGB) {
+    std::snprintf(e->message, sizeof(e->message), "colour space %d (CMYK / YCCK) not read", int(cinfo.jpeg_color_space));
+    jpeg_destroy_decompress(&cinfo);
+    return false;
+  }
+  cinfo.out_color_space = grey ? JCS_GRAYSCALE : JCS_EXT_BGR;
+  jpeg_start_decompress(&cinfo);
+  image->create(static_cast<int>(cinfo.output_height), static_cast<int>(cinfo.output_width), grey ? CV_8UC1 : CV_8UC3);
+  while (cinfo.output_scanline < cinfo.output_height) {
+    JSAMPROW row = image->ptr<JSAMPLE>(static_cast<int>(cinfo.output_scanline));
+    jpeg_read_scanlines(&cinfo, &row, 1);
+  }
+  jpeg_finish_decompress(&cinfo);
+  jpeg_destroy_decompress(&cinfo);
+  return true;
+}
+
 // JPEG's start-of-image marker and the first marker's prefix (ITU T.81 B.1.1.2).
 bool HasJpegSignature(const std::string& bytes) {
   return bytes.size() >= 3 && static_cast<unsigned char>(bytes[0]) == 0xFF && static_cast<unsigned char>(bytes[1]) == 0xD8 &&
@@ -209,16 +281,13 @@ cv::Mat ReadImage(const std::string& path, std::optional<cv::Size> expected_size
     if (!DecodePngInto(&reader, &image))
       throw InputError(path, "", std::string("not a readable image (PNG: ") + reader.error + ")");
   } else if (HasJpegSignature(bytes)) {
-    // JPEG, as a camera may record: OpenCV's libjpeg. Every other format
+    // JPEG, as a camera may record (DecodeJpegInto). Every other format
     // OpenCV would sniff (DICOM through GDCM, TIFF, WebP, ...) is refused:
     // calica writes and ships only PNG, and GDCM aborts the process on a
     // malformed DICOM file (fuzz_image).
-    try {
-      image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())),
-                           cv::IMREAD_UNCHANGED);
-    } catch (const cv::Exception&) {
-      image.release();
-    }
+    JpegError error;
+    if (!DecodeJpegInto(bytes, &error, &image))
+      throw InputError(path, "", std::string("not a readable image (JPEG: ") + error.message + ")");
   } else {
     throw InputError(path, "", "not a readable image (calica reads PNG and JPEG)");
   }

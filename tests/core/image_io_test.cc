@@ -122,7 +122,7 @@ TEST(ImageIo, BadPngsNameLibpngsReason) {
                                  0x7c, 0xfa, 0xc7, 0x8b, 0xa3, 0x42, 0x26, 0x6a, 0x44, 0x49, 0x43, 0x4d, 0x95, 0x3d, 0xf9};
   std::ofstream(dir / "dicom.png", std::ios::binary).write(reinterpret_cast<const char*>(dicom), sizeof(dicom));
   EXPECT_EQ(Error(dir / "dicom.png"), dir / "dicom.png" + ": not a readable image (calica reads PNG and JPEG)");
-  // JPEG still reads (OpenCV's libjpeg), and another format OpenCV knows is refused.
+  // JPEG still reads (libjpeg), and another format OpenCV knows is refused.
   cv::Mat grey(16, 24, CV_8UC1, cv::Scalar(90));
   std::vector<uchar> jpg, bmp;
   ASSERT_TRUE(cv::imencode(".jpg", grey, jpg));
@@ -131,6 +131,70 @@ TEST(ImageIo, BadPngsNameLibpngsReason) {
   std::ofstream(dir / "a.bmp", std::ios::binary).write(reinterpret_cast<const char*>(bmp.data()), bmp.size());
   EXPECT_EQ(ReadImage(dir / "a.jpg").size(), cv::Size(24, 16));
   EXPECT_EQ(Error(dir / "a.bmp"), dir / "a.bmp" + ": not a readable image (calica reads PNG and JPEG)");
+}
+
+// JPEG through calica's libjpeg decoder: the same cv::Mat as OpenCV's
+// cv::imdecode(IMREAD_UNCHANGED) for colour and grey files and for every
+// mutant it accepts; corrupt or missing data is an error, not a grey image.
+TEST(ImageIo, JpegIsWhatImdecodeGivesOrAnError) {
+  TempDir dir("calica_image_io_");
+  cv::Mat bgr(37, 53, CV_8UC3), grey(21, 30, CV_8UC1);
+  cv::randu(bgr, 0, 255);
+  cv::randu(grey, 0, 255);
+  std::vector<uchar> colour_jpg, grey_jpg;
+  ASSERT_TRUE(cv::imencode(".jpg", bgr, colour_jpg));
+  ASSERT_TRUE(cv::imencode(".jpg", grey, grey_jpg));
+  const auto write = [&](const std::string& name, const std::vector<uchar>& bytes) {
+    std::ofstream(dir / name, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+    return dir / name;
+  };
+  for (const auto* bytes : {&colour_jpg, &grey_jpg}) {
+    const std::string path = write("ok.jpg", *bytes);
+    const cv::Mat ours = ReadImage(path);
+    EXPECT_TRUE(SameMat(ours, cv::imdecode(*bytes, cv::IMREAD_UNCHANGED))) << ours.size() << " type " << ours.type();
+  }
+
+  // Truncated entropy data: libjpeg warns and fills the rest; here it fails.
+  std::vector<uchar> cut(colour_jpg.begin(), colour_jpg.begin() + colour_jpg.size() / 2);
+  EXPECT_EQ(Error(write("cut.jpg", cut)), dir / "cut.jpg" + ": not a readable image (JPEG: Premature end of JPEG file)");
+
+  // fuzz_image: 242 bytes whose frame header declared 16724 x 18756 px made
+  // OpenCV's path allocate 941 MB and decode for 5 s from nothing (seed
+  // regression-jpeg-huge-frame-from-nothing). Built the same way here: a real
+  // JPEG's SOF0 set to that size and its entropy data cut to 8 bytes;
+  // refused after the header, before any pixel is allocated.
+  std::vector<uchar> huge = colour_jpg;
+  size_t sof = 2;
+  while (sof + 1 < huge.size() && !(huge[sof] == 0xFF && huge[sof + 1] == 0xC0)) ++sof;
+  ASSERT_LT(sof + 9, huge.size());
+  huge[sof + 5] = 0x49, huge[sof + 6] = 0x44;  // height 18756
+  huge[sof + 7] = 0x41, huge[sof + 8] = 0x54;  // width 16724
+  size_t sos = sof;
+  while (sos + 1 < huge.size() && !(huge[sos] == 0xFF && huge[sos + 1] == 0xDA)) ++sos;
+  ASSERT_LT(sos + 14 + 8, huge.size());
+  huge.resize(sos + 14 + 8);  // SOS segment (3 components: 14 bytes with its marker), then 8 bytes of data
+  EXPECT_EQ(Error(write("huge.jpg", huge)),
+            dir / "huge.jpg" + ": not a readable image (JPEG: 16724x18756 px, larger than 2^27 pixels)");
+
+  // Mutants: ours refuses or gives exactly what OpenCV gives. Most hits land
+  // in entropy data, which libjpeg only warns about (then decodes garbage)
+  // and calica refuses: 4 of the 300 are accepted with this seed.
+  std::mt19937 rng(7);
+  int accepted = 0;
+  for (int i = 0; i < 300; ++i) {
+    std::vector<uchar> m = colour_jpg;
+    for (int k = 0; k < 3; ++k) m[std::uniform_int_distribution<size_t>(2, m.size() - 1)(rng)] = rng() & 0xFF;
+    const std::string path = write("m.jpg", m);
+    cv::Mat ours;
+    try {
+      ours = ReadImage(path);
+    } catch (const InputError&) {
+      continue;
+    }
+    ++accepted;
+    EXPECT_TRUE(SameMat(ours, cv::imdecode(m, cv::IMREAD_UNCHANGED))) << "mutant " << i;
+  }
+  EXPECT_GT(accepted, 0);
 }
 
 // ReadImageBgr8 gives what cv::imread(IMREAD_COLOR) gives for 8-bit files
