@@ -76,8 +76,9 @@ struct PngReader {
   char error[200] = "";
 };
 
-constexpr uint32_t kMaxPngSide = 1u << 15;       // pixels per side
-constexpr uint64_t kMaxPngPixels = 1ull << 27;   // width x height
+// The largest image either decoder (PNG, JPEG) will allocate.
+constexpr uint32_t kMaxDecodedSide = 1u << 15;       // pixels per side
+constexpr uint64_t kMaxDecodedPixels = 1ull << 27;   // width x height
 constexpr uintmax_t kMaxImageFileBytes = uintmax_t(1) << 30;
 
 void PngReadBytes(png_structp png, png_bytep out, png_size_t n) {
@@ -147,10 +148,10 @@ bool DecodePngInto(PngReader* r, cv::Mat* image) {
     return false;
   }
   png_set_read_fn(png, r, PngReadBytes);
-  png_set_user_limits(png, kMaxPngSide, kMaxPngSide);
+  png_set_user_limits(png, kMaxDecodedSide, kMaxDecodedSide);
   png_read_info(png, info);
   const uint64_t pixels = uint64_t(png_get_image_width(png, info)) * png_get_image_height(png, info);
-  if (pixels > kMaxPngPixels) png_error(png, "image larger than 2^27 pixels");
+  if (pixels > kMaxDecodedPixels) png_error(png, "image larger than 2^27 pixels");
   const int type = PngMatType(png, info);
   SetPngTransforms(png, info, type);
   image->create(static_cast<int>(png_get_image_height(png, info)), static_cast<int>(png_get_image_width(png, info)), type);
@@ -190,7 +191,7 @@ bool PngChunksFitInFile(const std::string& bytes) {
 // so a 242-byte file declaring 16724 x 18756 px cost OpenCV's path a 941 MB
 // image and 5 s (found by fuzz_image). Here a warning ends the decode like an
 // error, the declared size is checked before anything is allocated (at most
-// kMaxPngSide a side and kMaxPngPixels in all, as for PNG), and libjpeg's own
+// kMaxDecodedSide a side and kMaxDecodedPixels in all, as for PNG), and libjpeg's own
 // memory is capped. Otherwise it is OpenCV's IMREAD_UNCHANGED decode
 // (grfmt_jpeg.cpp): libjpeg's defaults, 1 channel for greyscale files, BGR
 // (JCS_EXT_BGR) for colour ones, no EXIF rotation; so the same cv::Mat.
@@ -229,8 +230,8 @@ bool DecodeJpegInto(const std::string& bytes, JpegError* e, cv::Mat* image) {
   cinfo.mem->max_memory_to_use = kMaxJpegLibraryBytes;
   jpeg_mem_src(&cinfo, reinterpret_cast<const unsigned char*>(bytes.data()), static_cast<unsigned long>(bytes.size()));
   jpeg_read_header(&cinfo, TRUE);
-  if (cinfo.image_width > kMaxPngSide || cinfo.image_height > kMaxPngSide ||
-      uint64_t(cinfo.image_width) * cinfo.image_height > kMaxPngPixels) {
+  if (cinfo.image_width > kMaxDecodedSide || cinfo.image_height > kMaxDecodedSide ||
+      uint64_t(cinfo.image_width) * cinfo.image_height > kMaxDecodedPixels) {
     std::snprintf(e->message, sizeof(e->message), "%ux%u px, larger than 2^27 pixels", cinfo.image_width,
                   cinfo.image_height);
     jpeg_destroy_decompress(&cinfo);

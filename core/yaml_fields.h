@@ -47,6 +47,16 @@ inline std::string FormatDouble(double x) {
   return s;
 }
 
+// The 1-based line of a YAML mark or node, 0 when yaml-cpp does not know
+// it; LineText: the same as InputError's location ("" when unknown).
+inline int LineNumber(const YAML::Mark& mark) { return mark.line >= 0 ? mark.line + 1 : 0; }
+inline int LineNumber(const YAML::Node& node) { return LineNumber(node.Mark()); }
+inline std::string LineText(const YAML::Mark& mark) {
+  const int line = LineNumber(mark);
+  return line > 0 ? std::to_string(line) : "";
+}
+inline std::string LineText(const YAML::Node& node) { return LineText(node.Mark()); }
+
 // Throws InputError(source, LINE, ...) at the first map (at any depth) that
 // holds a key twice: YAML forbids it, and yaml-cpp would keep both and look up
 // the first. A document deeper than 64 levels or of more than 200 000 nodes
@@ -57,12 +67,12 @@ class DuplicateKeyCheck {
   explicit DuplicateKeyCheck(const std::string& source) : source_(source) {}
   void Walk(const YAML::Node& node) {
     if (++visited_ > kMaxNodes || path_.size() > kMaxDepth)
-      throw InputError(source_, Line(node), "YAML document too deep or too large (more than 64 levels or 200000 nodes through its aliases)");
+      throw InputError(source_, LineText(node), "YAML document too deep or too large (more than 64 levels or 200000 nodes through its aliases)");
     if (node.IsMap()) {
       std::set<std::string> keys;
       for (const auto& kv : node) {
         path_.push_back(kv.first.IsScalar() ? kv.first.Scalar() : "?");
-        if (!keys.insert(path_.back()).second) throw InputError(source_, Line(kv.first), "key '" + Path() + "': duplicate key");
+        if (!keys.insert(path_.back()).second) throw InputError(source_, LineText(kv.first), "key '" + Path() + "': duplicate key");
         Walk(kv.second);
         path_.pop_back();
       }
@@ -77,7 +87,6 @@ class DuplicateKeyCheck {
 
  private:
   static constexpr size_t kMaxNodes = 200000, kMaxDepth = 64;
-  static std::string Line(const YAML::Node& n) { return n.Mark().line >= 0 ? std::to_string(n.Mark().line + 1) : ""; }
   std::string Path() const {
     std::string p;
     for (const std::string& k : path_) p += (p.empty() || k[0] == '[' ? "" : ".") + k;
@@ -96,7 +105,7 @@ inline YAML::Node ParseYamlText(const std::string& text, const std::string& sour
   try {
     return YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    throw InputError(source, e.mark.line >= 0 ? std::to_string(e.mark.line + 1) : "", "YAML syntax: " + e.msg);
+    throw InputError(source, LineText(e.mark), "YAML syntax: " + e.msg);
   }
 }
 
@@ -254,8 +263,7 @@ class Reader {
   }
 
   [[noreturn]] void Throw(const YAML::Node& node, const std::string& key, const std::string& reason) const {
-    const int line = node.Mark().line >= 0 ? node.Mark().line + 1 : 0;
-    throw InputError(source_, line > 0 ? std::to_string(line) : "", "key '" + Prefix() + key + "': " + reason);
+    throw InputError(source_, LineText(node), "key '" + Prefix() + key + "': " + reason);
   }
 
  private:

@@ -16,9 +16,10 @@ namespace {
 
 using yaml_fields::Reader;
 
+// A laser row's location: "line N" (yaml_fields::LineNumber), "" when unknown.
 std::string LineOf(const YAML::Node& node) {
-  const YAML::Mark mark = node.Mark();
-  return mark.line >= 0 ? "line " + std::to_string(mark.line + 1) : "";
+  const int line = yaml_fields::LineNumber(node);
+  return line > 0 ? "line " + std::to_string(line) : "";
 }
 
 // The table's keys but `lasers`; ranges are LidarModel::Check()'s.

@@ -90,12 +90,15 @@ struct FrameValues {
   ThetaTangent truth, believed, predicted;
 };
 
+// The believed theta's series label: what "believed" is in this scenario.
+const char* BelievedLabel(const ScenarioFrames& s) { return s.tracked ? "believed (tracked)" : "believed (no correction)"; }
+
 // Three series (true, believed, predicted) of one quantity:
 // get(theta, tangent at the reference).
 template <typename Getter>
 std::vector<Series> ThetaSeries(const ScenarioFrames& s, const std::vector<FrameValues>& frames, Getter get) {
   std::vector<Series> out = {{"true", "line", kColorTrue, {}},
-                             {s.tracked ? "believed (tracked)" : "believed (no correction)", "line", kColorBelieved, {}},
+                             {BelievedLabel(s), "line", kColorBelieved, {}},
                              {"predicted (single pass)", "points", kColorPredicted, {}}};
   for (const FrameValues& f : frames) {
     out[0].values.push_back(get(f.record->truth, f.truth));
@@ -130,7 +133,7 @@ void AddParameterPlots(const ScenarioFrames& s, const std::vector<FrameValues>& 
 
 void AddErrorPlots(const ScenarioFrames& s, const std::vector<FrameValues>& frames, const std::vector<double>& x,
                    Json* plots) {
-  Series rot_b{s.tracked ? "believed (tracked)" : "believed (no correction)", "line", kColorBelieved, {}};
+  Series rot_b{BelievedLabel(s), "line", kColorBelieved, {}};
   Series rot_p{"predicted (single pass)", "points", kColorPredicted, {}};
   Series tr_b = rot_b, tr_p = rot_p;
   std::vector<double> sp_rot, sp_trans, sp_f, sp_xi;

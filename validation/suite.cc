@@ -63,8 +63,6 @@ std::string ReasonOf(const InputError& e) {
   return prefix <= what.size() ? what.substr(prefix) : what;
 }
 
-int LineOf(const YAML::Node& node) { return node.Mark().line >= 0 ? node.Mark().line + 1 : 0; }
-
 std::string Resolve(const std::string& base_dir, const std::string& path) {
   if (path.empty() || fs::path(path).is_absolute() || base_dir.empty()) return path;
   return (fs::path(base_dir) / path).lexically_normal().string();
@@ -289,7 +287,7 @@ Suite ParseSuite(const std::string& text, const std::string& source, const std::
     const std::string key = "scenarios[" + std::to_string(i) + "]";
     if (!item.IsMap()) r.Throw(item, key, "expected a map with 'name' and 'scene' (or kind: kitti)");
     Scenario s = defaults;
-    s.line = LineOf(item);
+    s.line = yaml_fields::LineNumber(item);
     Reader sr(item, source, key);
     sr.MarkSeen("name");
     if (!item["name"] || !item["name"].IsScalar() || !ValidName(item["name"].Scalar()))
