@@ -5,6 +5,7 @@
 
 #include "app/command.h"
 #include "core/error.h"
+#include "core/shard.h"
 #include "sim/sequence_writer.h"
 
 namespace calica::app {

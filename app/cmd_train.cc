@@ -1,4 +1,5 @@
 // calica train --config FILE.yaml --out MODEL.safetensors [--resume] [--run-dir DIR] [--max-steps N] [--init MODEL [--init-grow]] [--recalibrate-bn N]
+//              [--world-size N --rank R --master HOST:PORT [--dist-timeout S]]
 #include "app/command.h"
 
 #ifdef CALICA_HAVE_NET
@@ -21,6 +22,13 @@ void RegisterTrain(CLI::App& app, Runner& runner) {
   sub->add_option("--recalibrate-bn", opts->recalibrate_bn,
                   "No training: re-estimate the --init model's BatchNorm statistics over N training batches and write it");
   sub->add_option("--max-steps", opts->max_steps, "Stop after this many steps (overrides train.max_steps)");
+  sub->add_option("--world-size", opts->world_size,
+                  "Data-parallel: the number of ranks (default $WORLD_SIZE, else $SLURM_NTASKS, else 1)");
+  sub->add_option("--rank", opts->rank, "Data-parallel: this process's rank (default $RANK, else $SLURM_PROCID, else 0)");
+  sub->add_option("--master", opts->master,
+                  "Data-parallel: HOST:PORT of rank 0's rendezvous store (default $MASTER_ADDR:$MASTER_PORT, else 127.0.0.1:29500)");
+  sub->add_option("--dist-timeout", opts->dist_timeout_s,
+                  "Data-parallel: seconds to wait for the group to form and for each collective (default 300)");
   sub->callback([&runner, opts] { runner = [opts] { return RunTrain(*opts); }; });
 }
 #else

@@ -18,6 +18,7 @@ add_library(calica_core
   safetensors.cc
   dataset.cc
   sha256.cc
+  shard.cc
   log.cc
   progress.cc
 )

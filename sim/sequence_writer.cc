@@ -20,6 +20,7 @@
 #include "core/kitti_io.h"
 #include "core/point_cloud_io.h"
 #include "core/progress.h"
+#include "core/shard.h"
 #include "scenes/description.h"
 #include "scenes/drift.h"
 #include "scenes/generate.h"
@@ -216,29 +217,6 @@ std::string SequenceOptions::Check() const {
     return "--shard K/N needs 0 <= K < N (got " + std::to_string(shard_index) + "/" + std::to_string(shard_count) + ")";
   if (samples_per_pixel < 1 || samples_per_pixel > 64) return "--spp must be in [1, 64]";
   return "";
-}
-
-void ParseShard(const std::string& text, int* index, int* count) {
-  const size_t slash = text.find('/');
-  try {
-    if (slash == std::string::npos) throw std::invalid_argument("no slash");
-    size_t used = 0;
-    *index = std::stoi(text.substr(0, slash), &used);
-    if (used != slash) throw std::invalid_argument("K");
-    const std::string n = text.substr(slash + 1);
-    *count = std::stoi(n, &used);
-    if (used != n.size()) throw std::invalid_argument("N");
-  } catch (const std::exception&) {
-    throw ConfigError("--shard: expected K/N with integers 0 <= K < N, got '" + text + "'");
-  }
-  if (*count < 1 || *index < 0 || *index >= *count)
-    throw ConfigError("--shard: expected 0 <= K < N, got '" + text + "'");
-}
-
-void ShardRange(int frames, int index, int count, int* begin, int* end) {
-  CALICA_CHECK(count >= 1 && index >= 0 && index < count && frames >= 0);
-  *begin = static_cast<int>(static_cast<long long>(frames) * index / count);
-  *end = static_cast<int>(static_cast<long long>(frames) * (index + 1) / count);
 }
 
 SequenceSummary WriteSequence(const SequenceOptions& options) {

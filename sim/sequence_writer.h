@@ -64,12 +64,6 @@ struct SequenceSummary {
 // InputError for bad scene / drift files or unwritable outputs.
 SequenceSummary WriteSequence(const SequenceOptions& options);
 
-// Parses "K/N" (0 <= K < N); ConfigError naming --shard otherwise.
-void ParseShard(const std::string& text, int* index, int* count);
-
-// The frames of shard K of N out of `frames`: [begin, end).
-void ShardRange(int frames, int index, int count, int* begin, int* end);
-
 // One full `calica sim` frame per call (the scene's camera and full sweep,
 // PNG + EXR + .bin written) of `scene_name`, rendered into `scratch_dir`,
 // each call the next frame (`calica bench sim` times it).

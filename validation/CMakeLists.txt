@@ -32,7 +32,7 @@ calica_embed_file(kReportPageCss "${CMAKE_CURRENT_SOURCE_DIR}/report_page.css")
 # Suites, scoring, report.json and the gate: torch-free, so their bad-input
 # tests also run in the sanitizer tree (CALICA_BUILD_NET=OFF); the tracker's
 # options are checked by the torch-free calica_tracker.
-target_sources(calica_validation PRIVATE suite.cc frame_record.cc gate_metrics.cc scoring.cc report.cc board_baseline.cc)
+target_sources(calica_validation PRIVATE suite.cc frame_record.cc gate_metrics.cc scoring.cc report.cc board_baseline.cc shard.cc)
 target_link_libraries(calica_validation PUBLIC calica_scenes calica_tracker PRIVATE yaml-cpp)
 # The simulation-in-the-loop runner needs the predictor and tracker (calica_net).
 if(CALICA_BUILD_NET)

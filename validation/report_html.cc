@@ -392,9 +392,14 @@ Json BuildReportPlots(const Json& report, const std::vector<ScenarioFrames>& fra
 
 std::string RenderReportHtml(const Json& report, const std::vector<ScenarioFrames>& frames,
                              const std::vector<ReportImage>& images) {
-  const Json plot_data = BuildReportPlots(report, frames);
+  return RenderReportHtmlWithPlots(report, BuildReportPlots(report, frames), images);
+}
+
+std::string RenderReportHtmlWithPlots(const Json& report, const Json& plot_data, const std::vector<ReportImage>& images) {
+  CALICA_CHECK(plot_data.contains("scenarios") && plot_data["scenarios"].is_array());
   const Json* found = Find(report, "scenarios");
   const Json scenarios = found && found->is_array() ? *found : Json::array();
+  CALICA_CHECK(plot_data["scenarios"].size() == scenarios.size());
 
   std::ostringstream out;
   out << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
@@ -462,6 +467,11 @@ std::string RenderReportHtml(const Json& report, const std::vector<ScenarioFrame
 void WriteReportHtml(const std::string& path, const Json& report, const std::vector<ScenarioFrames>& frames,
                      const std::vector<ReportImage>& images) {
   WriteFileAtomically(path, RenderReportHtml(report, frames, images));
+}
+
+void WriteReportHtmlWithPlots(const std::string& path, const Json& report, const Json& plot_data,
+                              const std::vector<ReportImage>& images) {
+  WriteFileAtomically(path, RenderReportHtmlWithPlots(report, plot_data, images));
 }
 
 std::string EscapeJsonForScript(std::string_view json_text) {

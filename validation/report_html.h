@@ -78,6 +78,15 @@ std::string RenderReportHtml(const nlohmann::ordered_json& report, const std::ve
 void WriteReportHtml(const std::string& path, const nlohmann::ordered_json& report,
                      const std::vector<ScenarioFrames>& frames, const std::vector<ReportImage>& images);
 
+// The page from plot data already built (BuildReportPlots's output; entry i
+// belongs to report scenario i): RenderReportHtml(report, frames, images) is
+// RenderReportHtmlWithPlots(report, BuildReportPlots(report, frames), images).
+// The merge of sharded runs (validation/shard.h) draws with the shards' plots.
+std::string RenderReportHtmlWithPlots(const nlohmann::ordered_json& report, const nlohmann::ordered_json& plot_data,
+                                      const std::vector<ReportImage>& images);
+void WriteReportHtmlWithPlots(const std::string& path, const nlohmann::ordered_json& report,
+                              const nlohmann::ordered_json& plot_data, const std::vector<ReportImage>& images);
+
 // ---------------------------------------------------------------------------
 // Building blocks (public for tests).
 

@@ -25,6 +25,7 @@
 #include "core/progress.h"
 #include "core/random.h"
 #include "core/sha256.h"
+#include "core/shard.h"
 #include "core/units.h"
 #include "core/timing.h"
 #include "core/version.h"
@@ -362,6 +363,7 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
 std::string RunnerOptions::Check() const {
   if (predictor == PredictorKind::kNet && model_path.empty()) return "--model: required with --predictor net";
   if (std::string e = CheckThreadCount("--threads", threads); !e.empty()) return e;
+  if (shard_count < 1 || shard_index < 0 || shard_index >= shard_count) return "--shard: expected 0 <= K < N";
   for (double s : {oracle.f_px, oracle.xi, oracle.rot_deg, oracle.trans_m})
     if (!(s >= 0) || !std::isfinite(s)) return "oracle noise: must be finite and >= 0";
   return "";
@@ -380,6 +382,15 @@ SuiteRun RunSuite(const Suite& suite, const RunnerOptions& o) {
     if (!found) throw ConfigError("--scenario: the suite " + suite.path + " has no scenario '" + name + "'");
   }
   for (const Scenario* s : chosen) CheckTracker(suite, *s);  // before the long work
+  Json selected = Json::array();
+  if (o.sharded()) {
+    std::vector<const Scenario*> mine;
+    for (size_t i = 0; i < chosen.size(); ++i) {
+      selected.push_back(chosen[i]->name);
+      if (ShardOwns(static_cast<int>(i), o.shard_index, o.shard_count)) mine.push_back(chosen[i]);
+    }
+    chosen = std::move(mine);
+  }
 
   const FramePredictor predictor(o.predictor, o.model_path, o.threads, o.oracle);
   int total = 0;
@@ -392,6 +403,7 @@ SuiteRun RunSuite(const Suite& suite, const RunnerOptions& o) {
   report["model"] = predictor.ModelJson();
   report["predictor"] = PredictorKindName(o.predictor);
   report["suite"] = {{"path", suite.path}, {"sha256", Sha256Hex(suite.text)}, {"name", suite.name}};
+  if (o.sharded()) report["shard"] = {{"index", o.shard_index}, {"count", o.shard_count}, {"selected", selected}};
   report["scenarios"] = Json::array();
   Totals totals;
   for (const Scenario* s : chosen) {

@@ -46,6 +46,10 @@ struct RunnerOptions {
   bool progress = true;           // progress lines / bar on stderr
   bool images = true;             // overlay images for report.html
   OracleNoise oracle;             // kOracle only
+  // --shard K/N (validation/shard.h): of the chosen scenarios, run the i-th
+  // only where i mod N = K; the report gains "shard": {index, count, selected}.
+  int shard_index = 0, shard_count = 1;
+  bool sharded() const { return shard_count > 1 || shard_index != 0; }
   std::string Check() const;      // empty when valid
 };
 

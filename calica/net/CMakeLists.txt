@@ -17,6 +17,7 @@ add_library(calica_net
   weights.cc
   data.cc
   train.cc
+  distributed.cc
   predictor.cc
   ../calibrate.cc
 )

@@ -1,6 +1,7 @@
 // CaLiCaNet model and loss (see net.h).
 #include <cmath>
 
+#include "calica/net/distributed.h"
 #include "calica/net/net.h"
 #include "core/error.h"
 
@@ -23,9 +24,11 @@ class ConvBnActImpl : public nn::Module {
   }
   torch::Tensor forward(const torch::Tensor& x, bool depth = false) {
     nn::BatchNorm2d& bn = depth && bn_depth_ ? bn_depth_ : bn_;
-    torch::Tensor y = bn->forward(conv_->forward(x));
+    const torch::Tensor z = conv_->forward(x);
+    torch::Tensor y = sync_ && bn->is_training() ? SyncBatchNorm(z, *bn, sync_) : bn->forward(z);
     return act_ ? act_->forward(y) : y;
   }
+  void set_sync(ProcessGroup* group) { sync_ = group; }
 
  protected:
   FORWARD_HAS_DEFAULT_ARGS({1, nn::AnyValue(false)})  // called with one argument inside nn::Sequential
@@ -34,6 +37,7 @@ class ConvBnActImpl : public nn::Module {
   nn::Conv2d conv_{nullptr};
   nn::BatchNorm2d bn_{nullptr}, bn_depth_{nullptr};
   nn::PReLU act_{nullptr};
+  ProcessGroup* sync_ = nullptr;
 };
 TORCH_MODULE(ConvBnAct);
 
@@ -169,6 +173,11 @@ CalicaNetImpl::CalicaNetImpl(const NetConfig& config) : config_(config) {
     (*l)->bias.zero_();
   }
   ApplyFreezing();
+}
+
+void CalicaNetImpl::SynchroniseBatchNorm(ProcessGroup* group) {
+  for (const auto& m : modules(/*include_self=*/false))
+    if (auto* block = m->as<ConvBnActImpl>()) block->set_sync(group);
 }
 
 void CalicaNetImpl::ApplyFreezing() {

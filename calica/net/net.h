@@ -50,6 +50,8 @@ struct Outputs {
   torch::Tensor log_var;     // [B, 4]: f, xi, rotation, translation (range units)
 };
 
+class ProcessGroup;
+
 class CalicaNetImpl : public torch::nn::Module {
  public:
   explicit CalicaNetImpl(const NetConfig& config);
@@ -57,6 +59,10 @@ class CalicaNetImpl : public torch::nn::Module {
   const NetConfig& config() const { return config_; }
   // Applies the freeze_* switches (requires_grad = false on that branch).
   void ApplyFreezing();
+  // Data-parallel training (calica/net/distributed.h): every BatchNorm in
+  // training mode normalises with the statistics of the whole group's batch
+  // (SyncBatchNorm); null: per process, as BatchNorm2d does.
+  void SynchroniseBatchNorm(ProcessGroup* group);
 
  private:
   NetConfig config_;

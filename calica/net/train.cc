@@ -13,12 +13,14 @@
 #include <fstream>
 
 #include "calica/net/data.h"
+#include "calica/net/distributed.h"
 #include "calica/net/weights.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/log.h"
 #include "core/progress.h"
 #include "core/random.h"
+#include "core/shard.h"
 
 namespace calica {
 namespace fs = std::filesystem;
@@ -73,9 +75,13 @@ Batch MakeBatch(const std::vector<BaseFrame>& frames, const std::vector<std::pai
 // (frame, label) pairs, so every pair is seen once per epoch.
 class Schedule {
  public:
-  Schedule(const NetConfig& c, int n_frames) : c_(c), n_frames_(n_frames) {
+  // `min_batch`: an epoch's last, partial batch with fewer labels is
+  // skipped (data-parallel runs need a label per rank; 1 keeps every batch).
+  Schedule(const NetConfig& c, int n_frames, int min_batch = 1) : c_(c), n_frames_(n_frames) {
     per_epoch_ = static_cast<int64_t>(n_frames) * c.labels.labels_per_frame;
-    steps_per_epoch_ = (per_epoch_ + c.train.batch_size - 1) / c.train.batch_size;
+    steps_per_epoch_ = per_epoch_ / c.train.batch_size;
+    if (per_epoch_ % c.train.batch_size >= min_batch) ++steps_per_epoch_;
+    steps_per_epoch_ = std::max<int64_t>(1, steps_per_epoch_);
   }
   int64_t steps_per_epoch() const { return steps_per_epoch_; }
   std::vector<std::pair<int, uint64_t>> Items(int64_t step) {
@@ -119,14 +125,21 @@ struct ValMetrics {
   int n = 0;
 };
 
-ValMetrics Validate(CalicaNet& model, const std::vector<BaseFrame>& val, const NetConfig& c) {
+// With a group, each rank scores its part of every validation batch and the
+// sums are all-reduced (eval mode: no collective inside the forward pass).
+ValMetrics Validate(CalicaNet& model, const std::vector<BaseFrame>& val, const NetConfig& c, ProcessGroup* group = nullptr) {
   ValMetrics m;
   if (val.empty() || c.train.val_labels == 0) return m;
   torch::NoGradGuard ng;
   model->eval();
+  const int rank = group ? group->rank() : 0, world = group ? group->size() : 1;
   for (int begin = 0; begin < c.train.val_labels; begin += c.train.batch_size) {
+    const int end = std::min(c.train.val_labels, begin + c.train.batch_size);
+    int mine_begin = 0, mine_end = 0;
+    ShardRange(end - begin, rank, world, &mine_begin, &mine_end);
+    if (mine_begin == mine_end) continue;
     std::vector<std::pair<int, uint64_t>> items;
-    for (int i = begin; i < std::min(c.train.val_labels, begin + c.train.batch_size); ++i)
+    for (int i = begin + mine_begin; i < begin + mine_end; ++i)
       items.emplace_back(i % static_cast<int>(val.size()), HashKey(c.train.seed, i, 0, HashPurpose("val")));
     Batch b = MakeBatch(val, items, c, /*augment=*/false);
     Outputs o = model->forward(b.rgb, b.depth);
@@ -142,7 +155,13 @@ ValMetrics Validate(CalicaNet& model, const std::vector<BaseFrame>& val, const N
     m.n += static_cast<int>(items.size());
   }
   model->train();
-  for (double* v : {&m.loss, &m.rot_deg, &m.trans_m, &m.f_px, &m.xi}) *v /= m.n;
+  if (group) {
+    torch::Tensor sums = torch::tensor({m.loss, m.rot_deg, m.trans_m, m.f_px, m.xi, static_cast<double>(m.n)}, torch::kDouble);
+    group->AllReduceSum(sums, "the validation all-reduce");
+    m.loss = sums[0].item<double>(), m.rot_deg = sums[1].item<double>(), m.trans_m = sums[2].item<double>();
+    m.f_px = sums[3].item<double>(), m.xi = sums[4].item<double>(), m.n = static_cast<int>(sums[5].item<double>());
+  }
+  for (double* v : {&m.loss, &m.rot_deg, &m.trans_m, &m.f_px, &m.xi}) *v /= std::max(1, m.n);
   return m;
 }
 
@@ -221,6 +240,24 @@ int64_t LoadCheckpoint(const std::string& path, CalicaNet& model, torch::optim::
   return step.item<int64_t>();
 }
 
+// Every rank starts from rank 0's parameters and buffers (as DDP does).
+void BroadcastState(CalicaNet& model, ProcessGroup& group) {
+  torch::NoGradGuard ng;
+  for (torch::Tensor t : model->parameters()) group.Broadcast(t, "the initial broadcast of the weights");
+  for (torch::Tensor t : model->buffers()) group.Broadcast(t, "the initial broadcast of the BatchNorm statistics");
+}
+
+// HOST:PORT of --master; ConfigError otherwise.
+void ParseMaster(const std::string& text, std::string* host, int* port) {
+  const size_t colon = text.rfind(':');
+  char* end = nullptr;
+  const long p = colon == std::string::npos ? 0 : std::strtol(text.c_str() + colon + 1, &end, 10);
+  if (colon == std::string::npos || colon == 0 || end == text.c_str() + colon + 1 || *end != '\0' || p < 1 || p > 65535)
+    throw ConfigError("--master: expected HOST:PORT with a port in [1, 65535], got '" + text + "'");
+  *host = text.substr(0, colon);
+  *port = static_cast<int>(p);
+}
+
 }  // namespace
 
 std::string TrainOptions::Check() const {
@@ -231,16 +268,33 @@ std::string TrainOptions::Check() const {
   if (recalibrate_bn > 0 && init_path.empty()) return "--recalibrate-bn: needs --init MODEL";
   if (init_grow && init_path.empty()) return "--init-grow: needs --init MODEL";
   if (init_grow && recalibrate_bn > 0) return "--init-grow: not with --recalibrate-bn (new modules have no trained weights)";
+  if (world_size < 0) return "--world-size: must be >= 1";
+  if (!(dist_timeout_s > 0) || !std::isfinite(dist_timeout_s)) return "--dist-timeout: must be > 0 seconds";
   return "";
 }
 
 int RunTrain(const TrainOptions& options) {
   if (std::string e = options.Check(); !e.empty()) throw ConfigError(e);
+  // Line-buffered stdout: a run's lines reach a log file (Slurm, Kubernetes,
+  // nohup) as they are printed.
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
   NetConfig config = LoadNetConfig(options.config_path);
   if (options.max_steps > 0) config.train.max_steps = options.max_steps;
+  std::string master_host;
+  int master_port = 0;
+  if (!options.master.empty()) ParseMaster(options.master, &master_host, &master_port);
+  const DistributedOptions dist =
+      ResolveDistributed(options.world_size, options.rank, master_host, master_port, options.dist_timeout_s);
+  if (std::string e = dist.Check(); !e.empty()) throw ConfigError(e);
+  if (dist.enabled() && options.recalibrate_bn > 0) throw ConfigError("--recalibrate-bn: runs in one process (--world-size 1)");
+  if (dist.enabled() && config.train.batch_size < dist.world_size)
+    throw ConfigError(options.config_path + ": train.batch_size " + std::to_string(config.train.batch_size) +
+                      " is smaller than the world size " + std::to_string(dist.world_size) + " (each rank needs a label)");
+  // Rank 0 writes and reports; the others train quietly.
+  const bool lead = dist.rank == 0;
   if (config.train.sources.empty()) throw ConfigError(options.config_path + ": train.sources: no data sources");
   const std::string run_dir = options.run_dir.empty() ? options.out_path + ".run" : options.run_dir;
-  fs::create_directories(run_dir);
+  if (lead) fs::create_directories(run_dir);
   const std::string ckpt = (fs::path(run_dir) / "checkpoint.pt").string();
   const std::string csv = (fs::path(run_dir) / "metrics.csv").string();
   torch::set_num_threads(config.train.threads);
@@ -249,8 +303,8 @@ int RunTrain(const TrainOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   const std::string base_dir = fs::absolute(options.config_path).parent_path().string();
-  TrainData data = BuildTrainData(config, base_dir, true);
-  std::printf("calica train: %s (%.1f s)\n", data.report.Brief().c_str(), elapsed());
+  TrainData data = BuildTrainData(config, base_dir, lead);
+  if (lead) std::printf("calica train: %s (%.1f s)\n", data.report.Brief().c_str(), elapsed());
   if (data.train.empty()) throw InputError(options.config_path, "train.sources", "no training frames left after the gates");
 
   CalicaNet model(config);
@@ -272,28 +326,47 @@ int RunTrain(const TrainOptions& options) {
   for (auto& p : model->parameters())
     if (p.requires_grad()) params.push_back(p);
   torch::optim::Adam opt(params, torch::optim::AdamOptions(config.train.lr).weight_decay(config.train.weight_decay));
-  Schedule schedule(config, static_cast<int>(data.train.size()));
+  // The group forms once the data are loaded (the slow part of the start),
+  // so the rendezvous timeout does not have to cover it.
+  std::unique_ptr<ProcessGroup> group;
+  if (dist.enabled()) {
+    group = std::make_unique<ProcessGroup>(dist);
+    model->SynchroniseBatchNorm(group.get());
+    if (lead) std::printf("calica train: rank 0 of %d (master %s:%d)\n", dist.world_size, dist.master_addr.c_str(), dist.master_port);
+  }
+  Schedule schedule(config, static_cast<int>(data.train.size()), dist.world_size);
   int64_t total = schedule.steps_per_epoch() * config.train.epochs;
   if (config.train.max_steps > 0) total = std::min<int64_t>(total, config.train.max_steps);
   int64_t step = 0;
-  if (options.resume && fs::exists(ckpt)) {
+  const bool resumed = options.resume && fs::exists(ckpt);
+  if (resumed) {
     step = LoadCheckpoint(ckpt, model, opt, config.yaml);
-    DropMetricsAfter(csv, step);
-    std::printf("calica train: resumed from %s at step %lld\n", ckpt.c_str(), static_cast<long long>(step));
+    if (lead) DropMetricsAfter(csv, step);
+    if (lead) std::printf("calica train: resumed from %s at step %lld\n", ckpt.c_str(), static_cast<long long>(step));
   } else {
     if (!options.init_path.empty()) {
       const std::vector<std::string> grown = LoadTensorsInto(model, ReadSafeTensors(options.init_path), options.init_path,
                                                              /*depth_bn_from_shared=*/true, options.init_grow);
-      std::printf("calica train: weights initialised from %s\n", options.init_path.c_str());
-      if (!grown.empty()) {
+      if (lead) std::printf("calica train: weights initialised from %s\n", options.init_path.c_str());
+      if (lead && !grown.empty()) {
         std::string names;
         for (const std::string& n : grown) names += (names.empty() ? "" : ", ") + n;
         std::printf("calica train: %zu tensors new or widened (the file lacks them): %s\n", grown.size(),
                      names.c_str());
       }
     }
-    std::ofstream(csv) << "epoch,step,lr,train_loss,train_lf,train_lxi,train_lq,train_lt,train_nll,val_loss,"
+    if (lead) std::ofstream(csv) << "epoch,step,lr,train_loss,train_lf,train_lxi,train_lq,train_lt,train_nll,val_loss,"
                           "val_rot_axis_mean_deg,val_trans_axis_mean_m,val_f_err_px,val_xi_err,elapsed_s,samples_per_s\n";
+  }
+  if (group) {
+    // Every rank resumes from the same step (a shared run folder), then
+    // starts from rank 0's weights.
+    torch::Tensor steps = torch::tensor({static_cast<double>(step), -static_cast<double>(step)}, torch::kDouble);
+    group->AllReduceMax(steps, "the resume check");
+    if (steps[0].item<double>() != -steps[1].item<double>())
+      throw InputError(ckpt, "", "rank " + std::to_string(dist.rank) + " starts at step " + std::to_string(step) +
+                                     " but another rank at a different one (is the run folder shared by every rank?)");
+    BroadcastState(model, *group);
   }
   model->train();
   std::signal(SIGINT, OnSigint);
@@ -303,28 +376,47 @@ int RunTrain(const TrainOptions& options) {
   const int64_t start_step = step;
   // Progress (core/progress.h): a bar on a terminal, else a line every 30 s
   // through calica's logger (shown with --verbose).
-  ProgressReporter progress("calica train", static_cast<int>(total), "steps", true, 30.0);
+  ProgressReporter progress("calica train", static_cast<int>(total), "steps", lead, 30.0);
   progress.Resume(static_cast<int>(start_step));
   int code = 0;
   while (step < total) {
     // Labels are generated in this thread: a second thread running torch ops
     // doubles the OpenMP teams, which on a loaded 2-core machine cost more
     // (measured 3.0 vs 7.2 samples/s) than the ~25 % that overlap would win.
-    Batch b = MakeBatch(data.train, schedule.Items(step), config, /*augment=*/true);
+    if (group) group->set_context("step " + std::to_string(step));
+    // This rank's part of the global batch.
+    std::vector<std::pair<int, uint64_t>> items = schedule.Items(step);
+    const size_t global_n = items.size();
+    int mine_begin = 0, mine_end = static_cast<int>(global_n);
+    ShardRange(static_cast<int>(global_n), dist.rank, dist.world_size, &mine_begin, &mine_end);
+    items = std::vector<std::pair<int, uint64_t>>(items.begin() + mine_begin, items.begin() + mine_end);
+    const double share = static_cast<double>(items.size()) / global_n;
+    Batch b = MakeBatch(data.train, items, config, /*augment=*/true);
     const int64_t this_step = step;
     const double lr = LearningRate(config.train, this_step, total);
     for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
     Outputs o = model->forward(b.rgb, b.depth);
     LossTerms l = ComputeLoss(o, TargetsFromLabels(b.labels, b.believed, config), config);
     opt.zero_grad();
-    l.total.backward();
+    // The global batch's mean loss is the share-weighted sum of the ranks'.
+    (group ? l.total * share : l.total).backward();
+    if (group) AllReduceGradients(params, *group, "the gradient all-reduce");
     opt.step();
-    const double lt = l.total.item<double>();
+    double vals[6] = {l.total.item<double>(), l.lf.item<double>(), l.lxi.item<double>(), l.lq.item<double>(), l.lt.item<double>(), l.nll.item<double>()};
+    if (group) {
+      // The global batch's losses, and whether any rank was interrupted.
+      torch::Tensor sums = torch::zeros({7}, torch::kDouble);
+      for (int i = 0; i < 6; ++i) sums[i] = vals[i] * share;
+      sums[6] = g_interrupted ? 1.0 : 0.0;
+      group->AllReduceSum(sums, "the loss all-reduce");
+      for (int i = 0; i < 6; ++i) vals[i] = sums[i].item<double>();
+      if (sums[6].item<double>() > 0) g_interrupted = true;
+    }
+    const double lt = vals[0];
     if (!std::isfinite(lt)) throw ConfigError(options.config_path + ": training diverged (loss is not finite) at step " + std::to_string(step) + "; lower train.lr");
-    const double vals[6] = {lt, l.lf.item<double>(), l.lxi.item<double>(), l.lq.item<double>(), l.lt.item<double>(), l.nll.item<double>()};
     for (int i = 0; i < 6; ++i) sum[i] += vals[i];
     ++n_epoch_steps;
-    samples += static_cast<int64_t>(b.labels.size());
+    samples += static_cast<int64_t>(global_n);
     ++step;
     const double now = elapsed();
     const double rate = samples / std::max(1e-9, now - t_start);
@@ -335,38 +427,42 @@ int RunTrain(const TrainOptions& options) {
     progress.Update(static_cast<int>(step), note);
     const bool epoch_end = step % schedule.steps_per_epoch() == 0 || step == total;
     if (epoch_end) {
-      const ValMetrics v = Validate(model, data.val, config);
-      std::ofstream out(csv, std::ios::app);
-      out << epoch + 1 << ',' << step << ',' << lr;
-      for (double s : sum) out << ',' << s / n_epoch_steps;
-      out << ',' << v.loss << ',' << v.rot_deg << ',' << v.trans_m << ',' << v.f_px << ',' << v.xi << ',' << now << ','
-          << rate << '\n';
-      if (progress.on_terminal() && step != total) std::fprintf(stderr, "\n");
-      std::printf("calica train: epoch %lld loss %.4f val_loss %.4f val rot %.3f deg trans %.4f m f %.2f px xi %.4f\n",
-                   static_cast<long long>(epoch + 1), sum[0] / n_epoch_steps, v.loss, v.rot_deg, v.trans_m, v.f_px, v.xi);
+      const ValMetrics v = Validate(model, data.val, config, group.get());
+      if (lead) {
+        std::ofstream out(csv, std::ios::app);
+        out << epoch + 1 << ',' << step << ',' << lr;
+        for (double s : sum) out << ',' << s / n_epoch_steps;
+        out << ',' << v.loss << ',' << v.rot_deg << ',' << v.trans_m << ',' << v.f_px << ',' << v.xi << ',' << now << ','
+            << rate << '\n';
+        if (progress.on_terminal() && step != total) std::fprintf(stderr, "\n");
+        std::printf("calica train: epoch %lld loss %.4f val_loss %.4f val rot %.3f deg trans %.4f m f %.2f px xi %.4f\n",
+                     static_cast<long long>(epoch + 1), sum[0] / n_epoch_steps, v.loss, v.rot_deg, v.trans_m, v.f_px, v.xi);
+      }
       std::fill(sum, sum + 6, 0.0);
       n_epoch_steps = 0;
     }
-    if (epoch_end || step % config.train.checkpoint_every == 0 || g_interrupted) {
+    if (lead && (epoch_end || step % config.train.checkpoint_every == 0 || g_interrupted)) {
       SaveCheckpoint(ckpt, model, opt, step, config.yaml);
       model->eval();
       SaveModel(options.out_path, model);
       model->train();
     }
     if (g_interrupted) {
-      std::fprintf(stderr, "\ncalica train: interrupted at step %lld; checkpoint %s, model %s (continue with --resume)\n",
+      if (lead) std::fprintf(stderr, "\ncalica train: interrupted at step %lld; checkpoint %s, model %s (continue with --resume)\n",
                    static_cast<long long>(step), ckpt.c_str(), options.out_path.c_str());
       code = 130;
       break;
     }
   }
   std::signal(SIGINT, SIG_DFL);
-  if (code == 0) {
+  if (code == 0 && lead) {
     model->eval();
     SaveModel(options.out_path, model);
     std::printf("calica train: done, %lld steps, %.0f s, model %s\n", static_cast<long long>(step), elapsed(),
                  options.out_path.c_str());
   }
+  // Done together: no rank leaves while rank 0 (the store's host) writes.
+  if (group) group->Barrier("the final barrier");
   return code;
 }
 

@@ -6,6 +6,16 @@
 // continues from checkpoint.pt at the same step with the same data order:
 // label k of step s depends only on (seed, s, k), so a resumed run sees the
 // batches the uninterrupted run would have seen.
+//
+// Data-parallel (calica/net/distributed.h): --world-size N ranks, each started
+// with its --rank (or WORLD_SIZE / RANK / MASTER_ADDR / MASTER_PORT as
+// torchrun sets them, or Slurm's SLURM_NTASKS / SLURM_PROCID), train the
+// model one process trains with the same config: the same global batch
+// (train.batch_size), split across the ranks, gradients summed, BatchNorm
+// synchronised. The run folder must be shared (rank 0 writes it, every rank
+// reads the checkpoint on --resume). Two differences from one process: the
+// global batch must hold at least one label per rank, and an epoch's last,
+// partial batch is skipped when it has fewer labels than ranks.
 #pragma once
 
 #include <string>
@@ -34,6 +44,12 @@ struct TrainOptions {
   // model.modality_bn it turns a model trained before the switch into one
   // with per-modality statistics.
   int recalibrate_bn = 0;
+  // Data-parallel group; unset values come from the environment (above):
+  // world_size 0, rank -1, master "" (HOST:PORT).
+  int world_size = 0;
+  int rank = -1;
+  std::string master;
+  double dist_timeout_s = 300;  // rendezvous and each collective
   std::string Check() const;
 };
 

@@ -19,6 +19,11 @@ calica_add_test(calica weights weights_test.cc LIBS ${NET_TEST_LIBS})
 calica_add_test(calica train train_test.cc LIBS ${NET_TEST_LIBS})
 target_compile_definitions(test_calica_train PRIVATE CALICA_EXE="$<TARGET_FILE:calica>")  # the kill-and-resume test
 add_dependencies(test_calica_train calica)
+calica_add_test(calica distributed distributed_test.cc LIBS ${NET_TEST_LIBS})
+# Two calica processes as a Gloo group on this machine (calica/net/distributed.h).
+calica_add_test(calica distributed_train distributed_train_test.cc LIBS ${NET_TEST_LIBS} LABELS badinput)
+target_compile_definitions(test_calica_distributed_train PRIVATE CALICA_EXE="$<TARGET_FILE:calica>")
+add_dependencies(test_calica_distributed_train calica)
 # Runs the calica binary on a truncated weight file (exit code 2).
 calica_add_test(calica weights_badinput weights_badinput_test.cc LIBS ${NET_TEST_LIBS} LABELS badinput)
 add_dependencies(test_calica_weights_badinput calica)

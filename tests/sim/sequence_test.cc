@@ -19,6 +19,7 @@
 #include "core/error.h"
 #include "core/point_cloud_io.h"
 #include "scenes/description.h"
+#include "core/shard.h"
 #include "sim/sequence_writer.h"
 
 namespace calica {

@@ -38,6 +38,31 @@ Result RunCalica(const std::string& args) {
   return r;
 }
 
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// The text of the page's <script ... id="ID"> element.
+std::string ScriptElement(const std::string& html, const std::string& id) {
+  const std::string open = "id=\"" + id + "\">";
+  const size_t a = html.find(open);
+  if (a == std::string::npos) return "";
+  const size_t b = html.find("</script>", a);
+  return html.substr(a + open.size(), b - a - open.size());
+}
+
+// The page's images (data URIs), in page order.
+std::vector<std::string> PageImages(const std::string& html) {
+  std::vector<std::string> out;
+  for (size_t a = html.find("data:image/jpeg;base64,"); a != std::string::npos;
+       a = html.find("data:image/jpeg;base64,", a + 1))
+    out.push_back(html.substr(a, html.find('"', a) - a));
+  return out;
+}
+
 // The shock scenario: a 1.5 deg step at frame 4 of 14. A belief that never
 // moves ends 1.5 deg off and never settles; a tracker fed the exact
 // correction plus 0.15 deg/axis noise (oracle) is within a few tenths of a
@@ -129,13 +154,6 @@ TEST_F(Validate, OraclePassesAndSecondRunIsIdentical) {
     EXPECT_TRUE(s["per_frame"][0].contains(k)) << k;
   // The oracle's single passes scatter around the truth; tracking averages them.
   EXPECT_LT(s["tracking"]["rot_rmse_deg"].get<double>(), s["single_pass"]["rot_geodesic_deg"].get<double>());
-}
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 // DESIGN.md "Errors": a validate killed at any moment leaves no half-written
@@ -243,6 +261,54 @@ TEST_F(Validate, KittiLoopProtocolScoresAgainstTheBelievedTheta) {
   for (const auto& [k, n] : refined["refine"]["statuses"].items()) statuses += n.get<int>();
   EXPECT_EQ(statuses, 1);
   EXPECT_TRUE(refined["per_frame"][0].contains("refine"));
+}
+
+// validation/shard.h: three shards of the two-scenario suite (the third runs
+// nothing), merged, give the unsharded report.json apart from timings, the
+// same plot data and images on the page, and the same gate verdict; the
+// shards' folders given in any order.
+TEST_F(Validate, ShardsMergeToTheUnshardedReport) {
+  const fs::path whole = dir_ / "whole", merged = dir_ / "merged";
+  const std::string args = "validate --suite " + suite_ + " --predictor none ";
+  const Result rw = RunCalica(args + "--out " + whole.string());
+  ASSERT_EQ(rw.code, 1) << rw.output;  // the no-correction predictor fails the shock scenario
+  std::string dirs;
+  for (int k = 2; k >= 0; --k) {
+    const fs::path part = dir_ / ("part" + std::to_string(k));
+    const Result r = RunCalica(args + "--shard " + std::to_string(k) + "/3 --out " + part.string());
+    ASSERT_EQ(r.code, k == 0 ? 1 : 0) << r.output;  // shard 0 holds "shock", 1 "static", 2 nothing
+    const nlohmann::json j = ReadReport(part);
+    EXPECT_EQ(j["scenarios"].size(), k == 2 ? 0u : 1u);
+    EXPECT_EQ(j["shard"]["count"], 3);
+    EXPECT_TRUE(fs::exists(part / "shard.json"));
+    dirs += " " + part.string();
+  }
+  const Result rm = RunCalica("validate --merge" + dirs + " --out " + merged.string());
+  ASSERT_EQ(rm.code, 1) << rm.output;
+  EXPECT_NE(rm.output.find("shock: tracking.final_rot_err_deg = 1.5 > 0.5 (threshold)"), std::string::npos) << rm.output;
+  const nlohmann::json jw = ReadReport(whole), jm = ReadReport(merged);
+  EXPECT_EQ(WithoutTimings(jw).dump(), WithoutTimings(jm).dump());
+  EXPECT_EQ(jm["timing"]["frames"], jw["timing"]["frames"]);
+  EXPECT_EQ(jm["timing"]["shards"], 3);
+  const std::string hw = Slurp(whole / "report.html"), hm = Slurp(merged / "report.html");
+  EXPECT_FALSE(ScriptElement(hw, "plot-data").empty());
+  EXPECT_EQ(ScriptElement(hw, "plot-data"), ScriptElement(hm, "plot-data"));
+  EXPECT_FALSE(PageImages(hw).empty());
+  EXPECT_EQ(PageImages(hw), PageImages(hm));
+
+  // Shards that do not make one run: exit 2, one line naming the folder.
+  const fs::path part0 = dir_ / "part0", part1 = dir_ / "part1", out = dir_ / "bad-merge";
+  for (const std::string& bad : {" " + part0.string() + " " + part1.string(),  // shard 2 missing
+                                 " " + part0.string() + " " + part0.string() + " " + part1.string(),
+                                 " " + whole.string(),  // not a shard
+                                 " " + (dir_ / "nothing").string()}) {
+    const Result r = RunCalica("validate --merge" + bad + " --out " + out.string());
+    EXPECT_EQ(r.code, 2) << bad << "\n" << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+    EXPECT_FALSE(fs::exists(out / "report.json")) << bad;
+  }
+  const Result r = RunCalica(args + "--shard 3/3 --out " + out.string());
+  EXPECT_EQ(r.code, 2) << r.output;
 }
 
 TEST_F(Validate, BadInputIsExitTwoWithOneLine) {
