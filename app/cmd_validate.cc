@@ -57,6 +57,9 @@ int Finish(const nlohmann::ordered_json& report, const GateResult& gate, const s
 int RunMerge(const ValidateArgs& a) {
   MergedRun merged = MergeShards(a.merge);
   const auto& recorded = merged.report["suite"];
+  if (!recorded.is_object() || !recorded.value("path", nlohmann::ordered_json()).is_string() ||
+      !recorded.value("sha256", nlohmann::ordered_json()).is_string())
+    throw InputError(a.merge.front() + "/report.json", "suite", "expected {path, sha256} strings");
   const std::string suite_path = !a.suite.empty() ? a.suite : recorded.value("path", std::string());
   const Suite suite = LoadSuite(suite_path);
   if (Sha256Hex(suite.text) != recorded.value("sha256", std::string()))

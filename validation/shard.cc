@@ -120,6 +120,9 @@ MergedRun MergeShards(const std::vector<std::string>& dirs) {
   for (const std::string& d : dirs) shards.push_back(ReadShard(d));
   const Shard& first = shards.front();
   const fs::path first_report = first.dir / "report.json";
+  if (first.count != static_cast<int>(shards.size()))
+    throw InputError(first_report.string(), "shard.count", "the run has " + std::to_string(first.count) + " shards; --merge got " +
+                                                             std::to_string(shards.size()) + " folders");
   std::map<int, const Shard*> by_index;
   for (const Shard& s : shards) {
     const std::string path = (s.dir / "report.json").string();
@@ -190,7 +193,10 @@ MergedRun MergeShards(const std::vector<std::string>& dirs) {
       if (!image.is_object() || !image.value("file", Json()).is_string() || !image.value("scenario", Json()).is_string() ||
           !image.value("caption", Json()).is_string())
         throw InputError(parts_path.string(), "images", "an entry without scenario, caption and file");
-      const fs::path file = s.dir / image["file"].get<std::string>();
+      const std::string name = image["file"].get<std::string>();
+      if (name.rfind("images/", 0) != 0 || name.find("..") != std::string::npos)
+        throw InputError(parts_path.string(), "images", "'" + name + "' is not a file under the shard's images/");
+      const fs::path file = s.dir / name;
       const std::string bytes = ReadFileBytes(file.string(), "overlay image");
       if (bytes.size() < 3 || static_cast<unsigned char>(bytes[0]) != 0xFF || static_cast<unsigned char>(bytes[1]) != 0xD8)
         throw InputError(file.string(), "", "not a JPEG file");

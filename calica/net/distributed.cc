@@ -203,15 +203,23 @@ void AllReduceGradients(const std::vector<torch::Tensor>& params, ProcessGroup& 
 torch::Tensor SyncBatchNorm(const torch::Tensor& x, torch::nn::BatchNorm2dImpl& bn, ProcessGroup* group) {
   const int64_t c = x.size(1);
   const std::vector<int64_t> dims{0, 2, 3}, shape{1, c, 1, 1};
-  // Per channel: the local sum and element count (one all-reduce), then the
-  // sum of squared deviations from the global mean (a second).
-  const torch::Tensor count = torch::full({1}, static_cast<double>(x.numel() / c), x.options());
-  const torch::Tensor sums = AllReduceSumWithGrad(torch::cat({x.sum(dims), count}), group);
-  const torch::Tensor n = sums.narrow(0, c, 1).detach();
-  const torch::Tensor mean = sums.narrow(0, 0, c) / n;
-  const torch::Tensor centred = x - mean.view(shape);
-  const torch::Tensor var = AllReduceSumWithGrad(centred.square().sum(dims), group) / n;
-  torch::Tensor y = centred * torch::rsqrt(var + bn.options.eps()).view(shape);
+  // One all-reduce per pass: each rank's per-channel count n_r, n_r m_r and
+  // Q_r = M2_r + n_r m_r^2 (M2_r: squared deviations from its own mean m_r,
+  // in float, which keeps them accurate), summed in double; then
+  // mean = sum n_r m_r / N and var = sum Q_r / N - mean^2, whose
+  // cancellation double precision makes harmless.
+  const double n_local = static_cast<double>(x.numel() / c);
+  const torch::Tensor m_local = x.mean(dims);
+  const torch::Tensor m2_local = (x - m_local.view(shape)).square().sum(dims);
+  const torch::Tensor m_d = m_local.to(torch::kDouble);
+  const torch::Tensor packed = torch::cat({m_d * n_local, m2_local.to(torch::kDouble) + m_d.square() * n_local,
+                                           torch::full({1}, n_local, m_d.options())});
+  const torch::Tensor sums = AllReduceSumWithGrad(packed, group);
+  const torch::Tensor n = sums.narrow(0, 2 * c, 1).detach();
+  const torch::Tensor mean_d = sums.narrow(0, 0, c) / n;
+  const torch::Tensor var_d = (sums.narrow(0, c, c) / n - mean_d.square()).clamp_min(0);
+  const torch::Tensor mean = mean_d.to(x.scalar_type()), var = var_d.to(x.scalar_type());
+  torch::Tensor y = (x - mean.view(shape)) * torch::rsqrt(var + bn.options.eps()).view(shape);
   if (bn.options.affine()) y = y * bn.weight.view(shape) + bn.bias.view(shape);
   if (bn.options.track_running_stats()) {
     torch::NoGradGuard ng;

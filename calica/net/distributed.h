@@ -85,10 +85,11 @@ torch::Tensor AllReduceSumWithGrad(const torch::Tensor& t, ProcessGroup* group);
 
 // BatchNorm2d in training mode with statistics over the whole group's batch:
 // mean = sum x / N, var = sum (x - mean)^2 / N over all ranks' N = sum B H W
-// elements per channel (two all-reduces), y = (x - mean) / sqrt(var + eps)
-// * weight + bias; the running statistics updated as BatchNorm2d does
-// (momentum, or the cumulative average when momentum is unset; running var
-// with the unbiased N / (N - 1)).
+// elements per channel (one all-reduce forward, one backward, as PyTorch's
+// SyncBatchNorm), y = (x - mean) / sqrt(var + eps) * weight + bias; the
+// running statistics updated as BatchNorm2d does (momentum, or the
+// cumulative average when momentum is unset; running var with the unbiased
+// N / (N - 1)).
 torch::Tensor SyncBatchNorm(const torch::Tensor& x, torch::nn::BatchNorm2dImpl& bn, ProcessGroup* group);
 
 }  // namespace calica::net
