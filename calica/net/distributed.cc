@@ -4,6 +4,7 @@
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <thread>
 
@@ -22,6 +23,12 @@ int EnvInt(const char* name, int fallback) {
   const long x = std::strtol(v, &end, 10);
   if (*end != '\0' || x < 0 || x > 1000000) throw ConfigError(std::string("$") + name + ": expected an integer >= 0, got '" + v + "'");
   return static_cast<int>(x);
+}
+
+std::string Seconds(double s) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g s", s);
+  return b;
 }
 
 // The first line of a c10d / Gloo error (they carry a C++ backtrace below).
@@ -89,8 +96,8 @@ ProcessGroup::ProcessGroup(const DistributedOptions& options) : options_(options
     state_->group = c10::make_intrusive<c10d::ProcessGroupGloo>(state_->store, options.rank, options.world_size, go);
   } catch (const std::exception& e) {
     throw InputError(where, "", "rank " + std::to_string(options.rank) + " of " + std::to_string(options.world_size) +
-                                    ": the process group did not form within " + std::to_string(options.timeout_s) +
-                                    " s (" + FirstLine(e.what()) + ")");
+                                    ": the process group did not form within " + Seconds(options.timeout_s) + " (" +
+                                    FirstLine(e.what()) + ")");
   }
 }
 

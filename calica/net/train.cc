@@ -306,6 +306,9 @@ int RunTrain(const TrainOptions& options) {
   TrainData data = BuildTrainData(config, base_dir, lead);
   if (lead) std::printf("calica train: %s (%.1f s)\n", data.report.Brief().c_str(), elapsed());
   if (data.train.empty()) throw InputError(options.config_path, "train.sources", "no training frames left after the gates");
+  if (static_cast<int64_t>(data.train.size()) * config.labels.labels_per_frame < dist.world_size)
+    throw ConfigError(options.config_path + ": an epoch has fewer labels (frames x labels.labels_per_frame) than the " +
+                      std::to_string(dist.world_size) + " ranks");
 
   CalicaNet model(config);
   if (options.recalibrate_bn > 0) {

@@ -223,13 +223,17 @@ TEST(DistributedTrain, KilledRankStopsTheOtherWithANamedPeer) {
   std::printf("survivor exited %d after %.1f s: %s", code, s, error == std::string::npos ? "" : log.substr(error).c_str());
 }
 
+// Bad group options, and a group that does not form: exit 2, one line.
 TEST(DistributedTrain, BadGroupOptionsAreExitTwo) {
   const testing_util::TempDir tmp("calica_ddp_bad_test_");
   const std::string cfg = WriteConfig(tmp.path());
   const std::string base = std::string(CALICA_EXE) + " train --config " + cfg + " --out " + (tmp.path() / "m.safetensors").string();
-  for (const std::string& extra : {" --world-size 2 --rank 2", " --world-size 2 --rank 0 --master nohost",
+  for (const std::string& extra : std::vector<std::string>{" --world-size 2 --rank 2", " --world-size 2 --rank 0 --master nohost",
                                    " --world-size 2 --rank 0 --master h:99999", " --world-size 8 --rank 1",
-                                   " --world-size 2 --rank 1 --master 127.0.0.1:1 --dist-timeout 0"}) {
+                                   " --world-size 2 --rank 1 --master 127.0.0.1:1 --dist-timeout 0",
+                                   // no rank 0 to meet: the group does not form within the timeout
+                                   " --world-size 2 --rank 1 --master 127.0.0.1:" + std::to_string(FreePort()) +
+                                       " --dist-timeout 3"}) {
     const auto [code, out] = testing_util::RunCommand(base + extra);
     EXPECT_EQ(code, 2) << extra << "\n" << out;
     EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << extra << "\n" << out;
