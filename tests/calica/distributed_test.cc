@@ -42,10 +42,14 @@ struct Pass {
 // One training-mode forward and backward of `rows` of the batch, the loss
 // scaled by `share`; with a group, BatchNorm is synchronised and the
 // gradients are all-reduced.
+// Negative controls: the two wrong reductions a data-parallel step can make.
+enum class Reduction { kRight, kPerRankBatchNorm, kNoGradientSum };
+
 Pass RunPass(CalicaNet& model, const torch::Tensor& rgb, const torch::Tensor& depth, const Targets& t,
-             const NetConfig& config, int64_t begin, int64_t n, double share, ProcessGroup* group) {
+             const NetConfig& config, int64_t begin, int64_t n, double share, ProcessGroup* group,
+             Reduction reduction = Reduction::kRight) {
   model->train();
-  model->SynchroniseBatchNorm(group);
+  model->SynchroniseBatchNorm(reduction == Reduction::kPerRankBatchNorm ? nullptr : group);
   const Outputs o = model->forward(rgb.narrow(0, begin, n), depth.narrow(0, begin, n));
   const Targets mine{t.f_n.narrow(0, begin, n), t.xi_n.narrow(0, begin, n), t.q.narrow(0, begin, n),
                      t.t_n.narrow(0, begin, n)};
@@ -53,7 +57,7 @@ Pass RunPass(CalicaNet& model, const torch::Tensor& rgb, const torch::Tensor& de
   for (auto& p : model->parameters()) p.mutable_grad() = torch::Tensor();
   (l.total * share).backward();
   std::vector<torch::Tensor> params = model->parameters();
-  if (group) AllReduceGradients(params, *group, "the test's gradient all-reduce");
+  if (group && reduction != Reduction::kNoGradientSum) AllReduceGradients(params, *group, "the test's gradient all-reduce");
   Pass pass;
   pass.out = torch::cat({o.f_n.unsqueeze(1), o.xi_n.unsqueeze(1), o.q}, 1).detach();
   for (const auto& p : params) pass.grads.push_back(p.grad().defined() ? p.grad().clone() : torch::zeros_like(p));
@@ -166,6 +170,116 @@ TEST(Distributed, TwoRanksGiveTheOneProcessGradients) {
                 static_cast<long long>(first), static_cast<long long>(batch - first), Relative(reference.out, out), worst,
                 worst_max, worst_buffer);
   }
+}
+
+}  // namespace
+}  // namespace calica::net
+
+namespace calica::net {
+namespace {
+
+// 50 Adam steps (lr 1e-4) on fixed random batches of 4, in one process and as
+// two ranks of 2, compared with the rounding yardstick: one process on the
+// same batches with their samples in another order (the same mathematics,
+// other float sums). Training amplifies rounding (measured: the reversed
+// order alone ends 2.7e-3 of the distance trained away at lr 1e-4, 8e-2 at
+// 1e-3, 0.33 at 3e-3, where two ranks end 1.9e-2, 0.12, 0.32), so "the same
+// weights within float tolerance" means: no farther than a reordering
+// takes one process, within a factor. The negative controls run in the same
+// test: per-rank BatchNorm statistics and a missing gradient all-reduce must
+// end far outside that bound.
+TEST(Distributed, FiftyStepsStayWithinTheRoundingYardstick) {
+  torch::set_num_threads(1);
+  const NetConfig config = ParseNetConfig("model: {width: 0.25, input_width: 96, input_height: 48}\n", "ddp");
+  const int64_t batch = 4;
+  const int steps = 50;
+  torch::manual_seed(5);
+  std::vector<torch::Tensor> rgbs, depths;
+  std::vector<Targets> targets;
+  for (int s = 0; s < steps; ++s) {
+    rgbs.push_back(torch::randn({batch, 3, 48, 96}));
+    depths.push_back(torch::rand({batch, 1, 48, 96}));
+    Targets t;
+    t.f_n = torch::randn({batch}) * 0.3;
+    t.xi_n = torch::randn({batch}) * 0.3;
+    t.q = torch::nn::functional::normalize(torch::randn({batch, 4}) * 0.05 + torch::tensor({1.0f, 0.f, 0.f, 0.f}),
+                                           torch::nn::functional::NormalizeFuncOptions().dim(1));
+    t.t_n = torch::randn({batch, 3}) * 0.3;
+    targets.push_back(t);
+  }
+  const auto fresh = [&] {
+    torch::manual_seed(9);
+    return CalicaNet(config);
+  };
+  const auto flat = [](CalicaNet& m) {
+    std::vector<torch::Tensor> v;
+    for (auto& p : m->parameters()) v.push_back(p.detach().reshape(-1).to(torch::kDouble));
+    return torch::cat(v);
+  };
+  // Trains `model` on rows [begin, begin + n) of each batch, its samples in `order`.
+  const auto train = [&](CalicaNet& model, const torch::Tensor& order, int64_t begin, int64_t n, ProcessGroup* group,
+                         Reduction reduction) {
+    std::vector<torch::Tensor> params = model->parameters();
+    torch::optim::Adam opt(params, torch::optim::AdamOptions(1e-4));
+    for (int s = 0; s < steps; ++s) {
+      const Targets t{targets[s].f_n.index_select(0, order), targets[s].xi_n.index_select(0, order),
+                      targets[s].q.index_select(0, order), targets[s].t_n.index_select(0, order)};
+      opt.zero_grad();
+      RunPass(model, rgbs[s].index_select(0, order), depths[s].index_select(0, order), t, config, begin, n,
+              static_cast<double>(n) / batch, group, reduction);
+      opt.step();
+    }
+  };
+  const torch::Tensor identity = torch::arange(0, batch);
+  CalicaNet init = fresh(), one = fresh();
+  train(one, identity, 0, batch, nullptr, Reduction::kRight);
+  const torch::Tensor w0 = flat(init), w1 = flat(one);
+  const double trained = (w1 - w0).norm().item<double>();
+  const auto apart = [&](CalicaNet& m) { return (flat(m) - w1).norm().item<double>() / trained; };
+
+  // The yardstick: the largest of three reorderings.
+  double yardstick = 0;
+  for (const std::vector<int64_t>& perm : {std::vector<int64_t>{3, 2, 1, 0}, {1, 2, 3, 0}, {2, 3, 0, 1}}) {
+    CalicaNet m = fresh();
+    train(m, torch::tensor(perm), 0, batch, nullptr, Reduction::kRight);
+    yardstick = std::max(yardstick, apart(m));
+  }
+  const auto two_ranks = [&](Reduction reduction) {
+    CalicaNet ranks[2] = {fresh(), fresh()};
+    DistributedOptions o;
+    o.world_size = 2;
+    o.master_port = FreePort();
+    o.timeout_s = 120;
+    std::string errors[2];
+    std::vector<std::thread> threads;
+    for (int r = 0; r < 2; ++r)
+      threads.emplace_back([&, r] {
+        try {
+          DistributedOptions mine = o;
+          mine.rank = r;
+          ProcessGroup group(mine);
+          train(ranks[r], identity, 2 * r, 2, &group, reduction);
+          group.Barrier("the test's end");
+        } catch (const std::exception& e) {
+          errors[r] = e.what();
+        }
+      });
+    for (auto& th : threads) th.join();
+    EXPECT_EQ(errors[0] + errors[1], "");
+    return apart(ranks[0]);
+  };
+  const double right = two_ranks(Reduction::kRight);
+  const double per_rank_bn = two_ranks(Reduction::kPerRankBatchNorm);
+  const double no_sum = two_ranks(Reduction::kNoGradientSum);
+  std::printf("50 steps, |w - w_one| / |w_one - w_0| (|w_one - w_0| = %.3f): reordered batches up to %.2e; two ranks "
+              "%.2e; per-rank BatchNorm %.2e; no gradient sum %.2e\n",
+              trained, yardstick, right, per_rank_bn, no_sum);
+  // Bound: 10x the yardstick (measured: two ranks 7x the reversed order
+  // alone), and at most 0.1; the controls must end beyond both.
+  const double bound = std::min(0.1, 10 * yardstick);
+  EXPECT_LT(right, bound);
+  EXPECT_GT(per_rank_bn, bound);
+  EXPECT_GT(no_sum, bound);
 }
 
 }  // namespace

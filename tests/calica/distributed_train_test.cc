@@ -44,15 +44,16 @@ int FreePort() {
   return ntohs(a.sin_port);
 }
 
-// A 96x48 calica-s on the KITTI object training frames, one thread per
-// process, global batch 4, 10 steps an epoch, Adam at `lr` (5 warm-up steps,
-// cosine decay over the 50 steps).
+// A 96x48 calica-s on the KITTI object training frames (all of them in
+// training: the validation split hashes the frames' paths, which differ
+// between checkouts), one thread per process, global batch 4, 15 steps an
+// epoch, Adam at `lr` (5 warm-up steps, cosine decay).
 std::string WriteConfig(const fs::path& dir, const std::string& name = "c", const std::string& lr = "1.0e-4",
                         int epochs = 5, const std::string& schedule = "cosine") {
   const std::string cfg = (dir / (name + ".yaml")).string();
   std::ofstream(cfg) << "model: {width: 0.25, input_width: 96, input_height: 48}\n"
                         "labels: {labels_per_frame: 20}\n"
-                        "train: {sources: ['" << KittiObjectTraining() << "'], val_fraction: 0.2, val_labels: 8, "
+                        "train: {sources: ['" << KittiObjectTraining() << "'], val_fraction: 0.0, val_labels: 0, "
                         "batch_size: 4, epochs: " << epochs << ", schedule: " << schedule << ", warmup_steps: 5, checkpoint_every: 1000, "
                         "threads: 1, seed: 12, lr: " << lr << "}\n";
   return cfg;
@@ -115,25 +116,20 @@ std::map<std::string, std::vector<float>> Floats(const fs::path& path) {
   return out;
 }
 
-// The same weights within float tolerance: ||w_2 - w_1|| / ||w_1 - w_0|| over
-// every trained tensor (w_0 the seeded init, w_1 one process, w_2 two ranks;
-// BatchNorm running statistics aside). The runs differ only in the order of
-// float sums; the step's mathematics is checked gradient by gradient in
-// distributed_test.cc. Measured over these 50 steps: 8.3e-6. Broken
-// reductions, measured on the same config with seed 11 and 2 labels per
-// frame (where the correct one gives 1.3e-5): per-rank BatchNorm statistics
-// (DDP's default) 0.46, each rank stepping on its own half-batch gradient
-// 0.59. The bound is 1e-3.
-// Adam can make a float difference grow: it normalises each element's step,
-// so an element whose gradient is rounding noise steps a full lr either way,
-// and the runs part. Measured here, one process against two ranks: seed 11
-// of this config 4.9e-2; at lr 3e-3 the runs part after ~7 steps. This
-// config and seed are one where they do not.
+// The same weights within float tolerance, through the binary:
+// ||w_2 - w_1|| / ||w_1 - w_0|| over every trained tensor (w_0 the seeded
+// init, w_1 one process, w_2 two ranks; BatchNorm running statistics aside)
+// below 0.1, the bound of distributed_test.cc's FiftySteps test, which
+// derives it from the rounding yardstick (one process with its batches
+// reordered ends up to 2e-2 away) and its negative controls (0.4, 0.6).
+// Measured: 1.3e-3 with this config (lr 3e-5); over twelve other seeds and
+// configs at lr 1e-5 to 1e-4, 4e-6 to 4.9e-2; with per-rank BatchNorm
+// statistics 0.46, without the gradient all-reduce 0.59 (lr 1e-4).
 TEST(DistributedTrain, TwoRanksTrainWhatOneProcessTrains) {
   if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
   const testing_util::TempDir tmp("calica_ddp_test_");
   const fs::path dir = tmp.path();
-  const std::string cfg = WriteConfig(dir);
+  const std::string cfg = WriteConfig(dir, "c", "3.0e-5");
   const int steps = 50;
   const Proc zero = Start(TrainArgs(WriteConfig(dir, "zero", "1.0e-12"), dir / "zero.safetensors", 1),
                           (dir / "zero.log").string());
@@ -165,7 +161,7 @@ TEST(DistributedTrain, TwoRanksTrainWhatOneProcessTrains) {
   std::printf("two ranks vs one process after %d steps: |w2 - w1| / |w1 - w0| = %.2e (|w1 - w0| = %.3f)\n", steps, ratio,
               std::sqrt(moved));
   EXPECT_GT(std::sqrt(moved), 1e-2);  // trained weights, not two copies of the init
-  EXPECT_LT(ratio, 1e-3);
+  EXPECT_LT(ratio, 0.1);
 }
 
 // Two ranks resumed: 10 steps, then --resume to 20, give the bytes of 20
