@@ -104,7 +104,6 @@ void ReadTrain(Reader& v, NetTrainConfig& x) {
   v.Field("max_steps", x.max_steps);
   v.Field("lr", x.lr);
   v.Field("weight_decay", x.weight_decay);
-  v.Field("adam_eps", x.adam_eps);
   v.Field("photometric_jitter", x.photometric_jitter);
   v.Field("schedule", x.schedule);
   v.Field("warmup_steps", x.warmup_steps);
@@ -166,7 +165,6 @@ std::string NetConfig::Check() const {
   if (t.max_steps < 0) return "train.max_steps: must be >= 0";
   if (!(t.lr > 0) || !std::isfinite(t.lr)) return "train.lr: must be > 0";
   if (!(t.weight_decay >= 0)) return "train.weight_decay: must be >= 0";
-  if (!(t.adam_eps > 0) || !(t.adam_eps <= 1)) return "train.adam_eps: must be in (0, 1]";
   if (!(t.photometric_jitter >= 0 && t.photometric_jitter < 1)) return "train.photometric_jitter: must be in [0, 1)";
   if (t.schedule != "cosine" && t.schedule != "step" && t.schedule != "constant")
     return "train.schedule: must be cosine, step or constant";

@@ -114,11 +114,6 @@ struct NetTrainConfig {
   int max_steps = 0;           // > 0: stop after this many steps
   double lr = 3e-3;            // Adam (paper)
   double weight_decay = 0.0;
-  // Adam's epsilon (step = lr m / (sqrt(v) + eps)); libtorch's default. A
-  // gradient element far below eps steps in proportion to its size, one far
-  // above it steps a full lr whatever its size, so float-level noise in
-  // near-zero gradients grows into different runs (docs/results.md, "Scale-out").
-  double adam_eps = 1e-8;
   // Photometric augmentation of training samples (not validation): per
   // sample, gain in [1/(1+j), 1+j] and offset in [-j, j] (normalised units)
   // on the valid image area; 0 = off.

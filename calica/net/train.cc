@@ -328,7 +328,7 @@ int RunTrain(const TrainOptions& options) {
   std::vector<torch::Tensor> params;
   for (auto& p : model->parameters())
     if (p.requires_grad()) params.push_back(p);
-  torch::optim::Adam opt(params, torch::optim::AdamOptions(config.train.lr).weight_decay(config.train.weight_decay).eps(config.train.adam_eps));
+  torch::optim::Adam opt(params, torch::optim::AdamOptions(config.train.lr).weight_decay(config.train.weight_decay));
   // The group forms once the data are loaded (the slow part of the start),
   // so the rendezvous timeout does not have to cover it.
   std::unique_ptr<ProcessGroup> group;
