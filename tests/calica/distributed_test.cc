@@ -9,29 +9,15 @@
 // differences in near-zero gradients into full-size steps.
 #include <gtest/gtest.h>
 
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
+#include <functional>
 #include <thread>
 
 #include "calica/net/distributed.h"
 #include "calica/net/net.h"
+#include "tests/free_port.h"
 
 namespace calica::net {
 namespace {
-
-int FreePort() {
-  const int s = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t n = sizeof a;
-  getsockname(s, reinterpret_cast<sockaddr*>(&a), &n);
-  close(s);
-  return ntohs(a.sin_port);
-}
 
 struct Pass {
   torch::Tensor out;                  // the intrinsics head's outputs [B, 2] (f_n, xi_n) and rotation [B, 4]
@@ -39,18 +25,44 @@ struct Pass {
   std::vector<torch::Tensor> buffers; // BatchNorm running statistics after the pass
 };
 
-// One training-mode forward and backward of `rows` of the batch, the loss
-// scaled by `share`; with a group, BatchNorm is synchronised and the
-// gradients are all-reduced.
+// A random batch: images, depth and targets (in this order from torch's
+// generator, so a seed gives the same batch to every test).
+struct Batch {
+  torch::Tensor rgb, depth;
+  Targets targets;
+};
+Batch RandomBatch(int64_t batch) {
+  Batch b;
+  b.rgb = torch::randn({batch, 3, 48, 96});
+  b.depth = torch::rand({batch, 1, 48, 96});
+  b.targets.f_n = torch::randn({batch}) * 0.3;
+  b.targets.xi_n = torch::randn({batch}) * 0.3;
+  b.targets.q = torch::nn::functional::normalize(torch::randn({batch, 4}) * 0.05 + torch::tensor({1.0f, 0.f, 0.f, 0.f}),
+                                                 torch::nn::functional::NormalizeFuncOptions().dim(1));
+  b.targets.t_n = torch::randn({batch, 3}) * 0.3;
+  return b;
+}
+
+// The batch with its samples in `order`.
+Batch Reordered(const Batch& b, const torch::Tensor& order) {
+  const Targets& t = b.targets;
+  return {b.rgb.index_select(0, order), b.depth.index_select(0, order),
+          {t.f_n.index_select(0, order), t.xi_n.index_select(0, order), t.q.index_select(0, order),
+           t.t_n.index_select(0, order)}};
+}
+
 // Negative controls: the two wrong reductions a data-parallel step can make.
 enum class Reduction { kRight, kPerRankBatchNorm, kNoGradientSum };
 
-Pass RunPass(CalicaNet& model, const torch::Tensor& rgb, const torch::Tensor& depth, const Targets& t,
-             const NetConfig& config, int64_t begin, int64_t n, double share, ProcessGroup* group,
-             Reduction reduction = Reduction::kRight) {
+// One training-mode forward and backward of rows [begin, begin + n) of the
+// batch, the loss scaled by `share`; with a group, BatchNorm is synchronised
+// and the gradients are all-reduced (unless `reduction` is a control).
+Pass RunPass(CalicaNet& model, const Batch& b, const NetConfig& config, int64_t begin, int64_t n, double share,
+             ProcessGroup* group, Reduction reduction = Reduction::kRight) {
   model->train();
   model->SynchroniseBatchNorm(reduction == Reduction::kPerRankBatchNorm ? nullptr : group);
-  const Outputs o = model->forward(rgb.narrow(0, begin, n), depth.narrow(0, begin, n));
+  const Targets& t = b.targets;
+  const Outputs o = model->forward(b.rgb.narrow(0, begin, n), b.depth.narrow(0, begin, n));
   const Targets mine{t.f_n.narrow(0, begin, n), t.xi_n.narrow(0, begin, n), t.q.narrow(0, begin, n),
                      t.t_n.narrow(0, begin, n)};
   const LossTerms l = ComputeLoss(o, mine, config);
@@ -65,11 +77,36 @@ Pass RunPass(CalicaNet& model, const torch::Tensor& rgb, const torch::Tensor& de
   return pass;
 }
 
-// All gradients as one vector (what the optimiser steps along).
-torch::Tensor Flat(const std::vector<torch::Tensor>& grads) {
+// Tensors (gradients, parameters) as one double vector.
+torch::Tensor Flat(const std::vector<torch::Tensor>& tensors) {
   std::vector<torch::Tensor> v;
-  for (const auto& g : grads) v.push_back(g.reshape(-1).to(torch::kDouble));
+  for (const auto& g : tensors) v.push_back(g.detach().reshape(-1).to(torch::kDouble));
   return torch::cat(v);
+}
+
+// Runs body(rank, group) for ranks 0 and 1 of a Gloo group on loopback, one
+// thread each; returns what they threw ("" when nothing).
+std::string RunTwoRanks(double timeout_s, const std::function<void(int, ProcessGroup&)>& body) {
+  DistributedOptions o;
+  o.world_size = 2;
+  o.master_port = testing_util::FreePort();
+  o.timeout_s = timeout_s;
+  std::string errors[2];
+  std::vector<std::thread> threads;
+  for (int r = 0; r < 2; ++r)
+    threads.emplace_back([&, r] {
+      try {
+        DistributedOptions mine = o;
+        mine.rank = r;
+        ProcessGroup group(mine);
+        body(r, group);
+        group.Barrier("the test's end");
+      } catch (const std::exception& e) {
+        errors[r] = e.what();
+      }
+    });
+  for (auto& th : threads) th.join();
+  return errors[0] + errors[1];
 }
 
 // ||a - b|| / ||a|| of the whole gradient vector.
@@ -87,28 +124,19 @@ TEST(Distributed, TwoRanksGiveTheOneProcessGradients) {
   NetConfig config = ParseNetConfig("model: {width: 0.25, input_width: 96, input_height: 48}\n", "ddp");
   const int64_t batch = 6;  // uneven split over 2 ranks is tested below
   torch::manual_seed(5);
-  const torch::Tensor rgb = torch::randn({batch, 3, 48, 96}), depth = torch::rand({batch, 1, 48, 96});
-  Targets t;
-  t.f_n = torch::randn({batch}) * 0.3;
-  t.xi_n = torch::randn({batch}) * 0.3;
-  t.q = torch::nn::functional::normalize(torch::randn({batch, 4}) * 0.05 + torch::tensor({1.0f, 0.f, 0.f, 0.f}),
-                                         torch::nn::functional::NormalizeFuncOptions().dim(1));
-  t.t_n = torch::randn({batch, 3}) * 0.3;
+  const Batch data = RandomBatch(batch);
   std::vector<CalicaNet> models;
   for (int i = 0; i < 3; ++i) {
     torch::manual_seed(9);  // the same initial weights for the reference and both ranks
     models.emplace_back(config);
   }
-  const Pass reference = RunPass(models[0], rgb, depth, t, config, 0, batch, 1.0, nullptr);
+  const Pass reference = RunPass(models[0], data, config, 0, batch, 1.0, nullptr);
   // The rounding yardstick: one process on the same batch in reverse order
   // (the same mathematics, other float sums).
-  const torch::Tensor order = torch::arange(batch - 1, -1, -1);
-  const Targets reversed{t.f_n.index_select(0, order), t.xi_n.index_select(0, order), t.q.index_select(0, order),
-                         t.t_n.index_select(0, order)};
   torch::manual_seed(9);
   CalicaNet again(config);
   const Pass yardstick =
-      RunPass(again, rgb.index_select(0, order), depth.index_select(0, order), reversed, config, 0, batch, 1.0, nullptr);
+      RunPass(again, Reordered(data, torch::arange(batch - 1, -1, -1)), config, 0, batch, 1.0, nullptr);
   const torch::Tensor g_ref = Flat(reference.grads);
   const double rounding = RelativeNorm(g_ref, Flat(yardstick.grads));
   const double rounding_max = Relative(g_ref, Flat(yardstick.grads));
@@ -119,29 +147,13 @@ TEST(Distributed, TwoRanksGiveTheOneProcessGradients) {
       torch::manual_seed(9);
       models[i] = CalicaNet(config);
     }
-    DistributedOptions o;
-    o.world_size = 2;
-    o.master_port = FreePort();
-    o.timeout_s = 60;
     Pass ranks[2];
-    std::string errors[2];
-    std::vector<std::thread> threads;
-    for (int r = 0; r < 2; ++r)
-      threads.emplace_back([&, r] {
-        try {
-          DistributedOptions mine = o;
-          mine.rank = r;
-          ProcessGroup group(mine);
-          const int64_t begin = r == 0 ? 0 : first, n = r == 0 ? first : batch - first;
-          ranks[r] = RunPass(models[r + 1], rgb, depth, t, config, begin, n, static_cast<double>(n) / batch, &group);
-          group.Barrier("the test's end");
-        } catch (const std::exception& e) {
-          errors[r] = e.what();
-        }
-      });
-    for (auto& th : threads) th.join();
-    ASSERT_EQ(errors[0], "");
-    ASSERT_EQ(errors[1], "");
+    ASSERT_EQ(RunTwoRanks(60,
+                          [&](int r, ProcessGroup& group) {
+                            const int64_t begin = r == 0 ? 0 : first, n = r == 0 ? first : batch - first;
+                            ranks[r] = RunPass(models[r + 1], data, config, begin, n, static_cast<double>(n) / batch, &group);
+                          }),
+              "");
     // Float rounding: the reference and the ranks sum the same terms in a
     // different order (per rank, then across ranks), as the reversed batch
     // does. Bounds: outputs and statistics 1e-5 (float32 sums of a few
@@ -172,12 +184,6 @@ TEST(Distributed, TwoRanksGiveTheOneProcessGradients) {
   }
 }
 
-}  // namespace
-}  // namespace calica::net
-
-namespace calica::net {
-namespace {
-
 // 50 Adam steps (lr 1e-4) on fixed random batches of 4, in one process and as
 // two ranks of 2, compared with the rounding yardstick: one process on the
 // same batches with their samples in another order (the same mathematics,
@@ -194,39 +200,21 @@ TEST(Distributed, FiftyStepsStayWithinTheRoundingYardstick) {
   const int64_t batch = 4;
   const int steps = 50;
   torch::manual_seed(5);
-  std::vector<torch::Tensor> rgbs, depths;
-  std::vector<Targets> targets;
-  for (int s = 0; s < steps; ++s) {
-    rgbs.push_back(torch::randn({batch, 3, 48, 96}));
-    depths.push_back(torch::rand({batch, 1, 48, 96}));
-    Targets t;
-    t.f_n = torch::randn({batch}) * 0.3;
-    t.xi_n = torch::randn({batch}) * 0.3;
-    t.q = torch::nn::functional::normalize(torch::randn({batch, 4}) * 0.05 + torch::tensor({1.0f, 0.f, 0.f, 0.f}),
-                                           torch::nn::functional::NormalizeFuncOptions().dim(1));
-    t.t_n = torch::randn({batch, 3}) * 0.3;
-    targets.push_back(t);
-  }
+  std::vector<Batch> batches;
+  for (int s = 0; s < steps; ++s) batches.push_back(RandomBatch(batch));
   const auto fresh = [&] {
     torch::manual_seed(9);
     return CalicaNet(config);
   };
-  const auto flat = [](CalicaNet& m) {
-    std::vector<torch::Tensor> v;
-    for (auto& p : m->parameters()) v.push_back(p.detach().reshape(-1).to(torch::kDouble));
-    return torch::cat(v);
-  };
+  const auto flat = [](CalicaNet& m) { return Flat(m->parameters()); };
   // Trains `model` on rows [begin, begin + n) of each batch, its samples in `order`.
   const auto train = [&](CalicaNet& model, const torch::Tensor& order, int64_t begin, int64_t n, ProcessGroup* group,
                          Reduction reduction) {
     std::vector<torch::Tensor> params = model->parameters();
     torch::optim::Adam opt(params, torch::optim::AdamOptions(1e-4));
     for (int s = 0; s < steps; ++s) {
-      const Targets t{targets[s].f_n.index_select(0, order), targets[s].xi_n.index_select(0, order),
-                      targets[s].q.index_select(0, order), targets[s].t_n.index_select(0, order)};
       opt.zero_grad();
-      RunPass(model, rgbs[s].index_select(0, order), depths[s].index_select(0, order), t, config, begin, n,
-              static_cast<double>(n) / batch, group, reduction);
+      RunPass(model, Reordered(batches[s], order), config, begin, n, static_cast<double>(n) / batch, group, reduction);
       opt.step();
     }
   };
@@ -246,26 +234,8 @@ TEST(Distributed, FiftyStepsStayWithinTheRoundingYardstick) {
   }
   const auto two_ranks = [&](Reduction reduction) {
     CalicaNet ranks[2] = {fresh(), fresh()};
-    DistributedOptions o;
-    o.world_size = 2;
-    o.master_port = FreePort();
-    o.timeout_s = 120;
-    std::string errors[2];
-    std::vector<std::thread> threads;
-    for (int r = 0; r < 2; ++r)
-      threads.emplace_back([&, r] {
-        try {
-          DistributedOptions mine = o;
-          mine.rank = r;
-          ProcessGroup group(mine);
-          train(ranks[r], identity, 2 * r, 2, &group, reduction);
-          group.Barrier("the test's end");
-        } catch (const std::exception& e) {
-          errors[r] = e.what();
-        }
-      });
-    for (auto& th : threads) th.join();
-    EXPECT_EQ(errors[0] + errors[1], "");
+    EXPECT_EQ(RunTwoRanks(120, [&](int r, ProcessGroup& group) { train(ranks[r], identity, 2 * r, 2, &group, reduction); }),
+              "");
     return apart(ranks[0]);
   };
   const double right = two_ranks(Reduction::kRight);

@@ -4,9 +4,7 @@
 // within its timeout, naming the lost rank; bad group options are exit 2.
 #include <gtest/gtest.h>
 
-#include <netinet/in.h>
 #include <signal.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -23,6 +21,7 @@
 
 #include "calica/net/safetensors.h"
 #include "tests/core/temp_dir.h"
+#include "tests/free_port.h"
 #include "tests/run_command.h"
 
 namespace calica::net {
@@ -30,19 +29,6 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string KittiObjectTraining() { return std::string(CALICA_KITTI_ROOT) + "/object/training"; }
-
-// A TCP port that was free a moment ago (bound to port 0, then released).
-int FreePort() {
-  const int s = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t n = sizeof a;
-  getsockname(s, reinterpret_cast<sockaddr*>(&a), &n);
-  close(s);
-  return ntohs(a.sin_port);
-}
 
 // A 96x48 calica-s on the KITTI object training frames (all of them in
 // training: the validation split hashes the frames' paths, which differ
@@ -136,7 +122,7 @@ TEST(DistributedTrain, TwoRanksTrainWhatOneProcessTrains) {
   ASSERT_EQ(Wait(zero), 0) << Slurp(zero.log);
   const Proc one = Start(TrainArgs(cfg, dir / "one.safetensors", steps), (dir / "one.log").string());
   ASSERT_EQ(Wait(one), 0) << Slurp(one.log);
-  const int port = FreePort();
+  const int port = testing_util::FreePort();
   const Proc r0 = Start(RankArgs(TrainArgs(cfg, dir / "two.safetensors", steps), 0, port, "120"), (dir / "r0.log").string());
   const Proc r1 = Start(RankArgs(TrainArgs(cfg, dir / "two.safetensors", steps), 1, port, "120"), (dir / "r1.log").string());
   ASSERT_EQ(Wait(r0), 0) << Slurp(r0.log);
@@ -174,7 +160,7 @@ TEST(DistributedTrain, GroupResumeContinuesExactly) {
   const fs::path dir = tmp.path();
   const std::string cfg = WriteConfig(dir, "c", "1.0e-4", 5, "constant");
   const auto group = [&](const fs::path& out, int steps, bool resume) {
-    const int port = FreePort();
+    const int port = testing_util::FreePort();
     std::vector<std::string> args = TrainArgs(cfg, out, steps);
     if (resume) args.push_back("--resume");
     const Proc r0 = Start(RankArgs(args, 0, port, "120"), (dir / "r0.log").string());
@@ -198,7 +184,7 @@ TEST(DistributedTrain, KilledRankStopsTheOtherWithANamedPeer) {
   const testing_util::TempDir tmp("calica_ddp_kill_test_");
   const fs::path dir = tmp.path();
   const std::string cfg = WriteConfig(dir, "c", "1.0e-4", 10000);
-  const int port = FreePort();
+  const int port = testing_util::FreePort();
   const auto args = TrainArgs(cfg, dir / "m.safetensors", 100000);
   const Proc r0 = Start(RankArgs(args, 0, port, "20"), (dir / "r0.log").string());
   const Proc r1 = Start(RankArgs(args, 1, port, "20"), (dir / "r1.log").string());
@@ -228,7 +214,7 @@ TEST(DistributedTrain, BadGroupOptionsAreExitTwo) {
                                    " --world-size 2 --rank 0 --master h:99999", " --world-size 8 --rank 1",
                                    " --world-size 2 --rank 1 --master 127.0.0.1:1 --dist-timeout 0",
                                    // no rank 0 to meet: the group does not form within the timeout
-                                   " --world-size 2 --rank 1 --master 127.0.0.1:" + std::to_string(FreePort()) +
+                                   " --world-size 2 --rank 1 --master 127.0.0.1:" + std::to_string(testing_util::FreePort()) +
                                        " --dist-timeout 3"}) {
     const auto [code, out] = testing_util::RunCommand(base + extra);
     EXPECT_EQ(code, 2) << extra << "\n" << out;

@@ -20,10 +20,9 @@
 #include <string>
 #include <vector>
 
-#include <netinet/in.h>
-#include <sys/socket.h>
 
 #include "tests/core/temp_dir.h"
+#include "tests/free_port.h"
 #include "tests/run_command.h"
 
 namespace calica {
@@ -146,18 +145,6 @@ nlohmann::json WithoutTimings(const fs::path& report) {
   return j;
 }
 
-int FreePort() {
-  const int s = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t n = sizeof a;
-  getsockname(s, reinterpret_cast<sockaddr*>(&a), &n);
-  close(s);
-  return ntohs(a.sin_port);
-}
-
 const std::string kExe = CALICA_EXE;
 
 TEST(Recipes, ShellScriptsParse) {
@@ -255,7 +242,7 @@ TEST(Recipes, DataParallelTrainingRuns) {
                      {"SLURM_NTASKS", "2"},
                      {"SLURM_JOB_NODELIST", "localhost"},
                      {"MASTER_ADDR", "127.0.0.1"},
-                     {"MASTER_PORT", std::to_string(FreePort())}};
+                     {"MASTER_PORT", std::to_string(testing_util::FreePort())}};
   const auto rs = RunAll({EnvPrefix(slurm) + " bash " + Quote(kDeploy + "/slurm/train-ddp.sbatch")}, dir);
   ASSERT_EQ(rs[0].first, 0) << rs[0].second;
   EXPECT_NE(rs[0].second.find("rank 0 of 2"), std::string::npos) << rs[0].second;
@@ -268,7 +255,7 @@ TEST(Recipes, DataParallelTrainingRuns) {
                                {"OUT", (dir / "k8s.safetensors").string()},
                                {"TRAIN_ARGS", "--max-steps 3 --dist-timeout 60"},
                                {"MASTER_ADDR", "127.0.0.1"},
-                               {"MASTER_PORT", std::to_string(FreePort())}});
+                               {"MASTER_PORT", std::to_string(testing_util::FreePort())}});
   EXPECT_EQ(job.completions, std::stoi(job.env.at("WORLD_SIZE")));
   const auto rk = RunAll(JobCommands(job), dir);
   for (const auto& [c, o] : rk) ASSERT_EQ(c, 0) << o;
