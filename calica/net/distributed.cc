@@ -135,36 +135,43 @@ void ProcessGroup::Fail(const std::string& what, const std::string& cause) {
                                            "); the group stops");
 }
 
-namespace {
-template <typename Op>
-void Run(Op op, const std::function<void(const std::string&, const std::string&)>& fail, const std::string& what) {
-  try {
-    op()->wait();
-  } catch (const std::exception& e) {
-    fail(what, e.what());
-  }
-}
-}  // namespace
-
+// Each collective waits for its work; a failure (a lost peer, the timeout)
+// becomes Fail's one-line error.
 void ProcessGroup::AllReduceSum(torch::Tensor& t, const std::string& what) {
   std::vector<torch::Tensor> v{t};
-  Run([&] { return state_->group->allreduce(v); }, [this](auto& w, auto& c) { Fail(w, c); }, what);
+  try {
+    state_->group->allreduce(v)->wait();
+  } catch (const std::exception& e) {
+    Fail(what, e.what());
+  }
 }
 
 void ProcessGroup::AllReduceMax(torch::Tensor& t, const std::string& what) {
   std::vector<torch::Tensor> v{t};
   c10d::AllreduceOptions o;
   o.reduceOp = c10d::ReduceOp::MAX;
-  Run([&] { return state_->group->allreduce(v, o); }, [this](auto& w, auto& c) { Fail(w, c); }, what);
+  try {
+    state_->group->allreduce(v, o)->wait();
+  } catch (const std::exception& e) {
+    Fail(what, e.what());
+  }
 }
 
 void ProcessGroup::Broadcast(torch::Tensor& t, const std::string& what) {
   std::vector<torch::Tensor> v{t};
-  Run([&] { return state_->group->broadcast(v); }, [this](auto& w, auto& c) { Fail(w, c); }, what);
+  try {
+    state_->group->broadcast(v)->wait();
+  } catch (const std::exception& e) {
+    Fail(what, e.what());
+  }
 }
 
 void ProcessGroup::Barrier(const std::string& what) {
-  Run([&] { return state_->group->barrier(); }, [this](auto& w, auto& c) { Fail(w, c); }, what);
+  try {
+    state_->group->barrier()->wait();
+  } catch (const std::exception& e) {
+    Fail(what, e.what());
+  }
 }
 
 namespace {
