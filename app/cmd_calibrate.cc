@@ -1,5 +1,13 @@
 // calica calibrate --model M|none --data SEQ|KITTI [--frames A:B] [--believed FILE] [--refine [--window N]] --out RESULT.json
+// --data X.bag: the bag's paired frames are extracted (interop/rosbag_io.h)
+// into a temporary calica-layout folder that the calibration then reads.
+#include <cstdlib>
+#include <filesystem>
+
 #include "app/command.h"
+#include "core/calib_json.h"
+#include "core/error.h"
+#include "interop/rosbag_io.h"
 
 #ifdef CALICA_HAVE_NET
 #include "calica/calibrate.h"
@@ -8,11 +16,59 @@
 namespace calica::app {
 
 #ifdef CALICA_HAVE_NET
+namespace {
+
+// A temporary folder, removed with its contents when the scope ends.
+struct TempFolder {
+  std::string path;
+  TempFolder() {
+    const char* tmp = std::getenv("TMPDIR");
+    std::string pattern = std::string(tmp && *tmp ? tmp : "/tmp") + "/calica-bag-XXXXXX";
+    if (!mkdtemp(pattern.data())) throw ConfigError("cannot create a temporary folder under " + pattern);
+    path = pattern;
+  }
+  ~TempFolder() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+};
+
+int RunCalibrateBag(CalibrateOptions opts, const BagReadOptions& bag_options_in) {
+  if (std::string e = opts.Check(); !e.empty()) throw ConfigError(e);
+  BagReadOptions bag_options = bag_options_in;
+  if (!opts.believed_path.empty()) bag_options.fallback = ReadCalibUsmJson(opts.believed_path);
+  const TempFolder folder;
+  ExtractBag(opts.data_path, bag_options, folder.path);
+  const Calibration nominal = ReadCalibUsmJson(folder.path + "/calib_usm.json");
+  if (nominal.model != CameraModelId::kUsm)
+    throw InputError(opts.data_path, "topic " + bag_options.topics.camera_info,
+                     "camera model " + CameraModelName(nominal.model) + ": CaLiCaNet predicts USM theta only");
+  opts.data_label = opts.data_path;
+  opts.data_path = folder.path;
+  return RunCalibrate(opts);
+}
+
+}  // namespace
+
 void RegisterCalibrate(CLI::App& app, Runner& runner) {
   auto opts = std::make_shared<CalibrateOptions>();
+  auto bag = std::make_shared<BagReadOptions>();
   CLI::App* sub = app.add_subcommand("calibrate", "Single-pass calibration of a sequence or KITTI folder");
   sub->add_option("--model", opts->model_path, "CaLiCaNet weights (.safetensors), or 'none' with --refine")->required();
-  sub->add_option("--data", opts->data_path, "calica sequence, KITTI raw drive/day or KITTI object folder")->required();
+  sub->add_option("--data", opts->data_path,
+                  "calica sequence (any layout), KITTI raw drive/day, odometry sequence or object folder, or a ROS 1 "
+                  "bag (X.bag)")
+      ->required();
+  sub->add_option("--image-topic", bag->topics.image, "Bag: sensor_msgs/Image or CompressedImage topic")
+      ->capture_default_str();
+  sub->add_option("--cloud-topic", bag->topics.cloud, "Bag: sensor_msgs/PointCloud2 topic")->capture_default_str();
+  sub->add_option("--camera-info-topic", bag->topics.camera_info,
+                  "Bag: sensor_msgs/CameraInfo topic (intrinsics; extrinsics from /tf_static, else --believed)")
+      ->capture_default_str();
+  sub->add_option("--pair-tolerance", bag->pair_tolerance_s,
+                  "Bag: largest |image stamp - cloud stamp| [s] of a frame")
+      ->capture_default_str()
+      ->check(CLI::Range(1e-6, 10.0));
   sub->add_option("--frames", opts->frames, "Frame range A:B (half-open, frame list positions)");
   sub->add_option("--believed", opts->believed_path, "Believed theta (JSON); default: the folder's nominal theta");
   sub->add_option("--out", opts->out_path, "RESULT.json (written atomically)")->required();
@@ -35,7 +91,12 @@ void RegisterCalibrate(CLI::App& app, Runner& runner) {
       ->check(CLI::IsMember({"global", "local"}));
   sub->add_option("--threads", opts->threads, "Inference and refinement threads (default 2)")
       ->check(ThreadCount());
-  sub->callback([&runner, opts] { runner = [opts] { return RunCalibrate(*opts); }; });
+  sub->callback([&runner, opts, bag] {
+    runner = [opts, bag] {
+      if (std::filesystem::path(opts->data_path).extension() == ".bag") return RunCalibrateBag(*opts, *bag);
+      return RunCalibrate(*opts);
+    };
+  });
 }
 #else
 void RegisterCalibrate(CLI::App& app, Runner& runner) {

@@ -18,6 +18,7 @@
 #include "core/point_cloud_io.h"
 #include "core/safetensors.h"
 #include "core/units.h"
+#include "interop/rosbag_io.h"
 #ifdef CALICA_HAVE_NET
 #include "calica/net/config.h"  // a model's config, checked as the loader does
 #endif
@@ -59,7 +60,8 @@ void PrintCloud(const LidarCloud& c) {
 
 int InfoDataset(const std::string& path, int max_scans) {
   const Dataset ds = OpenDataset(path, "02");
-  std::printf("kind: %s\npath: %s\nframes: %zu\n", DatasetKindName(ds.kind), path.c_str(), ds.frames.size());
+  std::printf("kind: %s\nlayout: %s\npath: %s\nframes: %zu\n", DatasetKindName(ds.kind), ds.layout.c_str(),
+              ds.root.c_str(), ds.frames.size());
   if (ds.frames.empty()) return 0;
   const DatasetFrame& first = ds.frames.front();
   const cv::Mat image = ReadImage(first.image_path);
@@ -133,6 +135,10 @@ int RunInfo(const std::string& path, int max_scans) {
   if (!fs::exists(path, ec)) throw InputError(path, "", "no such file or folder");
   const std::string ext = fs::path(path).extension().string();
   if (ext == ".safetensors") return InfoModel(path);
+  if (ext == ".bag") {
+    std::printf("%s", BagInfo(path).c_str());
+    return 0;
+  }
   if (ext == ".txt") return InfoCalibTxt(path);
   if (ext == ".json") {
     PrintTheta(ReadCalibUsmJson(path), "theta");
@@ -160,7 +166,7 @@ int RunInfo(const std::string& path, int max_scans) {
     for (const auto& [name, text] : exr.strings) std::printf("%s: %s\n", name.c_str(), text.c_str());
     return 0;
   }
-  throw InputError(path, "", "unknown kind of file (expected a dataset folder, .safetensors, .txt, .json, .bin, .pcd, .ply, .png or .exr)");
+  throw InputError(path, "", "unknown kind of file (expected a dataset folder, .bag, .safetensors, .txt, .json, .bin, .pcd, .ply, .png or .exr)");
 }
 
 }  // namespace

@@ -23,6 +23,7 @@ void RegisterValidate(CLI::App& app, Runner& runner);
 void RegisterCheckerboard(CLI::App& app, Runner& runner);
 void RegisterBench(CLI::App& app, Runner& runner);
 void RegisterInfo(CLI::App& app, Runner& runner);
+void RegisterConvert(CLI::App& app, Runner& runner);
 
 // For sub-commands whose library does not exist in this build yet: they are
 // listed (so the CLI contract of DESIGN.md is visible) and refuse to run with

@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   app::RegisterCheckerboard(app, runner);
   app::RegisterBench(app, runner);
   app::RegisterInfo(app, runner);
+  app::RegisterConvert(app, runner);
   bool verbose = false;
   AddVerboseFlag(app, &verbose);
   try {

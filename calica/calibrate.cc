@@ -119,7 +119,7 @@ int RunCalibrate(const CalibrateOptions& o) {
   Json result;
   result["model"] = predictor ? Json{{"path", o.model_path}, {"sha256", predictor->model_sha256()}}
                               : Json{{"path", "none"}, {"sha256", nullptr}};
-  result["data"] = o.data_path;
+  result["data"] = o.data_label.empty() ? o.data_path : o.data_label;
   Json out_frames = Json::array();
   CalibrationErrorSums final_sums, net_sums, refined_sums;
   double net_ms = 0, prep_ms = 0, refine_ms = 0;

@@ -11,6 +11,7 @@ namespace calica {
 struct CalibrateOptions {
   std::string model_path;
   std::string data_path;
+  std::string data_label;     // RESULT.json "data" (empty: data_path), e.g. the bag a folder came from
   std::string frames;         // "A:B" (half-open), empty = all
   std::string believed_path;  // theta JSON; empty = the folder's nominal theta
   std::string out_path;

@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
@@ -13,6 +14,15 @@
 namespace calica {
 
 namespace {
+
+// A quaternion as read, unit to double precision: one whose norm is within
+// 4 ulp of 1 was written from a unit quaternion and is kept bit for bit
+// (normalising it again may change its last bits, so a theta written and
+// read back would differ from the one that was written); others normalised.
+Eigen::Quaterniond UnitAsWritten(const Eigen::Quaterniond& q) {
+  if (std::abs(q.squaredNorm() - 1.0) <= 4 * std::numeric_limits<double>::epsilon()) return q;
+  return q.normalized();
+}
 
 using Json = nlohmann::json;
 
@@ -135,7 +145,8 @@ Calibration CalibrationFromJson(const Json& j, const std::string& path, const st
   const Eigen::Quaterniond quat(q[0], q[1], q[2], q[3]);
   if (std::abs(quat.norm() - 1.0) > 1e-6)
     throw InputError(path, "key " + ext + ".q", "quaternion [w, x, y, z] must have unit norm (got " + Num(quat.norm()) + ")");
-  theta.cam_from_lidar = Rigid3d(quat, Eigen::Vector3d(t[0], t[1], t[2]));
+  theta.cam_from_lidar.rotation = UnitAsWritten(quat);
+  theta.cam_from_lidar.translation = Eigen::Vector3d(t[0], t[1], t[2]);
   // The domain bounds (xi, f, image size) of core/calibration.h.
   if (const std::string why = theta.Validate(); !why.empty())
     throw InputError(path, where.empty() ? "" : "key " + where, "invalid calibration: " + why);
@@ -197,7 +208,8 @@ std::vector<TruthRow> ReadCalibrationTruthCsv(const std::string& path, const Cal
     const Eigen::Quaterniond q(v[6], v[7], v[8], v[9]);
     if (std::abs(q.norm() - 1.0) > 1e-6)
       throw InputError(path, "line " + std::to_string(number), "columns qw..qz: quaternion must have unit norm");
-    row.theta.cam_from_lidar = Rigid3d(q, Eigen::Vector3d(v[10], v[11], v[12]));
+    row.theta.cam_from_lidar.rotation = UnitAsWritten(q);
+    row.theta.cam_from_lidar.translation = Eigen::Vector3d(v[10], v[11], v[12]);
     const std::string reason = row.theta.Validate();
     if (!reason.empty()) throw InputError(path, "line " + std::to_string(number), reason);
     rows.push_back(row);

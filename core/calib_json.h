@@ -33,7 +33,8 @@ nlohmann::ordered_json CalibrationToJson(const Calibration& theta);
 nlohmann::ordered_json RigidToJson(const Rigid3d& b_from_a);
 // `path` and `where` (a key prefix such as "frames[3].believed") only name
 // the place in error messages. "k" is optional (default 0); the quaternion
-// must have unit norm to 1e-6 and is then normalised.
+// must have unit norm to 1e-6 and is then normalised (one within 4 ulp of unit
+// norm is kept as written, so that a theta written and read back is bit-identical).
 Calibration CalibrationFromJson(const nlohmann::json& j, const std::string& path, const std::string& where = "");
 
 Calibration ReadCalibUsmJson(const std::string& path);

@@ -41,6 +41,17 @@ bool HasRawDriveLayout(const fs::path& p) {
   return (IsDir(p / "image_02") || IsDir(p / "image_03")) && IsDir(p / "velodyne_points");
 }
 
+bool HasOdometryLayout(const fs::path& p) {
+  return IsFile(p / "calib.txt") && (IsDir(p / "image_2") || IsDir(p / "image_3")) && IsDir(p / "velodyne");
+}
+
+bool IsDayName(const std::string& name) {  // YYYY_MM_DD
+  if (name.size() != 10 || name[4] != '_' || name[7] != '_') return false;
+  for (size_t i : {0, 1, 2, 3, 5, 6, 8, 9})
+    if (name[i] < '0' || name[i] > '9') return false;
+  return true;
+}
+
 std::vector<fs::path> DrivesOfDay(const fs::path& day) {
   std::vector<fs::path> drives;
   if (!IsDir(day)) return drives;
@@ -50,16 +61,63 @@ std::vector<fs::path> DrivesOfDay(const fs::path& day) {
   return drives;
 }
 
+// The kind of `p` itself (not looking into a base folder).
+std::optional<DatasetKind> DetectOwn(const fs::path& p) {
+  if (!IsDir(p)) return std::nullopt;
+  if (IsFile(p / "calib_usm.json")) return DatasetKind::kCalicaSequence;
+  if (HasRawDriveLayout(p)) return DatasetKind::kKittiRawDrive;
+  if (HasOdometryLayout(p)) return DatasetKind::kKittiOdometry;
+  if (IsDir(p / "calib") && (IsDir(p / "image_2") || IsDir(p / "image_3")) && IsDir(p / "velodyne"))
+    return DatasetKind::kKittiObject;
+  if (IsFile(p / "calib_cam_to_cam.txt") || IsFile(p / "calib_velo_to_cam.txt") || !DrivesOfDay(p).empty())
+    return DatasetKind::kKittiRawDay;
+  return std::nullopt;
+}
+
+// Drives of a KITTI raw base (its YYYY_MM_DD day folders) or sequences of an
+// odometry base (sequences/NN), in name order.
+std::vector<fs::path> BaseMembers(const fs::path& p) {
+  std::vector<fs::path> members;
+  if (!IsDir(p)) return members;
+  if (IsDir(p / "sequences")) {
+    for (const auto& e : fs::directory_iterator(p / "sequences"))
+      if (e.is_directory() && HasOdometryLayout(e.path())) members.push_back(e.path());
+  } else {
+    for (const auto& e : fs::directory_iterator(p))
+      if (e.is_directory() && IsDayName(e.path().filename().string()))
+        for (const auto& drive : DrivesOfDay(e.path())) members.push_back(drive);
+  }
+  std::sort(members.begin(), members.end());
+  return members;
+}
+
 // The raw calib files of a drive: in the folder, else in its parent day.
 fs::path RawCalibDir(const fs::path& drive) {
   if (IsFile(drive / "calib_cam_to_cam.txt")) return drive;
   return drive.parent_path();
 }
 
-void AddRawDriveFrames(const fs::path& drive, const std::string& camera, const Calibration& theta,
-                       const std::vector<std::optional<Calibration>>* truth, Dataset* out) {
-  const auto images = FilesByStem(drive / ("image_" + camera) / "data", ".png");
-  const auto clouds = FilesByStem(drive / "velodyne_points" / "data", ".bin");
+// Where the frames of a folder lie, per layout.
+struct FrameFolders {
+  fs::path images, clouds, depths;
+  const char* layout;
+};
+
+FrameFolders FoldersOf(const fs::path& root, const std::string& camera) {
+  if (HasOdometryLayout(root))
+    return {root / (camera == "02" ? "image_2" : "image_3"), root / "velodyne",
+            root / (camera == "02" ? "depth_2" : "depth_3"), "kitti-odometry"};
+  return {root / ("image_" + camera) / "data", root / "velodyne_points" / "data", root / ("depth_" + camera) / "data",
+          IsFile(root / "calib_cam_to_cam.txt") ? "calica" : "kitti-raw"};
+}
+
+// Appends the frames of `folders`; truth: per frame index of the dataset
+// (nullptr: the nominal theta is the truth, as for KITTI's own files).
+void AddFrames(const FrameFolders& folders, const Calibration& theta,
+               const std::vector<std::optional<Calibration>>* truth, Dataset* out) {
+  const auto images = FilesByStem(folders.images, ".png");
+  const auto clouds = FilesByStem(folders.clouds, ".bin");
+  const auto depths = FilesByStem(folders.depths, ".exr");
   for (const auto& [stem, image] : images) {
     const auto it = clouds.find(stem);
     if (it == clouds.end()) continue;
@@ -68,6 +126,7 @@ void AddRawDriveFrames(const fs::path& drive, const std::string& camera, const C
     f.id = stem;
     f.image_path = image;
     f.cloud_path = it->second;
+    if (const auto d = depths.find(stem); d != depths.end()) f.depth_path = d->second;
     f.nominal = theta;
     if (truth) {
       if (static_cast<size_t>(f.index) < truth->size()) f.truth = (*truth)[f.index];
@@ -83,6 +142,28 @@ Calibration RawTheta(const fs::path& calib_dir, const std::string& camera) {
                            camera);
 }
 
+// A folder with calica's truth (any of the three file layouts): nominal from
+// calib_usm.json, truth from calibration_truth.csv (rows keyed by frame
+// index, DESIGN.md: row i belongs to frame i).
+void AddCalicaSequence(const fs::path& root, const std::string& camera, Dataset* ds) {
+  Calibration nominal = ReadCalibUsmJson((root / "calib_usm.json").string());
+  if (nominal.camera != camera)
+    throw InputError((root / "calib_usm.json").string(), "key camera",
+                     "sequence has camera " + nominal.camera + ", asked for " + camera);
+  std::vector<std::optional<Calibration>> truth;
+  const fs::path csv = root / "calibration_truth.csv";
+  if (IsFile(csv)) {
+    std::map<int, Calibration> by_frame;
+    for (const TruthRow& row : ReadCalibrationTruthCsv(csv.string(), nominal)) by_frame[row.frame] = row.theta;
+    const int n = by_frame.empty() ? 0 : by_frame.rbegin()->first + 1;
+    std::vector<std::optional<Calibration>> rows(n);
+    for (const auto& [frame, theta] : by_frame) rows[frame] = theta;
+    // Indices continue across the members of a day.
+    truth.resize(ds->frames.size());
+    truth.insert(truth.end(), rows.begin(), rows.end());
+  }
+  AddFrames(FoldersOf(root, camera), nominal, &truth, ds);
+}
 }  // namespace
 
 const char* DatasetKindName(DatasetKind kind) {
@@ -90,69 +171,86 @@ const char* DatasetKindName(DatasetKind kind) {
     case DatasetKind::kCalicaSequence: return "calica_sequence";
     case DatasetKind::kKittiRawDrive: return "kitti_raw_drive";
     case DatasetKind::kKittiRawDay: return "kitti_raw_day";
+    case DatasetKind::kKittiOdometry: return "kitti_odometry";
     case DatasetKind::kKittiObject: return "kitti_object";
   }
   return "unknown";
 }
 
+std::string ResolveDatasetFolder(const std::string& path) {
+  const fs::path p(path);
+  if (DetectOwn(p)) return path;
+  const auto members = BaseMembers(p);
+  if (members.size() == 1) return members[0].string();
+  if (members.size() > 1) {
+    std::string names;
+    for (const auto& m : members) names += (names.empty() ? "" : ", ") + m.lexically_relative(p).string();
+    throw InputError(path, "", "holds " + std::to_string(members.size()) + " drives or sequences (" + names +
+                                   "); pass one of them");
+  }
+  return path;
+}
+
 std::optional<DatasetKind> DetectDataset(const std::string& path_text) {
   const fs::path p(path_text);
-  if (!IsDir(p)) return std::nullopt;
-  if (IsFile(p / "calib_usm.json")) return DatasetKind::kCalicaSequence;
-  if (HasRawDriveLayout(p)) return DatasetKind::kKittiRawDrive;
-  if (IsDir(p / "calib") && (IsDir(p / "image_2") || IsDir(p / "image_3")) && IsDir(p / "velodyne"))
-    return DatasetKind::kKittiObject;
-  if (IsFile(p / "calib_cam_to_cam.txt") || IsFile(p / "calib_velo_to_cam.txt") || !DrivesOfDay(p).empty())
-    return DatasetKind::kKittiRawDay;
+  if (const auto own = DetectOwn(p)) return own;
+  const auto members = BaseMembers(p);
+  if (members.size() == 1) return DetectOwn(members[0]);
   return std::nullopt;
 }
 
 Dataset OpenDataset(const std::string& path, const std::string& camera) {
   CheckKittiCamera(camera);
-  const auto kind = DetectDataset(path);
+  const std::string folder = ResolveDatasetFolder(path);
+  const auto kind = DetectOwn(folder);
   if (!kind)
     throw InputError(path, "", IsDir(path) ? "not a calica sequence or KITTI folder (no calib_usm.json, "
-                                             "image_02/ + velodyne_points/, calib/ + image_2/ + velodyne/)"
+                                             "image_02/ + velodyne_points/, calib.txt + image_2/ + velodyne/, "
+                                             "calib/ + image_2/ + velodyne/)"
                                            : "no such folder");
   Dataset ds;
   ds.kind = *kind;
-  ds.root = path;
+  ds.root = folder;
   ds.camera = camera;
-  const fs::path root(path);
+  const fs::path root(folder);
   switch (*kind) {
-    case DatasetKind::kCalicaSequence: {
-      Calibration nominal = ReadCalibUsmJson((root / "calib_usm.json").string());
-      if (nominal.camera != camera)
-        throw InputError((root / "calib_usm.json").string(), "key camera",
-                         "sequence has camera " + nominal.camera + ", asked for " + camera);
-      std::vector<std::optional<Calibration>> truth;
-      const fs::path csv = root / "calibration_truth.csv";
-      if (IsFile(csv)) {
-        std::map<int, Calibration> by_frame;
-        for (const TruthRow& row : ReadCalibrationTruthCsv(csv.string(), nominal)) by_frame[row.frame] = row.theta;
-        // Rows are keyed by frame index (DESIGN.md: row i belongs to frame i).
-        const int n = by_frame.empty() ? 0 : by_frame.rbegin()->first + 1;
-        truth.resize(n);
-        for (const auto& [frame, theta] : by_frame) truth[frame] = theta;
-      }
-      AddRawDriveFrames(root, camera, nominal, &truth, &ds);
+    case DatasetKind::kCalicaSequence:
+      AddCalicaSequence(root, camera, &ds);
+      ds.layout = FoldersOf(root, camera).layout;
       break;
-    }
     case DatasetKind::kKittiRawDrive: {
       const Calibration theta = RawTheta(RawCalibDir(root), camera);
-      AddRawDriveFrames(root, camera, theta, nullptr, &ds);
+      AddFrames(FoldersOf(root, camera), theta, nullptr, &ds);
+      ds.layout = "kitti-raw";
       break;
     }
     case DatasetKind::kKittiRawDay: {
+      ds.layout = "kitti-raw";
       const auto drives = DrivesOfDay(root);
       if (drives.empty()) break;  // a calibration-only day folder has no frames
-      const Calibration theta = RawTheta(root, camera);
-      for (const auto& drive : drives)
-        AddRawDriveFrames(drive, camera, IsFile(drive / "calib_cam_to_cam.txt") ? RawTheta(drive, camera) : theta,
-                          nullptr, &ds);
+      for (const auto& drive : drives) {
+        if (IsFile(drive / "calib_usm.json")) {
+          AddCalicaSequence(drive, camera, &ds);
+          continue;
+        }
+        const Calibration theta = RawTheta(IsFile(drive / "calib_cam_to_cam.txt") ? drive : root, camera);
+        AddFrames(FoldersOf(drive, camera), theta, nullptr, &ds);
+      }
+      break;
+    }
+    case DatasetKind::kKittiOdometry: {
+      ds.layout = "kitti-odometry";
+      const FrameFolders folders = FoldersOf(root, camera);
+      const auto images = FilesByStem(folders.images, ".png");
+      if (images.empty()) break;
+      const cv::Size size = ReadPngSize(images.begin()->second);
+      const Calibration theta =
+          ThetaFromKittiOdometry(KittiCalibFile::Read((root / "calib.txt").string()), camera, size.width, size.height);
+      AddFrames(folders, theta, nullptr, &ds);
       break;
     }
     case DatasetKind::kKittiObject: {
+      ds.layout = "kitti-object";
       const auto images = FilesByStem(root / (camera == "02" ? "image_2" : "image_3"), ".png");
       const auto clouds = FilesByStem(root / "velodyne", ".bin");
       const auto calibs = FilesByStem(root / "calib", ".txt");

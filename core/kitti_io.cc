@@ -5,8 +5,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
+#include <functional>
 #include <filesystem>
 #include <sstream>
+
+#include <Eigen/Geometry>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -248,8 +252,16 @@ void WriteKittiRawCalib(const std::string& dir, const Calibration& theta) {
   std::string cam;
   cam += "calib_time: written by calica (nominal theta, rectified pinhole)\n";
   cam += "corner_dist: 0\n";
+  const Eigen::Matrix3d k = p.leftCols<3>();
   for (const char* id : {"00", "01", "02", "03"}) {
     const std::string s(id);
+    // The unrectified camera (S, K, D, R, T) equals the rectified one: calica
+    // renders no stereo rig, and KITTI's D cannot hold xi.
+    cam += "S_" + s + ": " + size + "\n";
+    cam += "K_" + s + ": " + Row(k) + "\n";
+    cam += "D_" + s + ": 0 0 0 0 0\n";
+    cam += "R_" + s + ": " + Row(identity) + "\n";
+    cam += "T_" + s + ": 0 0 0\n";
     cam += "S_rect_" + s + ": " + size + "\n";
     cam += "R_rect_" + s + ": " + Row(identity) + "\n";
     cam += "P_rect_" + s + ": " + Row(p) + "\n";
@@ -358,6 +370,177 @@ std::vector<Rigid3d> OxtsToPoses(const std::vector<OxtsRecord>& records) {
     poses.push_back(first_inv * mercator_from_imu);
   }
   return poses;
+}
+
+// ---------------------------------------------------------------------------
+// Odometry benchmark, IMU mount, timestamps and oxts (writers of kitti-raw /
+// kitti-odometry layouts).
+
+Calibration ThetaFromKittiOdometry(const KittiCalibFile& calib, const std::string& camera, int width, int height) {
+  CheckKittiCamera(camera);
+  const std::string p_key = camera == "02" ? "P2" : "P3";
+  const auto p = calib.Matrix<3, 4>(p_key);
+  const auto tr = calib.Matrix<3, 4>("Tr");
+  CheckKittiRotation(calib, "Tr", tr.leftCols<3>());
+  Calibration theta = ThetaFromProjection(calib, p_key, p, Eigen::Matrix3d::Identity(), tr.leftCols<3>(), tr.col(3));
+  theta.camera = camera;
+  theta.width = width;
+  theta.height = height;
+  if (const std::string why = theta.Validate(); !why.empty())
+    throw InputError(calib.path(), "key " + p_key, "invalid calibration: " + why);
+  return theta;
+}
+
+void WriteKittiOdometryCalib(const std::string& path, const Calibration& theta) {
+  CheckNominalPinhole(theta, "WriteKittiOdometryCalib");
+  const std::string p = Row(ProjectionMatrix(theta));
+  std::string s;
+  for (int i = 0; i < 4; ++i) s += "P" + std::to_string(i) + ": " + p + "\n";
+  s += "Tr: " + Row(theta.cam_from_lidar.ToMatrix()) + "\n";
+  WriteFileAtomically(path, s);
+}
+
+void WriteKittiImuToVelo(const std::string& path, const Rigid3d& velo_from_imu) {
+  const Eigen::Matrix<double, 3, 4> m = velo_from_imu.ToMatrix();
+  std::string s = "calib_time: written by calica\n";
+  s += "R: " + Row(Eigen::Matrix3d(m.leftCols<3>())) + "\n";
+  s += "T: " + Row(Eigen::Vector3d(m.col(3))) + "\n";
+  WriteFileAtomically(path, s);
+}
+
+std::string KittiTimestamp(int64_t unix_ns) {
+  const int64_t seconds = unix_ns >= 0 ? unix_ns / 1000000000 : -((-unix_ns + 999999999) / 1000000000);
+  const int64_t nanos = unix_ns - seconds * 1000000000;
+  const std::time_t t = static_cast<std::time_t>(seconds);
+  std::tm utc{};
+  gmtime_r(&t, &utc);
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%04d-%02d-%02d %02d:%02d:%02d.%09lld", utc.tm_year + 1900, utc.tm_mon + 1, utc.tm_mday,
+                utc.tm_hour, utc.tm_min, utc.tm_sec, static_cast<long long>(nanos));
+  return buf;
+}
+
+void WriteKittiTimestamps(const std::string& path, const std::vector<int64_t>& unix_ns) {
+  std::string s;
+  for (const int64_t t : unix_ns) s += KittiTimestamp(t) + "\n";
+  WriteFileAtomically(path, s);
+}
+
+namespace {
+
+// Rotation R = Rz(yaw) Ry(pitch) Rx(roll) -> (roll, pitch, yaw), the devkit's
+// convention; pitch in [-pi/2, pi/2].
+Eigen::Vector3d RollPitchYaw(const Eigen::Matrix3d& r) {
+  const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
+  const double roll = std::atan2(r(2, 1), r(2, 2));
+  const double yaw = std::atan2(r(1, 0), r(0, 0));
+  return Eigen::Vector3d(roll, pitch, yaw);
+}
+
+// Angle-axis vector of a rotation matrix (rad).
+Eigen::Vector3d LogRotation(const Eigen::Matrix3d& r) {
+  const Eigen::AngleAxisd aa(r);
+  return aa.angle() * aa.axis();
+}
+
+}  // namespace
+
+std::vector<OxtsRecord> PosesToOxts(const std::vector<Rigid3d>& enu_from_imu, const std::vector<double>& times_s,
+                                    const GeoOrigin& origin) {
+  if (enu_from_imu.size() != times_s.size()) throw ConfigError("PosesToOxts: one time per pose needed");
+  constexpr double kEarthRadius = 6378137.0;
+  const size_t n = enu_from_imu.size();
+  std::vector<OxtsRecord> out(n);
+  if (n == 0) return out;
+  const double scale = std::cos(origin.lat_deg * M_PI / 180.0);
+  const double mx0 = scale * kEarthRadius * origin.lon_deg * M_PI / 180.0;
+  const double my0 = scale * kEarthRadius * std::log(std::tan(M_PI * (90.0 + origin.lat_deg) / 360.0));
+  const Eigen::Vector3d p0 = enu_from_imu[0].translation;
+  // Central differences inside, one-sided at the ends; zero for one frame.
+  auto derivative = [&](const std::function<Eigen::Vector3d(size_t)>& f, size_t i) -> Eigen::Vector3d {
+    if (n < 2) return Eigen::Vector3d::Zero();
+    const size_t a = i == 0 ? 0 : i - 1, b = i + 1 == n ? n - 1 : i + 1;
+    const double dt = times_s[b] - times_s[a];
+    return dt > 0 ? Eigen::Vector3d((f(b) - f(a)) / dt) : Eigen::Vector3d::Zero();
+  };
+  std::vector<Eigen::Vector3d> velocity(n);
+  for (size_t i = 0; i < n; ++i) velocity[i] = derivative([&](size_t k) { return enu_from_imu[k].translation; }, i);
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Matrix3d r = enu_from_imu[i].rotation.toRotationMatrix();
+    const Eigen::Vector3d p = enu_from_imu[i].translation - p0;
+    const Eigen::Vector3d accel = derivative([&](size_t k) { return velocity[k]; }, i);
+    Eigen::Vector3d omega = Eigen::Vector3d::Zero();  // body rates
+    if (n >= 2) {
+      const size_t a = i == 0 ? 0 : i - 1, b = i + 1 == n ? n - 1 : i + 1;
+      const double dt = times_s[b] - times_s[a];
+      if (dt > 0)
+        omega = LogRotation(enu_from_imu[a].rotation.toRotationMatrix().transpose() *
+                            enu_from_imu[b].rotation.toRotationMatrix()) / dt;
+    }
+    const Eigen::Vector3d rpy = RollPitchYaw(r);
+    // Level frame of the devkit's f/l/u: the body frame rotated by yaw only.
+    const Eigen::Matrix3d level = Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Vector3d v_level = level.transpose() * velocity[i];
+    const Eigen::Vector3d a_body = r.transpose() * accel, a_level = level.transpose() * accel;
+    const Eigen::Vector3d w_level = level.transpose() * (r * omega);
+    std::array<double, 30>& v = out[i].values;
+    const double mx = mx0 + p.x(), my = my0 + p.y();
+    v[0] = 360.0 / M_PI * std::atan(std::exp(my / (scale * kEarthRadius))) - 90.0;  // lat
+    v[1] = mx * 180.0 / (M_PI * scale * kEarthRadius);                              // lon
+    v[2] = origin.alt_m + p.z();
+    v[3] = rpy.x(), v[4] = rpy.y(), v[5] = rpy.z();
+    v[6] = velocity[i].y(), v[7] = velocity[i].x();              // vn, ve
+    v[8] = v_level.x(), v[9] = v_level.y(), v[10] = v_level.z();  // vf, vl, vu
+    v[11] = a_body.x(), v[12] = a_body.y(), v[13] = a_body.z();   // ax, ay, az
+    v[14] = a_level.x(), v[15] = a_level.y(), v[16] = a_level.z();  // af, al, au
+    v[17] = omega.x(), v[18] = omega.y(), v[19] = omega.z();         // wx, wy, wz
+    v[20] = w_level.x(), v[21] = w_level.y(), v[22] = w_level.z();   // wf, wl, wu
+    v[23] = 0.0, v[24] = 0.0;                                        // posacc, velacc: exact
+    v[25] = 4, v[26] = 12, v[27] = 5, v[28] = 5, v[29] = 6;          // navstat numsats posmode velmode orimode
+  }
+  return out;
+}
+
+void WriteOxtsRecord(const std::string& path, const OxtsRecord& record) {
+  std::string s;
+  for (int i = 0; i < 30; ++i) {
+    if (i) s += " ";
+    s += i < 25 ? Num(record.values[i]) : std::to_string(static_cast<long long>(std::llround(record.values[i])));
+  }
+  WriteFileAtomically(path, s + "\n");
+}
+
+const char* OxtsDataFormat() {
+  return "lat:   latitude of the oxts-unit (deg)\n"
+         "lon:   longitude of the oxts-unit (deg)\n"
+         "alt:   altitude of the oxts-unit (m)\n"
+         "roll:  roll angle (rad),    0 = level, positive = left side up,      range: -pi   .. +pi\n"
+         "pitch: pitch angle (rad),   0 = level, positive = front down,        range: -pi/2 .. +pi/2\n"
+         "yaw:   heading (rad),       0 = east,  positive = counter clockwise, range: -pi   .. +pi\n"
+         "vn:    velocity towards north (m/s)\n"
+         "ve:    velocity towards east (m/s)\n"
+         "vf:    forward velocity, i.e. parallel to earth-surface (m/s)\n"
+         "vl:    leftward velocity, i.e. parallel to earth-surface (m/s)\n"
+         "vu:    upward velocity, i.e. perpendicular to earth-surface (m/s)\n"
+         "ax:    acceleration in x, i.e. in direction of vehicle front (m/s^2)\n"
+         "ay:    acceleration in y, i.e. in direction of vehicle left (m/s^2)\n"
+         "az:    acceleration in z, i.e. in direction of vehicle top (m/s^2)\n"
+         "af:    forward acceleration (m/s^2)\n"
+         "al:    leftward acceleration (m/s^2)\n"
+         "au:    upward acceleration (m/s^2)\n"
+         "wx:    angular rate around x (rad/s)\n"
+         "wy:    angular rate around y (rad/s)\n"
+         "wz:    angular rate around z (rad/s)\n"
+         "wf:    angular rate around forward axis (rad/s)\n"
+         "wl:    angular rate around leftward axis (rad/s)\n"
+         "wu:    angular rate around upward axis (rad/s)\n"
+         "pos_accuracy:  position accuracy (north/east in m)\n"
+         "vel_accuracy:  velocity accuracy (north/east in m/s)\n"
+         "navstat:       navigation status (see navstat_to_string)\n"
+         "numsats:       number of satellites tracked by primary GPS receiver\n"
+         "posmode:       position mode of primary GPS receiver (see gps_mode_to_string)\n"
+         "velmode:       velocity mode of primary GPS receiver (see gps_mode_to_string)\n"
+         "orimode:       orientation mode of primary GPS receiver (see gps_mode_to_string)\n";
 }
 
 }  // namespace calica

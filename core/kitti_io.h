@@ -21,6 +21,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -98,6 +99,21 @@ void WriteKittiRawCalib(const std::string& dir, const Calibration& theta);
 void WriteKittiObjectCalib(const std::string& path, const Calibration& theta,
                            const Rigid3d& velo_from_imu = Rigid3d());
 
+// Odometry benchmark `calib.txt`: P0..P3 (3x4) and Tr (3x4, rectified
+// cam0_from_velo). theta of camera "02" (P2) or "03" (P3); no image size in
+// the file, pass the image's.
+Calibration ThetaFromKittiOdometry(const KittiCalibFile& calib, const std::string& camera, int width, int height);
+// P0..P3 = [K | 0], Tr = cam_from_lidar, for a pinhole nominal theta (xi = 0,
+// k = 0, else ConfigError), so that ThetaFromKittiOdometry returns theta.
+void WriteKittiOdometryCalib(const std::string& path, const Calibration& theta);
+// Raw `calib_imu_to_velo.txt`: R, T of velo_from_imu.
+void WriteKittiImuToVelo(const std::string& path, const Rigid3d& velo_from_imu);
+
+// KITTI raw timestamps: "YYYY-MM-DD HH:MM:SS.fffffffff" (UTC, nanoseconds),
+// one line per frame in `timestamps*.txt`.
+std::string KittiTimestamp(int64_t unix_ns);
+void WriteKittiTimestamps(const std::string& path, const std::vector<int64_t>& unix_ns);
+
 // ---------------------------------------------------------------------------
 // Poses.
 
@@ -129,5 +145,27 @@ std::vector<OxtsRecord> ReadOxtsFolder(const std::string& oxts_dir);
 // expressed relative to the first pose: returns world_from_imu with
 // world = the IMU frame of record 0 (so element 0 is the identity).
 std::vector<Rigid3d> OxtsToPoses(const std::vector<OxtsRecord>& records);
+
+// Where world (east, north, up) = (x, y, z) meets the earth: the geodetic
+// position of the first pose.
+struct GeoOrigin {
+  double lat_deg = 49.011;  // Karlsruhe, where KITTI was recorded
+  double lon_deg = 8.4165;
+  double alt_m = 115.0;
+};
+// The inverse of OxtsToPoses for an IMU trajectory world_from_imu(t_i) with
+// world = ENU: lat/lon by the inverse Mercator projection with the scale of
+// `origin` (pose 0 lands on origin exactly, so OxtsToPoses gives the poses
+// back relative to pose 0); roll, pitch, yaw from R = Rz Ry Rx; velocities,
+// accelerations (kinematic, without gravity) and body rates by central
+// differences of the poses (one-sided at the ends, zero for a single pose);
+// f/l/u components in the heading-only (level) frame, x/y/z in the body frame;
+// accuracies 0 and the status fields of a good RTK fix (4 12 5 5 6).
+std::vector<OxtsRecord> PosesToOxts(const std::vector<Rigid3d>& world_from_imu, const std::vector<double>& times_s,
+                                    const GeoOrigin& origin = GeoOrigin());
+// One record per file: 25 numbers (17 significant digits) and 5 integers.
+void WriteOxtsRecord(const std::string& path, const OxtsRecord& record);
+// The devkit's oxts/dataformat.txt (30 lines).
+const char* OxtsDataFormat();
 
 }  // namespace calica
