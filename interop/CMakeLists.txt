@@ -12,6 +12,7 @@ find_library(CALICA_ROSCPP_SERIALIZATION roscpp_serialization REQUIRED)
 find_library(CALICA_CPP_COMMON cpp_common REQUIRED)
 find_library(CALICA_CONSOLE_BRIDGE console_bridge REQUIRED)
 find_package(Boost REQUIRED COMPONENTS filesystem)
+find_package(BZip2 REQUIRED)  # bag_bounds.cc decompresses bz2 chunks itself
 find_path(CALICA_ROSBAG_INCLUDE rosbag/bag.h REQUIRED)
 find_path(CALICA_SENSOR_MSGS_INCLUDE sensor_msgs/PointCloud2.h REQUIRED)
 set(CALICA_ROS_DEP_INCLUDES)
@@ -27,5 +28,5 @@ target_link_libraries(calica_ros INTERFACE ${CALICA_ROSBAG_STORAGE} ${CALICA_ROS
 # ROS headers are third-party: their warnings are not ours.
 target_include_directories(calica_ros SYSTEM INTERFACE ${CALICA_ROSBAG_INCLUDE} ${CALICA_ROS_DEP_INCLUDES})
 
-add_library(calica_interop kitti_layout.cc rosbag_io.cc)
-target_link_libraries(calica_interop PUBLIC calica_core PRIVATE opencv_imgproc nlohmann_json::nlohmann_json calica_ros)
+add_library(calica_interop kitti_layout.cc rosbag_io.cc bag_bounds.cc)
+target_link_libraries(calica_interop PUBLIC calica_core PRIVATE opencv_imgproc nlohmann_json::nlohmann_json calica_ros BZip2::BZip2)

@@ -1,5 +1,6 @@
 #include "interop/rosbag_io.h"
 
+#include <console_bridge/console.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
@@ -24,6 +25,7 @@
 #include "core/image_io.h"
 #include "core/json_io.h"
 #include "core/point_cloud_io.h"
+#include "interop/bag_bounds.h"
 #include "interop/kitti_layout.h"
 
 namespace calica {
@@ -37,6 +39,10 @@ constexpr const char* kTf = "/tf";
 constexpr const char* kCalibTopic = "/calica/calib_usm";
 constexpr const char* kTruthTopic = "/calica/truth";
 constexpr const char* kLidarFrame = "calica_lidar";
+
+// rosbag reports through console_bridge on stderr before it throws; calica
+// reports the exception as its one line instead.
+void SilenceRosConsole() { console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_NONE); }
 
 std::string CameraFrame(const std::string& camera) { return "calica_camera_" + camera + "_optical"; }
 
@@ -80,6 +86,7 @@ void WriteBag(const Dataset& ds, const std::string& bag_path, const BagTopics& t
                                    ? ReadFileBytes(usm_file.string())
                                    : CalibrationToJson(nominal).dump(2) + "\n";
   const std::string camera_frame = CameraFrame(ds.camera);
+  SilenceRosConsole();
   WriteAtomically(bag_path, [&](const std::string& tmp) {
     try {
       rosbag::Bag bag(tmp, rosbag::bagmode::Write);
@@ -460,6 +467,8 @@ std::optional<Calibration> ThetaFromRos(rosbag::Bag& bag, const std::string& pat
 }  // namespace
 
 int ExtractBag(const std::string& bag_path, const BagReadOptions& options, const std::string& out_dir) {
+  SilenceRosConsole();
+  CheckBagBounds(bag_path);
   rosbag::Bag bag;
   try {
     bag.open(bag_path, rosbag::bagmode::Read);
@@ -548,20 +557,38 @@ int ExtractBag(const std::string& bag_path, const BagReadOptions& options, const
     WriteFileAtomically((out / "calib_usm.json").string(), usm_text);
     if (!rows.empty()) WriteCalibrationTruthCsv((out / "calibration_truth.csv").string(), rows);
     return static_cast<int>(pairs.size());
-  } catch (const rosbag::BagException& e) {
+  } catch (const InputError&) {
+    throw;
+  } catch (const ConfigError&) {
+    throw;
+  } catch (const std::exception& e) {  // rosbag::BagException, ros::Exception (message deserialisation), ...
     throw InputError(bag_path, "", std::string("cannot read the bag: ") + e.what());
-  } catch (const ros::Exception& e) {
-    throw InputError(bag_path, "", std::string("cannot read a message: ") + e.what());
   }
 }
 
+namespace {
+std::string TopicTable(rosbag::Bag& bag, const std::string& bag_path);
+}  // namespace
+
 std::string BagInfo(const std::string& bag_path) {
+  SilenceRosConsole();
+  CheckBagBounds(bag_path);
   rosbag::Bag bag;
   try {
     bag.open(bag_path, rosbag::bagmode::Read);
   } catch (const std::exception& e) {
     throw InputError(bag_path, "", std::string("not a readable ROS 1 bag: ") + e.what());
   }
+  try {
+    return TopicTable(bag, bag_path);
+  } catch (const std::exception& e) {
+    throw InputError(bag_path, "", std::string("cannot read the bag: ") + e.what());
+  }
+}
+
+namespace {
+
+std::string TopicTable(rosbag::Bag& bag, const std::string& bag_path) {
   rosbag::View view(bag);
   struct Topic {
     std::string type;
@@ -570,10 +597,8 @@ std::string BagInfo(const std::string& bag_path) {
   };
   std::map<std::string, Topic> topics;
   for (const rosbag::ConnectionInfo* c : view.getConnections()) topics[c->topic].type = c->datatype;
-  for (const auto& [name, t] : topics) {
-    (void)t;
+  for (auto& [name, topic] : topics) {
     rosbag::View v(bag, rosbag::TopicQuery(name));
-    Topic& topic = topics[name];
     topic.count = v.size();
     topic.first = v.getBeginTime();
     topic.last = v.getEndTime();
@@ -591,5 +616,7 @@ std::string BagInfo(const std::string& bag_path) {
   }
   return s;
 }
+
+}  // namespace
 
 }  // namespace calica

@@ -27,7 +27,8 @@
 // model) with the camera_from_lidar of /tf_static (or /tf) between the image's
 // and the cloud's frame_id (composed along the tree), else `fallback`.
 // Errors (missing topic, wrong type, bad fields, stamps going back, no pair)
-// are InputError naming the bag and the topic.
+// are InputError naming the bag and the topic. Before rosbag opens a bag,
+// CheckBagBounds (bag_bounds.h) checks it against its own size.
 #pragma once
 
 #include <optional>

@@ -14,7 +14,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "../app/calica_runner.h"
+#include "tests/app/bounded_runner.h"
 #include "core/calib_json.h"
 #include "core/dataset.h"
 #include "core/error.h"
@@ -46,7 +46,7 @@ json Predictions(const std::string& result_path) {
   return frames;
 }
 
-class BagTest : public CalicaRunner {
+class BagTest : public BoundedRunner {
  protected:
   void Sim(const std::string& out) const {
     const Result r = Calica("sim --scene city --frames 3 --seed 11 --drift thermal --quiet --out '" + out + "'");
@@ -271,7 +271,41 @@ TEST_F(BagTest, BadBagsExitTwoNamingTheTopic) {
   ExpectOneLineError(base + "--data '" + (dir_ / "notf.bag") + "'", {"/tf_static", "--believed"});
   std::ofstream(dir_ / "junk.bag") << "#ROSBAG V2.0\nnot really";
   ExpectOneLineError(base + "--data '" + (dir_ / "junk.bag") + "'", {"junk.bag"});
-  ExpectOneLineError("info '" + (dir_ / "junk.bag") + "'", {"junk.bag", "not a readable ROS 1 bag"});
+  ExpectOneLineError("info '" + (dir_ / "junk.bag") + "'", {"junk.bag", "not a ROS 1 bag"});
+  EXPECT_FALSE(fs::exists(dir_ / "r.json"));
+}
+
+// The bag's words are checked against its size before rosbag or
+// roscpp_serialization allocates on them (interop/bag_bounds.h): an image
+// array and a chunk that claim 4 GiB, a record header running past the end.
+TEST_F(BagTest, LengthsBeyondTheFileAreRefusedBeforeAllocation) {
+  WriteThirdPartyBag(dir_ / "ok.bag", BagSpec());
+  const std::string good = Slurp(dir_ / "ok.bag");
+  auto patched = [&](const std::string& name, size_t at, uint32_t value) {
+    std::string bytes = good;
+    std::memcpy(&bytes[at], &value, 4);
+    std::ofstream(dir_ / name, std::ios::binary) << bytes;
+    return dir_ / name;
+  };
+  // The image's data array: its length 64 * 48 * 3 = 9216 is followed by the pixels (200, 100, 10).
+  const uint32_t image_bytes = 64 * 48 * 3;
+  std::string prefix(4, '\0');
+  std::memcpy(&prefix[0], &image_bytes, 4);
+  const size_t image_len_at = good.find(prefix + "\xc8\x64\x0a");
+  ASSERT_NE(image_len_at, std::string::npos);
+  const std::vector<std::string> topics = {"--image-topic", "/cam/image", "--cloud-topic", "/velodyne_points",
+                                           "--camera-info-topic", "/cam/info", "--model", "none", "--refine", "--out",
+                                           dir_ / "r.json"};
+  auto calibrate = [&](const std::string& bag) {
+    std::vector<std::string> args = {"calibrate", "--data", bag};
+    args.insert(args.end(), topics.begin(), topics.end());
+    return args;
+  };
+  ExpectBounded(calibrate(patched("image.bag", image_len_at, 0xfffffff0u)), {"image.bag", "image data", "runs past"});
+  const size_t size_at = good.find("size=") + 5;
+  ASSERT_NE(size_at, std::string::npos + 5);
+  ExpectBounded(calibrate(patched("chunk.bag", size_at, 0xfffffff0u)), {"chunk.bag", "chunk of 4294967280 bytes"});
+  ExpectBounded({"info", patched("header.bag", 13, 0x7ffffff0u)}, {"header.bag", "byte 17", "record header of 2147483632 bytes"});
   EXPECT_FALSE(fs::exists(dir_ / "r.json"));
 }
 
