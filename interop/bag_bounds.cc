@@ -11,6 +11,8 @@
 #include <cstring>
 #include <functional>
 #include <map>
+#include <set>
+#include <vector>
 #include <string>
 
 #include "core/error.h"
@@ -180,49 +182,55 @@ const std::map<std::string, std::function<void(Reader&)>>& Walkers() {
 
 class BagWalker {
  public:
-  BagWalker(const std::string& path, uint64_t file_size) : path_(path), file_size_(file_size) {}
+  explicit BagWalker(const std::string& path) : path_(path) {}
 
   void Records(Reader r, bool in_chunk) {
     while (!r.done()) {
+      const uint64_t record_at = r.offset();
       const uint32_t header_len = r.U32("record header length");
       Reader header_reader = r.Sub(header_len, "record header");
       const Fields fields = ReadFields(header_reader);
       const uint32_t data_len = r.U32("record data length");
       Reader data = r.Sub(data_len, "record data");
       const uint8_t op = FieldValue<uint8_t>(fields, "op", header_reader);
+      if (!in_chunk) {
+        top_records_.insert(record_at);
+        if (op != kOpIndexData && op != kOpChunk) current_ = nullptr;  // index records follow their chunk
+      }
+      if (in_chunk && op != kOpMessageData && op != kOpConnection)
+        header_reader.Fail("record op " + std::to_string(op) + " inside a chunk");
       switch (op) {
         case kOpBagHeader:
-          if (in_chunk) header_reader.Fail("a bag header record inside a chunk");
-          if (FieldValue<uint64_t>(fields, "index_pos", header_reader) > file_size_)
-            header_reader.Fail("index_pos beyond the end of the file");
+          index_pos_ = FieldValue<uint64_t>(fields, "index_pos", header_reader);
           FieldValue<uint32_t>(fields, "conn_count", header_reader);
           FieldValue<uint32_t>(fields, "chunk_count", header_reader);
           break;
         case kOpChunk:
-          if (in_chunk) header_reader.Fail("a chunk inside a chunk");
+          current_ = &chunks_[record_at];
           Chunk(fields, header_reader, data);
           break;
         case kOpConnection: Connection(fields, header_reader, data); break;
-        case kOpMessageData: Message(fields, header_reader, data); break;
-        case kOpIndexData:
-          if (in_chunk) header_reader.Fail("an index record inside a chunk");
-          if (FieldValue<uint32_t>(fields, "ver", header_reader) != 1) header_reader.Fail("index data version is not 1");
-          FieldValue<uint32_t>(fields, "conn", header_reader);
-          if (uint64_t{FieldValue<uint32_t>(fields, "count", header_reader)} * 12 != data_len)
-            header_reader.Fail("index data count x 12 bytes differs from its data length");
+        case kOpMessageData:
+          Message(fields, header_reader, data);
+          if (in_chunk) current_->messages[record_at - chunk_origin_] = FieldValue<uint32_t>(fields, "conn", header_reader);
           break;
-        case kOpChunkInfo:
-          if (in_chunk) header_reader.Fail("a chunk info record inside a chunk");
-          if (FieldValue<uint32_t>(fields, "ver", header_reader) != 1) header_reader.Fail("chunk info version is not 1");
-          if (FieldValue<uint64_t>(fields, "chunk_pos", header_reader) > file_size_)
-            header_reader.Fail("chunk_pos beyond the end of the file");
-          FieldValue<uint64_t>(fields, "start_time", header_reader);
-          FieldValue<uint64_t>(fields, "end_time", header_reader);
-          if (uint64_t{FieldValue<uint32_t>(fields, "count", header_reader)} * 8 != data_len)
-            header_reader.Fail("chunk info count x 8 bytes differs from its data length");
-          break;
+        case kOpIndexData: IndexData(fields, header_reader, data); break;
+        case kOpChunkInfo: ChunkInfo(fields, header_reader, data); break;
         default: header_reader.Fail("unknown record op " + std::to_string(op));
       }
+    }
+  }
+
+  // What rosbag follows from the index section: index_pos to a record, each
+  // chunk info's chunk_pos to a chunk whose index records it counts exactly.
+  void CheckIndex(const Reader& at) const {
+    if (index_pos_ != 0 && !top_records_.count(index_pos_)) at.Fail("index_pos is not the start of a record");
+    for (const auto& [chunk_pos, counts] : chunk_infos_) {
+      const auto chunk = chunks_.find(chunk_pos);
+      if (chunk == chunks_.end()) at.Fail("a chunk info's chunk_pos " + std::to_string(chunk_pos) + " is not a chunk");
+      if (counts != chunk->second.index)
+        at.Fail("the chunk info of the chunk at byte " + std::to_string(chunk_pos) +
+                " counts other messages than the index records after it");
     }
   }
 
@@ -231,8 +239,11 @@ class BagWalker {
     const uint32_t conn = FieldValue<uint32_t>(fields, "conn", at);
     Field(fields, "topic", 0, at);
     const Fields info = ReadFields(data);
-    types_[conn] = Field(info, "type", 0, data);
-    Field(info, "md5sum", 0, data);
+    // A connection appears in its first chunk and again in the index section;
+    // rosbag decodes by the latter, calica walked the messages by the former.
+    const std::string type = Field(info, "type", 0, data) + " " + Field(info, "md5sum", 0, data);
+    const auto [it, inserted] = types_.emplace(conn, type);
+    if (!inserted && it->second != type) at.Fail("connection " + std::to_string(conn) + " declared with two types");
   }
 
   void Message(const Fields& fields, const Reader& at, Reader data) {
@@ -240,10 +251,47 @@ class BagWalker {
     FieldValue<uint64_t>(fields, "time", at);
     const auto type = types_.find(conn);
     if (type == types_.end()) at.Fail("message of connection " + std::to_string(conn) + " before its connection record");
-    const auto walker = Walkers().find(type->second);
+    const std::string name = type->second.substr(0, type->second.find(' '));
+    const auto walker = Walkers().find(name);
     if (walker == Walkers().end()) return;  // a type calica never decodes
     walker->second(data);
-    if (!data.done()) data.Fail(type->second + " message has " + std::to_string(data.left()) + " trailing bytes");
+    if (!data.done()) data.Fail(name + " message has " + std::to_string(data.left()) + " trailing bytes");
+  }
+
+  // Entries (time, offset) of one connection in the chunk before: each
+  // offset the start of a message record of that connection.
+  void IndexData(const Fields& fields, const Reader& at, Reader data) {
+    if (FieldValue<uint32_t>(fields, "ver", at) != 1) at.Fail("index data version is not 1");
+    const uint32_t conn = FieldValue<uint32_t>(fields, "conn", at);
+    const uint32_t count = FieldValue<uint32_t>(fields, "count", at);
+    if (uint64_t{count} * 12 != data.left()) at.Fail("index data count x 12 bytes differs from its data length");
+    if (!current_) at.Fail("index data record without its chunk before it");
+    for (uint32_t i = 0; i < count; ++i) {
+      data.Take(8, "index entry time");
+      const uint32_t offset = data.U32("index entry offset");
+      const auto m = current_->messages.find(offset);
+      if (m == current_->messages.end() || m->second != conn)
+        data.Fail("index entry offset " + std::to_string(offset) + " is not a message of connection " +
+                  std::to_string(conn) + " in its chunk");
+    }
+    if (current_->index.count(conn)) at.Fail("two index data records of one connection after a chunk");
+    current_->index[conn] = count;
+  }
+
+  void ChunkInfo(const Fields& fields, const Reader& at, Reader data) {
+    if (FieldValue<uint32_t>(fields, "ver", at) != 1) at.Fail("chunk info version is not 1");
+    const uint64_t chunk_pos = FieldValue<uint64_t>(fields, "chunk_pos", at);
+    FieldValue<uint64_t>(fields, "start_time", at);
+    FieldValue<uint64_t>(fields, "end_time", at);
+    const uint32_t count = FieldValue<uint32_t>(fields, "count", at);
+    if (uint64_t{count} * 8 != data.left()) at.Fail("chunk info count x 8 bytes differs from its data length");
+    std::map<uint32_t, uint32_t> counts;
+    for (uint32_t i = 0; i < count; ++i) {
+      const uint32_t conn = data.U32("chunk info connection");
+      if (counts.count(conn)) data.Fail("a connection counted twice in a chunk info");
+      counts[conn] = data.U32("chunk info count");
+    }
+    chunk_infos_.emplace_back(chunk_pos, std::move(counts));
   }
 
   void Chunk(const Fields& fields, const Reader& at, const Reader& data) {
@@ -258,6 +306,7 @@ class BagWalker {
     const size_t in_size = data.left();
     if (compression == "none") {
       if (size != in_size) at.Fail("uncompressed chunk size differs from its data length");
+      chunk_origin_ = origin;
       Records(Reader(in, in_size, path_, origin), true);
       return;
     }
@@ -266,6 +315,7 @@ class BagWalker {
     else if (compression == "lz4") Unlz4(in, in_size, size, at, &out);
     else at.Fail("chunk compression '" + compression + "' (none, bz2, lz4)");
     if (out.size() != size) at.Fail("chunk decompresses to " + std::to_string(out.size()) + " bytes, not " + std::to_string(size));
+    chunk_origin_ = origin;
     Records(Reader(reinterpret_cast<const uint8_t*>(out.data()), out.size(), path_, origin), true);
   }
 
@@ -310,8 +360,17 @@ class BagWalker {
   }
 
   const std::string& path_;
-  uint64_t file_size_;
-  std::map<uint32_t, std::string> types_;  // connection id -> message type
+  std::map<uint32_t, std::string> types_;  // connection id -> "type md5sum"
+  struct ChunkRecords {
+    std::map<uint64_t, uint32_t> messages;  // record offset in the uncompressed chunk -> connection
+    std::map<uint32_t, uint32_t> index;     // connection -> entries of its index record after the chunk
+  };
+  std::map<uint64_t, ChunkRecords> chunks_;  // by file offset of the chunk record
+  ChunkRecords* current_ = nullptr;          // the chunk the next index records belong to
+  uint64_t chunk_origin_ = 0;                // file offset of the current chunk's data
+  std::set<uint64_t> top_records_;           // file offsets of the top-level records
+  uint64_t index_pos_ = 0;
+  std::vector<std::pair<uint64_t, std::map<uint32_t, uint32_t>>> chunk_infos_;  // chunk_pos, counts
 };
 
 // A read-only mapping of a whole file.
@@ -350,8 +409,10 @@ void CheckBagBounds(const std::string& path) {
   const size_t magic = sizeof(kMagic) - 1;
   if (file.size() < magic || std::memcmp(file.data(), kMagic, magic) != 0)
     throw InputError(path, "", "not a ROS 1 bag (no \"#ROSBAG V2.0\" line; calica reads bag format 2.0)");
-  BagWalker walker(path, file.size());
-  walker.Records(Reader(file.data() + magic, file.size() - magic, path, magic), false);
+  BagWalker walker(path);
+  const Reader records(file.data() + magic, file.size() - magic, path, magic);
+  walker.Records(records, false);
+  walker.CheckIndex(Reader(file.data(), magic, path, 0));
 }
 
 }  // namespace calica

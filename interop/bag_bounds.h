@@ -13,7 +13,11 @@
 //    here by streaming into a buffer that grows with the real output, which
 //    must equal the declared size and stay within kMaxChunkBytes; the records
 //    inside are walked the same way;
-//  - index data (count x 12 bytes) and chunk info (count x 8 bytes) records;
+//  - the index rosbag follows: index_pos at a record; index data records
+//    (count x 12 bytes) after their chunk, each entry's offset the start of a
+//    message record of its connection in that chunk; chunk infos (count x 8
+//    bytes) whose chunk_pos is a chunk and whose counts are exactly those of
+//    the index records after it; one type and md5sum per connection id;
 //  - every message of the types calica decodes (sensor_msgs/Image,
 //    CompressedImage, CameraInfo, PointCloud2, tf2_msgs/TFMessage,
 //    std_msgs/String) walked field by field against its connection's type:

@@ -78,17 +78,14 @@ void Transfer(const std::string& from, const fs::path& to, bool move) {
   if (ec) throw InputError(to.string(), "", "cannot write: " + ec.message());
 }
 
-// Writes `bytes` to `path` unless the file exists with the same bytes;
-// InputError if it exists with others (a day's calibration is shared).
-void WriteShared(const fs::path& path, const std::string& bytes) {
+// A day's calib file is shared by its drives: InputError if `path` exists
+// with other bytes than `bytes`.
+void CheckShared(const fs::path& path, const std::string& bytes) {
   std::error_code ec;
-  if (fs::exists(path, ec)) {
-    if (ReadFileBytes(path.string()) == bytes) return;
+  if (fs::exists(path, ec) && ReadFileBytes(path.string()) != bytes)
     throw InputError(path.string(), "",
                      "holds another rig's calibration for this day; pick another --kitti-date (KITTI shares the "
                      "calib files of a day among its drives)");
-  }
-  WriteFileAtomically(path.string(), bytes);
 }
 
 // The day-level files of kitti-raw as bytes (written to a scratch folder by
@@ -186,10 +183,7 @@ void ConvertSequence(const std::string& source, const std::string& out, const La
   if (options.layout == SequenceLayout::kKittiRaw) {
     MakeDirs(final_dir.parent_path());
     day_files = RawDayFiles(pinhole, work.string() + "-calib");
-    for (const auto& [name, bytes] : day_files) {
-      const fs::path path = final_dir.parent_path() / name;
-      if (fs::exists(path, ec) && ReadFileBytes(path.string()) != bytes) WriteShared(path, bytes);  // throws
-    }
+    for (const auto& [name, bytes] : day_files) CheckShared(final_dir.parent_path() / name, bytes);
   }
   if (fs::exists(final_dir, ec) && !fs::is_empty(final_dir, ec) && !fs::exists(final_dir / "calib_usm.json", ec))
     throw ConfigError("--out: " + final_dir.string() + " exists and is not a calica sequence; refusing to replace it");
@@ -206,6 +200,7 @@ void ConvertSequence(const std::string& source, const std::string& out, const La
     MakeDirs(depths);
     if (options.pcd) MakeDirs(pcds);
     std::vector<double> times;
+    std::vector<Rigid3d> odometry_poses;
     for (const DatasetFrame& f : ds.frames) {
       const long long n = FrameNumber(f);
       if (odometry && n > 999999) throw InputError(f.image_path, "", "frame number beyond the 6 digits of kitti-odometry");
@@ -263,19 +258,25 @@ void ConvertSequence(const std::string& source, const std::string& out, const La
           if (i == 0) first_inv = world_from_cam.Inverse();
           cam_poses.push_back(first_inv * world_from_cam);
         }
-        MakeDirs(final_dir.parent_path().parent_path() / "poses");
-        WritePoses((final_dir.parent_path().parent_path() / "poses" / (final_dir.filename().string() + ".txt")).string(),
-                   cam_poses);
+        odometry_poses = cam_poses;
         break;
       }
     }
-    for (const auto& [name, bytes] : day_files) WriteShared(final_dir.parent_path() / name, bytes);
+    for (const auto& [name, bytes] : day_files) {
+      CheckShared(final_dir.parent_path() / name, bytes);  // again: a drive written meanwhile
+      WriteFileAtomically((final_dir.parent_path() / name).string(), bytes);
+    }
     // Swap in: move an old sequence aside, rename, delete the old one.
     const fs::path old = final_dir.parent_path() / ("." + final_dir.filename().string() + ".old-" + std::to_string(getpid()));
     const bool had_old = fs::exists(final_dir, ec);
     if (had_old) fs::rename(final_dir, old);
     fs::rename(work, final_dir);
     if (had_old) fs::remove_all(old, ec);
+    if (odometry) {  // BASE/poses/NN.txt, beside sequences/
+      const fs::path poses_dir = final_dir.parent_path().parent_path() / "poses";
+      MakeDirs(poses_dir);
+      WritePoses((poses_dir / (final_dir.filename().string() + ".txt")).string(), odometry_poses);
+    }
   } catch (const fs::filesystem_error& e) {
     fs::remove_all(work, ec);
     throw InputError(final_dir.string(), "", std::string("cannot write the sequence: ") + e.what());

@@ -45,8 +45,10 @@ bool IsKittiEvaluationOnly(const Dataset& dataset, const DatasetFrame& frame) {
 
 std::string FrameGroup(const Dataset& dataset, const DatasetFrame& frame) {
   if (dataset.kind == DatasetKind::kKittiObject) return dataset.root + "#" + frame.id;
-  // DRIVE/image_0X/data/NAME.png -> DRIVE
-  return fs::path(frame.image_path).parent_path().parent_path().parent_path().string();
+  // Odometry: SEQ/image_X/NAME.png -> SEQ; raw and calica: DRIVE/image_0X/data/NAME.png -> DRIVE.
+  const fs::path image_dir = fs::path(frame.image_path).parent_path();
+  if (dataset.layout == "kitti-odometry") return image_dir.parent_path().string();
+  return image_dir.parent_path().parent_path().string();
 }
 
 std::vector<DatasetFrame> SelectFrames(const std::vector<DatasetFrame>& frames, const std::string& range,

@@ -22,11 +22,14 @@
 #include "core/point_cloud_io.h"
 #include "interop/kitti_layout.h"
 #include "interop/rosbag_io.h"
+#include "tests/interop/third_party_bag.h"
 
 namespace calica {
 namespace {
 
 using nlohmann::json;
+using testing_util::BagSpec;
+using testing_util::WriteThirdPartyBag;
 
 const std::string kModel = std::string(CALICA_ASSETS_DIR) + "/models/calica-s.safetensors";
 
@@ -140,86 +143,6 @@ TEST_F(BagTest, RealKittiSamplesThroughABagCalibrateAsFromTheFolder) {
                      {"different nominal calibrations"});
 }
 
-// A small bag as a third-party driver writes it.
-struct BagSpec {
-  std::string image_encoding = "rgb8";
-  std::vector<double> image_times{1.0, 1.1, 1.2};
-  std::vector<double> cloud_times{1.01, 1.09, 1.21};
-  bool cloud_as_string = false;
-  bool tf = true;
-};
-
-void WriteThirdPartyBag(const std::string& path, const BagSpec& spec) {
-  rosbag::Bag bag(path, rosbag::bagmode::Write);
-  const int w = 64, h = 48;
-  if (spec.tf) {
-    // base_link -> velodyne and base_link -> camera_optical: the tree that
-    // cam_from_lidar is composed along.
-    tf2_msgs::TFMessage tf;
-    geometry_msgs::TransformStamped a, b;
-    a.header.frame_id = "base_link";
-    a.child_frame_id = "velodyne";
-    a.transform.translation.z = 1.7;
-    a.transform.rotation.w = 1;
-    b.header.frame_id = "base_link";
-    b.child_frame_id = "camera_optical";
-    b.transform.translation.x = 0.3;
-    b.transform.translation.z = 1.6;
-    // optical frame: z forward (base x), x right (base -y), y down (base -z)
-    const Eigen::Matrix3d base_from_optical = (Eigen::Matrix3d() << 0, 0, 1, -1, 0, 0, 0, -1, 0).finished();
-    const Eigen::Quaterniond q(base_from_optical);
-    b.transform.rotation.w = q.w(), b.transform.rotation.x = q.x(), b.transform.rotation.y = q.y(),
-    b.transform.rotation.z = q.z();
-    tf.transforms = {a, b};
-    bag.write("/tf_static", ros::Time(1.0), tf);
-  }
-  for (size_t k = 0; k < spec.image_times.size(); ++k) {
-    // Recorded in arrival order (bag time), stamped by the driver (header).
-    const double t = spec.image_times[k];
-    const ros::Time arrival(2.0 + 0.1 * k);
-    sensor_msgs::Image im;
-    im.header.stamp = ros::Time(t);
-    im.header.frame_id = "camera_optical";
-    im.width = w, im.height = h, im.encoding = spec.image_encoding, im.step = 3 * w;
-    im.data.assign(3 * w * h, 0);
-    for (int i = 0; i < w * h; ++i) im.data[3 * i] = 200, im.data[3 * i + 1] = 100, im.data[3 * i + 2] = 10;
-    bag.write("/cam/image", arrival, im);
-    sensor_msgs::CameraInfo info;
-    info.header = im.header;
-    info.width = w, info.height = h;
-    info.K = {50, 0, 32, 0, 50, 24, 0, 0, 1};
-    info.distortion_model = "plumb_bob";
-    info.D = {0, 0, 0, 0, 0};
-    bag.write("/cam/info", arrival, info);
-  }
-  for (double t : spec.cloud_times) {
-    if (spec.cloud_as_string) {
-      std_msgs::String s;
-      s.data = "not a cloud";
-      bag.write("/velodyne_points", ros::Time(t), s);
-      continue;
-    }
-    sensor_msgs::PointCloud2 pc;
-    pc.header.stamp = ros::Time(t);
-    pc.header.frame_id = "velodyne";
-    pc.height = 1, pc.width = 3, pc.point_step = 13, pc.row_step = 39;
-    for (auto [name, offset, type] : {std::tuple<const char*, uint32_t, uint8_t>{"x", 0, 7}, {"y", 4, 7}, {"z", 8, 7},
-                                      {"intensity", 12, 2}}) {
-      sensor_msgs::PointField f;
-      f.name = name, f.offset = offset, f.datatype = type, f.count = 1;
-      pc.fields.push_back(f);
-    }
-    pc.data.assign(39, 0);
-    const float pts[3][3] = {{10, 1, -1}, {NAN, 0, 0}, {20, -2, 0.5f}};
-    const uint8_t intensity[3] = {255, 7, 51};
-    for (int i = 0; i < 3; ++i) {
-      std::memcpy(&pc.data[13 * i], pts[i], 12);
-      pc.data[13 * i + 12] = intensity[i];
-    }
-    bag.write("/velodyne_points", pc.header.stamp, pc);
-  }
-}
-
 TEST_F(BagTest, ThirdPartyBagExtractsWithTheTfChainAndTheDriversConventions) {
   WriteThirdPartyBag(dir_ / "car.bag", BagSpec());
   BagReadOptions options;
@@ -272,40 +195,6 @@ TEST_F(BagTest, BadBagsExitTwoNamingTheTopic) {
   std::ofstream(dir_ / "junk.bag") << "#ROSBAG V2.0\nnot really";
   ExpectOneLineError(base + "--data '" + (dir_ / "junk.bag") + "'", {"junk.bag"});
   ExpectOneLineError("info '" + (dir_ / "junk.bag") + "'", {"junk.bag", "not a ROS 1 bag"});
-  EXPECT_FALSE(fs::exists(dir_ / "r.json"));
-}
-
-// The bag's words are checked against its size before rosbag or
-// roscpp_serialization allocates on them (interop/bag_bounds.h): an image
-// array and a chunk that claim 4 GiB, a record header running past the end.
-TEST_F(BagTest, LengthsBeyondTheFileAreRefusedBeforeAllocation) {
-  WriteThirdPartyBag(dir_ / "ok.bag", BagSpec());
-  const std::string good = Slurp(dir_ / "ok.bag");
-  auto patched = [&](const std::string& name, size_t at, uint32_t value) {
-    std::string bytes = good;
-    std::memcpy(&bytes[at], &value, 4);
-    std::ofstream(dir_ / name, std::ios::binary) << bytes;
-    return dir_ / name;
-  };
-  // The image's data array: its length 64 * 48 * 3 = 9216 is followed by the pixels (200, 100, 10).
-  const uint32_t image_bytes = 64 * 48 * 3;
-  std::string prefix(4, '\0');
-  std::memcpy(&prefix[0], &image_bytes, 4);
-  const size_t image_len_at = good.find(prefix + "\xc8\x64\x0a");
-  ASSERT_NE(image_len_at, std::string::npos);
-  const std::vector<std::string> topics = {"--image-topic", "/cam/image", "--cloud-topic", "/velodyne_points",
-                                           "--camera-info-topic", "/cam/info", "--model", "none", "--refine", "--out",
-                                           dir_ / "r.json"};
-  auto calibrate = [&](const std::string& bag) {
-    std::vector<std::string> args = {"calibrate", "--data", bag};
-    args.insert(args.end(), topics.begin(), topics.end());
-    return args;
-  };
-  ExpectBounded(calibrate(patched("image.bag", image_len_at, 0xfffffff0u)), {"image.bag", "image data", "runs past"});
-  const size_t size_at = good.find("size=") + 5;
-  ASSERT_NE(size_at, std::string::npos + 5);
-  ExpectBounded(calibrate(patched("chunk.bag", size_at, 0xfffffff0u)), {"chunk.bag", "chunk of 4294967280 bytes"});
-  ExpectBounded({"info", patched("header.bag", 13, 0x7ffffff0u)}, {"header.bag", "byte 17", "record header of 2147483632 bytes"});
   EXPECT_FALSE(fs::exists(dir_ / "r.json"));
 }
 
