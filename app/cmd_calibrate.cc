@@ -89,6 +89,9 @@ void RegisterCalibrate(CLI::App& app, Runner& runner) {
                   "With --refine: 'global' (default: scans of (g, xi) and rotation, then local solves) or 'local' "
                   "(the local solve from the start alone, as the tracker's loop runs it)")
       ->check(CLI::IsMember({"global", "local"}));
+  sub->add_option("--passes", opts->passes,
+                  "Net passes per frame: each re-projects the depth with the previous prediction (default 1, the "
+                  "paper's single pass)");
   sub->add_option("--threads", opts->threads, "Inference and refinement threads (default 2)")
       ->check(ThreadCount());
   sub->callback([&runner, opts, bag] {

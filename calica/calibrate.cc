@@ -84,6 +84,8 @@ std::string CalibrateOptions::Check() const {
   if (model_path == "none" && !refine) return "--model none: needs --refine (nothing else would estimate theta)";
   if (refine && (window < 1 || window > 1000)) return "--window: must be in [1, 1000]";
   if (refine_start != "global" && refine_start != "local") return "--refine-start: must be global or local";
+  if (passes < 1 || passes > 20) return "--passes: must be in [1, 20]";
+  if (passes > 1 && model_path == "none") return "--passes: needs a model";
   if (refine && inject_seed >= 0 && inject_into == "image")
     return "--refine: needs the images as recorded; use --inject-into believed with --inject-seed";
   return "";
@@ -122,6 +124,7 @@ int RunCalibrate(const CalibrateOptions& o) {
   result["data"] = o.data_label.empty() ? o.data_path : o.data_label;
   Json out_frames = Json::array();
   CalibrationErrorSums final_sums, net_sums, refined_sums;
+  std::vector<CalibrationErrorSums> pass_sums(static_cast<size_t>(o.passes > 1 ? o.passes : 0));
   double net_ms = 0, prep_ms = 0, refine_ms = 0;
   int windows = 0;
   const size_t window = o.refine ? static_cast<size_t>(o.window) : 1;
@@ -133,6 +136,7 @@ int RunCalibrate(const CalibrateOptions& o) {
       std::optional<Calibration> truth;
       Prediction p;
       bool has_net = false;
+      std::vector<Calibration> pass_thetas;  // with --passes > 1: each pass's prediction
     };
     std::vector<Work> work(w1 - w0);
     std::vector<RefineFrame> refine_frames;
@@ -164,13 +168,16 @@ int RunCalibrate(const CalibrateOptions& o) {
         if (dev && o.inject_into == "image") {
           wk.believed = *f.truth;
           wk.truth = ApplyCorrection(*f.truth, *dev);
-          wk.p = predictor->PredictSimulated(image, cloud, *f.truth, *wk.truth, wk.believed);
-        } else {
-          wk.p = predictor->Predict(image, cloud, wk.believed);
+        }
+        for (int pass = 0; pass < o.passes; ++pass) {
+          const Calibration into = pass == 0 ? wk.believed : wk.p.predicted;  // the depth image's theta
+          wk.p = dev && o.inject_into == "image" ? predictor->PredictSimulated(image, cloud, *f.truth, *wk.truth, into)
+                                                 : predictor->Predict(image, cloud, into);
+          if (o.passes > 1) wk.pass_thetas.push_back(wk.p.predicted);
+          prep_ms += wk.p.prep_ms;
+          net_ms += wk.p.net_ms;
         }
         wk.has_net = true;
-        prep_ms += wk.p.prep_ms;
-        net_ms += wk.p.net_ms;
       }
       if (o.refine) {
         const auto t1 = std::chrono::steady_clock::now();
@@ -200,6 +207,7 @@ int RunCalibrate(const CalibrateOptions& o) {
       Json stages;
       if (wk.has_net) stages["net"] = CalibrationToJson(wk.p.predicted);
       if (refined) stages["refined"] = CalibrationToJson(refined->theta);
+      for (const Calibration& t : wk.pass_thetas) stages["passes"].push_back(CalibrationToJson(t));
       fj["stages"] = stages;
       if (wk.truth) {
         const CalibrationErrors e = ComputeErrors(predicted, *wk.truth);
@@ -216,6 +224,11 @@ int RunCalibrate(const CalibrateOptions& o) {
           refined_sums.Add(e);
         }
         se["none"] = CalibrationErrorsToJson(ComputeErrors(wk.believed, *wk.truth));
+        for (size_t k = 0; k < wk.pass_thetas.size(); ++k) {
+          const CalibrationErrors ek = ComputeErrors(wk.pass_thetas[k], *wk.truth);
+          se["passes"].push_back(CalibrationErrorsToJson(ek));
+          pass_sums[k].Add(ek);
+        }
         fj["stage_errors"] = se;
       } else {
         fj["errors"] = nullptr;
@@ -257,6 +270,15 @@ int RunCalibrate(const CalibrateOptions& o) {
     summary["refine_start"] = o.refine_start;
     summary["refine_ms_per_window"] = refine_ms / windows;
     summary["refine_ms_per_frame"] = refine_ms / frames.size();
+  }
+  if (o.passes > 1) {
+    summary["passes"] = o.passes;
+    summary["ms_per_pass"] = net_ms / frames.size() / o.passes;
+    for (const CalibrationErrorSums& sums : pass_sums) {
+      Json means;
+      if (sums.n) sums.WriteMeans(&means);
+      summary["pass_means"].push_back(means);
+    }
   }
   summary["threads"] = o.threads;
   if (o.inject_seed >= 0) {

@@ -41,6 +41,13 @@ struct CalibrateOptions {
   // from the start alone, as the tracker's loop runs it (a start near the
   // solution; about 30x faster).
   std::string refine_start = "global";
+  // Multi-pass inference (LCCNet's iterative refinement): pass k + 1 builds
+  // the depth image with pass k's prediction as the believed theta and runs
+  // the net again; the last pass is the net's prediction. 1 = the paper's
+  // single pass (RESULT.json unchanged); with more, each pass's theta and
+  // errors are in stages.passes / stage_errors.passes and their means in
+  // summary.passes.
+  int passes = 1;
   int threads = 2;
   std::string Check() const;
 };

@@ -16,6 +16,7 @@
 #include "calica/net/data.h"
 #include "calica/net/predictor.h"
 #include "calica/net/weights.h"
+#include "core/calib_json.h"
 #include "core/units.h"
 #include "core/image_io.h"
 #include "core/point_cloud_io.h"
@@ -197,6 +198,49 @@ TEST_F(PredictorTest, InjectIntoBelievedKeepsTheRecordedFrame) {
   EXPECT_EQ(r["summary"]["inject_into"], "believed");
 }
 
+
+// `calica calibrate --passes K`: pass 1 is the single pass bit for bit (the
+// K = 1 result has no passes keys), and pass k + 1 is Predict with pass k's
+// prediction as the believed theta (same frame, same cloud; 1e-6 px / 1e-9 as
+// in the test above, the JSON round trip of 17 digits adding nothing).
+TEST_F(PredictorTest, PassesChainThePredictions) {
+  const Predictor predictor(model_path_, 2);
+  auto run = [&](int passes, const std::string& name) {
+    CalibrateOptions o;
+    o.model_path = model_path_;
+    o.data_path = KittiObjectTraining();
+    o.frames = "1:2";
+    o.inject_seed = 7;
+    o.inject_into = "believed";
+    o.passes = passes;
+    o.threads = 2;
+    o.out_path = (dir_ / name).string();
+    EXPECT_EQ(RunCalibrate(o), 0);
+    std::ifstream in(o.out_path);
+    return nlohmann::json::parse(in);
+  };
+  const nlohmann::json one = run(1, "one.json"), three = run(3, "three.json");
+  const nlohmann::json &f1 = one["frames"][0], &f3 = three["frames"][0];
+  EXPECT_FALSE(f1["stages"].contains("passes"));
+  EXPECT_FALSE(one["summary"].contains("passes"));
+  ASSERT_EQ(f3["stages"]["passes"].size(), 3u);
+  EXPECT_EQ(f3["stages"]["passes"][0], f1["predicted"]) << "pass 1 is the single pass";
+  EXPECT_EQ(f3["believed"], f1["believed"]);
+  EXPECT_EQ(f3["predicted"], f3["stages"]["passes"][2]);
+  EXPECT_EQ(f3["stage_errors"]["passes"].size(), 3u);
+  EXPECT_EQ(three["summary"]["passes"], 3);
+  EXPECT_EQ(three["summary"]["pass_means"].size(), 3u);
+  for (int k = 0; k < 2; ++k) {
+    const Calibration into = CalibrationFromJson(f3["stages"]["passes"][k], "pass");
+    const Prediction next = predictor.Predict(image_, cloud_, into);
+    EXPECT_NEAR(f3["stages"]["passes"][k + 1]["f"].get<double>(), next.predicted.f, 1e-6) << "pass " << k + 2;
+    EXPECT_NEAR(f3["stages"]["passes"][k + 1]["xi"].get<double>(), next.predicted.xi, 1e-9) << "pass " << k + 2;
+    EXPECT_NEAR(f3["stages"]["passes"][k + 1]["cam_from_lidar"]["t"][0].get<double>(),
+                next.predicted.cam_from_lidar.translation.x(), 1e-9);
+  }
+  // A second pass sees another depth image, so it moves the prediction.
+  EXPECT_NE(f3["stages"]["passes"][1]["f"], f3["stages"]["passes"][0]["f"]);
+}
 
 // depth image equals the cloud moved by the single transform
 // believed.cam_from_lidar * truth^-1 * recorded (composed in double here)
