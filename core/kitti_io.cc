@@ -110,6 +110,25 @@ Calibration ThetaFromProjection(const KittiCalibFile& file, const std::string& p
   return theta;
 }
 
+// theta of `camera` from a per-sequence/per-frame file with P2/P3 and the
+// 3x4 cam0_from_velo `tr_key` (object: Tr_velo_to_cam after R0_rect;
+// odometry: Tr, already rectified); the file has no image size.
+Calibration ThetaFromPAndTr(const KittiCalibFile& calib, const std::string& camera, int width, int height,
+                            const Eigen::Matrix3d& rect_from_cam0, const std::string& tr_key) {
+  CheckKittiCamera(camera);
+  const std::string p_key = camera == "02" ? "P2" : "P3";
+  const auto p = calib.Matrix<3, 4>(p_key);
+  const auto tr = calib.Matrix<3, 4>(tr_key);
+  CheckKittiRotation(calib, tr_key, tr.leftCols<3>());
+  Calibration theta = ThetaFromProjection(calib, p_key, p, rect_from_cam0, tr.leftCols<3>(), tr.col(3));
+  theta.camera = camera;
+  theta.width = width;
+  theta.height = height;
+  if (const std::string why = theta.Validate(); !why.empty())
+    throw InputError(calib.path(), "key " + p_key, "invalid calibration: " + why);
+  return theta;
+}
+
 int ImageSize(const KittiCalibFile& file, const std::string& key, int index) {
   const double v = file.Numbers(key, 2)[index];
   if (v < 1 || v > 1e6 || v != std::floor(v))
@@ -227,25 +246,22 @@ Calibration ReadKittiRawTheta(const std::string& cam_to_cam_path, const std::str
 }
 
 Calibration ThetaFromKittiObject(const KittiCalibFile& calib, const std::string& camera, int width, int height) {
-  CheckKittiCamera(camera);
-  const std::string p_key = camera == "02" ? "P2" : "P3";
-  const auto p = calib.Matrix<3, 4>(p_key);
   const Eigen::Matrix3d r_rect = calib.Matrix<3, 3>("R0_rect");
-  const auto tr = calib.Matrix<3, 4>("Tr_velo_to_cam");
   CheckKittiRotation(calib, "R0_rect", r_rect);
-  CheckKittiRotation(calib, "Tr_velo_to_cam", tr.leftCols<3>());
-  Calibration theta = ThetaFromProjection(calib, p_key, p, r_rect, tr.leftCols<3>(), tr.col(3));
-  theta.camera = camera;
-  theta.width = width;
-  theta.height = height;
-  if (const std::string why = theta.Validate(); !why.empty())
-    throw InputError(calib.path(), "key " + p_key, "invalid calibration: " + why);
-  return theta;
+  return ThetaFromPAndTr(calib, camera, width, height, r_rect, "Tr_velo_to_cam");
 }
 
-void WriteKittiRawCalib(const std::string& dir, const Calibration& theta) {
+Calibration KittiPinhole(const Calibration& theta) {
+  Calibration pinhole = theta;
+  pinhole.f = theta.f / (1.0 + (CameraModelHasXi(theta.model) ? theta.xi : 0.0));
+  pinhole.xi = 0.0;
+  pinhole.k = {0, 0, 0, 0};
+  return pinhole;
+}
+
+std::string KittiCamToCamText(const Calibration& theta) {
   CheckKittiCamera(theta.camera);
-  CheckNominalPinhole(theta, "WriteKittiRawCalib");
+  CheckNominalPinhole(theta, "KittiCamToCamText");
   const Eigen::Matrix<double, 3, 4> p = ProjectionMatrix(theta);
   const Eigen::Matrix3d identity = Eigen::Matrix3d::Identity();
   const std::string size = Num(theta.width) + " " + Num(theta.height);
@@ -266,6 +282,10 @@ void WriteKittiRawCalib(const std::string& dir, const Calibration& theta) {
     cam += "R_rect_" + s + ": " + Row(identity) + "\n";
     cam += "P_rect_" + s + ": " + Row(p) + "\n";
   }
+  return cam;
+}
+
+std::string KittiVeloToCamText(const Calibration& theta) {
   const Eigen::Matrix<double, 3, 4> m = theta.cam_from_lidar.ToMatrix();
   std::string velo;
   velo += "calib_time: written by calica\n";
@@ -273,6 +293,21 @@ void WriteKittiRawCalib(const std::string& dir, const Calibration& theta) {
   velo += "T: " + Row(Eigen::Vector3d(m.col(3))) + "\n";
   velo += "delta_f: 0 0\n";
   velo += "delta_c: 0 0\n";
+  return velo;
+}
+
+std::string KittiImuToVeloText(const Rigid3d& velo_from_imu) {
+  const Eigen::Matrix<double, 3, 4> m = velo_from_imu.ToMatrix();
+  std::string s = "calib_time: written by calica\n";
+  s += "R: " + Row(Eigen::Matrix3d(m.leftCols<3>())) + "\n";
+  s += "T: " + Row(Eigen::Vector3d(m.col(3))) + "\n";
+  return s;
+}
+
+void WriteKittiRawCalib(const std::string& dir, const Calibration& theta) {
+  CheckKittiCamera(theta.camera);
+  CheckNominalPinhole(theta, "WriteKittiRawCalib");
+  const std::string cam = KittiCamToCamText(theta), velo = KittiVeloToCamText(theta);
   std::error_code ec;
   fs::create_directories(dir, ec);
   WriteFileAtomically((fs::path(dir) / "calib_cam_to_cam.txt").string(), cam);
@@ -377,18 +412,7 @@ std::vector<Rigid3d> OxtsToPoses(const std::vector<OxtsRecord>& records) {
 // kitti-odometry layouts).
 
 Calibration ThetaFromKittiOdometry(const KittiCalibFile& calib, const std::string& camera, int width, int height) {
-  CheckKittiCamera(camera);
-  const std::string p_key = camera == "02" ? "P2" : "P3";
-  const auto p = calib.Matrix<3, 4>(p_key);
-  const auto tr = calib.Matrix<3, 4>("Tr");
-  CheckKittiRotation(calib, "Tr", tr.leftCols<3>());
-  Calibration theta = ThetaFromProjection(calib, p_key, p, Eigen::Matrix3d::Identity(), tr.leftCols<3>(), tr.col(3));
-  theta.camera = camera;
-  theta.width = width;
-  theta.height = height;
-  if (const std::string why = theta.Validate(); !why.empty())
-    throw InputError(calib.path(), "key " + p_key, "invalid calibration: " + why);
-  return theta;
+  return ThetaFromPAndTr(calib, camera, width, height, Eigen::Matrix3d::Identity(), "Tr");
 }
 
 void WriteKittiOdometryCalib(const std::string& path, const Calibration& theta) {
@@ -397,14 +421,6 @@ void WriteKittiOdometryCalib(const std::string& path, const Calibration& theta) 
   std::string s;
   for (int i = 0; i < 4; ++i) s += "P" + std::to_string(i) + ": " + p + "\n";
   s += "Tr: " + Row(theta.cam_from_lidar.ToMatrix()) + "\n";
-  WriteFileAtomically(path, s);
-}
-
-void WriteKittiImuToVelo(const std::string& path, const Rigid3d& velo_from_imu) {
-  const Eigen::Matrix<double, 3, 4> m = velo_from_imu.ToMatrix();
-  std::string s = "calib_time: written by calica\n";
-  s += "R: " + Row(Eigen::Matrix3d(m.leftCols<3>())) + "\n";
-  s += "T: " + Row(Eigen::Vector3d(m.col(3))) + "\n";
   WriteFileAtomically(path, s);
 }
 

@@ -94,6 +94,15 @@ Calibration ThetaFromKittiObject(const KittiCalibFile& calib, const std::string&
 // ThetaFromKittiRaw(..., theta.camera) returns theta (to ~1e-15) and KITTI
 // tools that expect all four P_rect keys can load the files.
 void WriteKittiRawCalib(const std::string& dir, const Calibration& theta);
+// The two files' contents (what WriteKittiRawCalib writes), and raw
+// `calib_imu_to_velo.txt` (R, T of velo_from_imu).
+std::string KittiCamToCamText(const Calibration& theta);
+std::string KittiVeloToCamText(const Calibration& theta);
+std::string KittiImuToVeloText(const Rigid3d& velo_from_imu);
+// The KITTI pinhole of a theta: the same central magnification f / (1 + xi)
+// (USM: u ~ f x / ((1 + xi) z) near the axis), xi = 0, k = 0; what KITTI's
+// files (and a ROS CameraInfo) can hold of a USM camera.
+Calibration KittiPinhole(const Calibration& theta);
 // Object format: P0..P3 = [K | 0], R0_rect = I, Tr_velo_to_cam = [R | t],
 // Tr_imu_to_velo = velo_from_imu (identity unless given).
 void WriteKittiObjectCalib(const std::string& path, const Calibration& theta,
@@ -106,8 +115,6 @@ Calibration ThetaFromKittiOdometry(const KittiCalibFile& calib, const std::strin
 // P0..P3 = [K | 0], Tr = cam_from_lidar, for a pinhole nominal theta (xi = 0,
 // k = 0, else ConfigError), so that ThetaFromKittiOdometry returns theta.
 void WriteKittiOdometryCalib(const std::string& path, const Calibration& theta);
-// Raw `calib_imu_to_velo.txt`: R, T of velo_from_imu.
-void WriteKittiImuToVelo(const std::string& path, const Rigid3d& velo_from_imu);
 
 // KITTI raw timestamps: "YYYY-MM-DD HH:MM:SS.fffffffff" (UTC, nanoseconds),
 // one line per frame in `timestamps*.txt`.

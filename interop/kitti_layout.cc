@@ -52,16 +52,6 @@ bool ParseDate(const std::string& date, std::tm* tm) {
   return back.tm_year == tm->tm_year && back.tm_mon == tm->tm_mon && back.tm_mday == tm->tm_mday;
 }
 
-// The KITTI pinhole of a USM theta: same central magnification f / (1 + xi)
-// (USM: u ~ f x / ((1 + xi) z) near the axis), xi = 0, k = 0.
-Calibration KittiPinhole(const Calibration& theta) {
-  Calibration pinhole = theta;
-  pinhole.f = theta.f / (1.0 + theta.xi);
-  pinhole.xi = 0.0;
-  pinhole.k = {0, 0, 0, 0};
-  return pinhole;
-}
-
 void MakeDirs(const fs::path& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -88,18 +78,11 @@ void CheckShared(const fs::path& path, const std::string& bytes) {
                      "calib files of a day among its drives)");
 }
 
-// The day-level files of kitti-raw as bytes (written to a scratch folder by
-// the kitti_io writers, so their format is defined in one place).
-std::vector<std::pair<std::string, std::string>> RawDayFiles(const Calibration& pinhole, const fs::path& scratch) {
-  MakeDirs(scratch);
-  WriteKittiRawCalib(scratch.string(), pinhole);
-  WriteKittiImuToVelo((scratch / "calib_imu_to_velo.txt").string(), VeloFromImu());
-  std::vector<std::pair<std::string, std::string>> files;
-  for (const char* name : {"calib_cam_to_cam.txt", "calib_velo_to_cam.txt", "calib_imu_to_velo.txt"})
-    files.emplace_back(name, ReadFileBytes((scratch / name).string()));
-  std::error_code ec;
-  fs::remove_all(scratch, ec);
-  return files;
+// The day-level files of kitti-raw: name -> bytes.
+std::vector<std::pair<std::string, std::string>> RawDayFiles(const Calibration& pinhole) {
+  return {{"calib_cam_to_cam.txt", KittiCamToCamText(pinhole)},
+          {"calib_velo_to_cam.txt", KittiVeloToCamText(pinhole)},
+          {"calib_imu_to_velo.txt", KittiImuToVeloText(VeloFromImu())}};
 }
 
 }  // namespace
@@ -181,8 +164,7 @@ void ConvertSequence(const std::string& source, const std::string& out, const La
   // Day-level files first: a conflict stops before anything is written.
   std::vector<std::pair<std::string, std::string>> day_files;
   if (options.layout == SequenceLayout::kKittiRaw) {
-    MakeDirs(final_dir.parent_path());
-    day_files = RawDayFiles(pinhole, work.string() + "-calib");
+    day_files = RawDayFiles(pinhole);
     for (const auto& [name, bytes] : day_files) CheckShared(final_dir.parent_path() / name, bytes);
   }
   if (fs::exists(final_dir, ec) && !fs::is_empty(final_dir, ec) && !fs::exists(final_dir / "calib_usm.json", ec))

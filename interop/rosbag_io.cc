@@ -24,6 +24,7 @@
 #include "core/error.h"
 #include "core/image_io.h"
 #include "core/json_io.h"
+#include "core/kitti_io.h"
 #include "core/point_cloud_io.h"
 #include "interop/bag_bounds.h"
 #include "interop/kitti_layout.h"
@@ -110,7 +111,7 @@ void WriteBag(const Dataset& ds, const std::string& bag_path, const BagTopics& t
       usm.data = usm_text;
       bag.write(kCalibTopic, t0, usm);
       // The pinhole of the same central magnification (as the KITTI files).
-      const double f = nominal.f / (1.0 + (CameraModelHasXi(nominal.model) ? nominal.xi : 0.0));
+      const double f = KittiPinhole(nominal).f;
       for (size_t i = 0; i < ds.frames.size(); ++i) {
         const DatasetFrame& frame = ds.frames[i];
         const ros::Time stamp = RosTime(LayoutUnixNs(date, times[i]));
@@ -181,6 +182,17 @@ void WriteBag(const Dataset& ds, const std::string& bag_path, const BagTopics& t
 // Reading
 
 namespace {
+
+// Checks the bag against its size (bag_bounds.h), then opens it for reading.
+void OpenBag(const std::string& path, rosbag::Bag* bag) {
+  SilenceRosConsole();
+  CheckBagBounds(path);
+  try {
+    bag->open(path, rosbag::bagmode::Read);
+  } catch (const std::exception& e) {
+    throw InputError(path, "", std::string("not a readable ROS 1 bag: ") + e.what());
+  }
+}
 
 struct Stamped {
   int64_t ns = 0;  // header stamp
@@ -467,14 +479,8 @@ std::optional<Calibration> ThetaFromRos(rosbag::Bag& bag, const std::string& pat
 }  // namespace
 
 int ExtractBag(const std::string& bag_path, const BagReadOptions& options, const std::string& out_dir) {
-  SilenceRosConsole();
-  CheckBagBounds(bag_path);
   rosbag::Bag bag;
-  try {
-    bag.open(bag_path, rosbag::bagmode::Read);
-  } catch (const std::exception& e) {
-    throw InputError(bag_path, "", std::string("not a readable ROS 1 bag: ") + e.what());
-  }
+  OpenBag(bag_path, &bag);
   try {
     const auto images = TopicMessages(bag, bag_path, options.topics.image,
                                       {"sensor_msgs/Image", "sensor_msgs/CompressedImage"}, true);
@@ -567,26 +573,6 @@ int ExtractBag(const std::string& bag_path, const BagReadOptions& options, const
 }
 
 namespace {
-std::string TopicTable(rosbag::Bag& bag, const std::string& bag_path);
-}  // namespace
-
-std::string BagInfo(const std::string& bag_path) {
-  SilenceRosConsole();
-  CheckBagBounds(bag_path);
-  rosbag::Bag bag;
-  try {
-    bag.open(bag_path, rosbag::bagmode::Read);
-  } catch (const std::exception& e) {
-    throw InputError(bag_path, "", std::string("not a readable ROS 1 bag: ") + e.what());
-  }
-  try {
-    return TopicTable(bag, bag_path);
-  } catch (const std::exception& e) {
-    throw InputError(bag_path, "", std::string("cannot read the bag: ") + e.what());
-  }
-}
-
-namespace {
 
 std::string TopicTable(rosbag::Bag& bag, const std::string& bag_path) {
   rosbag::View view(bag);
@@ -618,5 +604,15 @@ std::string TopicTable(rosbag::Bag& bag, const std::string& bag_path) {
 }
 
 }  // namespace
+
+std::string BagInfo(const std::string& bag_path) {
+  rosbag::Bag bag;
+  OpenBag(bag_path, &bag);
+  try {
+    return TopicTable(bag, bag_path);
+  } catch (const std::exception& e) {
+    throw InputError(bag_path, "", std::string("cannot read the bag: ") + e.what());
+  }
+}
 
 }  // namespace calica

@@ -123,13 +123,8 @@ void MakeFrameFolders(const std::string& dir) {
 void WriteSharedFiles(const std::string& dir, const SceneDescription& description, const SequenceOptions& options,
                       const DriftSpec& drift, const FrameSource& source) {
   const Calibration& theta0 = description.rig.theta0;
-  // KITTI files cannot hold xi: write the pinhole with the same central
-  // magnification (USM: u ~ f x / ((1 + xi) z) near the axis).
-  Calibration pinhole = theta0;
-  pinhole.f = theta0.f / (1.0 + theta0.xi);
-  pinhole.xi = 0.0;
-  pinhole.k = {0, 0, 0, 0};
-  WriteKittiRawCalib(dir, pinhole);
+  // KITTI files cannot hold xi: the pinhole of the same central magnification.
+  WriteKittiRawCalib(dir, KittiPinhole(theta0));
   WriteCalibUsmJson(dir + "/calib_usm.json", theta0);
   std::vector<TruthRow> rows;
   std::vector<Rigid3d> poses;

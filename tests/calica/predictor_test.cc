@@ -89,6 +89,18 @@ class PredictorTest : public ::testing::Test {
     image_ = ReadImage(frame_.image_path);
     cloud_ = ReadVelodyneBin(frame_.cloud_path);
   }
+  // `calica calibrate --inject-seed 7 --inject-into believed` on training frame 1 (000001).
+  CalibrateOptions InjectIntoBelieved(const std::string& result_name) const {
+    CalibrateOptions o;
+    o.model_path = model_path_;
+    o.data_path = KittiObjectTraining();
+    o.frames = "1:2";
+    o.inject_seed = 7;
+    o.inject_into = "believed";
+    o.threads = 2;
+    o.out_path = (dir_ / result_name).string();
+    return o;
+  }
   std::unique_ptr<testing_util::TempDir> tmp_;  // per process and test: ctest runs tests in parallel
   fs::path dir_;
   std::string model_path_;
@@ -170,14 +182,7 @@ TEST_F(PredictorTest, SimulatedMatchesInjectedLabel) {
 // truth is the frame's own.
 TEST_F(PredictorTest, InjectIntoBelievedKeepsTheRecordedFrame) {
   const Predictor predictor(model_path_, 2);
-  CalibrateOptions o;
-  o.model_path = model_path_;
-  o.data_path = KittiObjectTraining();
-  o.frames = "1:2";
-  o.inject_seed = 7;
-  o.inject_into = "believed";
-  o.threads = 2;
-  o.out_path = (dir_ / "result.json").string();
+  const CalibrateOptions o = InjectIntoBelieved("result.json");
   ASSERT_EQ(RunCalibrate(o), 0);
   std::ifstream in(o.out_path);
   const nlohmann::json r = nlohmann::json::parse(in);
@@ -206,15 +211,8 @@ TEST_F(PredictorTest, InjectIntoBelievedKeepsTheRecordedFrame) {
 TEST_F(PredictorTest, PassesChainThePredictions) {
   const Predictor predictor(model_path_, 2);
   auto run = [&](int passes, const std::string& name) {
-    CalibrateOptions o;
-    o.model_path = model_path_;
-    o.data_path = KittiObjectTraining();
-    o.frames = "1:2";
-    o.inject_seed = 7;
-    o.inject_into = "believed";
+    CalibrateOptions o = InjectIntoBelieved(name);
     o.passes = passes;
-    o.threads = 2;
-    o.out_path = (dir_ / name).string();
     EXPECT_EQ(RunCalibrate(o), 0);
     std::ifstream in(o.out_path);
     return nlohmann::json::parse(in);

@@ -130,6 +130,17 @@ def read_lines(rep, path):
         return None
 
 
+def read_bytes(rep, path):
+    """The file's bytes; None (and a failure) when it cannot be read."""
+    rep.see(path)
+    try:
+        with open(path, 'rb') as f:
+            return f.read()
+    except OSError as e:
+        rep.fail(path, 'cannot be read (%s)' % e)
+        return None
+
+
 def list_data(folder, ext):
     """[(stem, path)] of folder/*ext, sorted, as glob.glob sees it (no dot-files)."""
     if not os.path.isdir(folder):
@@ -279,12 +290,8 @@ def check_frame_calib(rep, path, object_keys):
 
 def check_png(rep, path, grey_ok):
     """Returns (w, h) from IHDR, or None."""
-    rep.see(path)
-    try:
-        with open(path, 'rb') as f:
-            data = f.read()
-    except OSError as e:
-        rep.fail(path, 'cannot be read (%s)' % e)
+    data = read_bytes(rep, path)
+    if data is None:
         return None
     if data[:8] != PNG_SIG:
         rep.fail(path, 'no PNG signature')
@@ -349,12 +356,8 @@ def check_camera(rep, folder, files, grey_ok, expect=None, same_size=True, ps=No
 
 
 def check_velo(rep, path):
-    rep.see(path)
-    try:
-        with open(path, 'rb') as f:
-            data = f.read()
-    except OSError as e:
-        rep.fail(path, 'cannot be read (%s)' % e)
+    data = read_bytes(rep, path)
+    if data is None:
         return
     size = len(data)
     if size <= 0 or size % 16:
