@@ -92,6 +92,9 @@ void RegisterCalibrate(CLI::App& app, Runner& runner) {
   sub->add_option("--passes", opts->passes,
                   "Net passes per frame: each re-projects the depth with the previous prediction (default 1, the "
                   "paper's single pass)");
+  sub->add_option("--then-model", opts->then_model_path,
+                  "A second model run after --model on each frame, its depth built with the first one's prediction "
+                  "(the isolated pair: an intrinsics-only net, then an extrinsics-only net)");
   sub->add_option("--threads", opts->threads, "Inference and refinement threads (default 2)")
       ->check(ThreadCount());
   sub->callback([&runner, opts, bag] {

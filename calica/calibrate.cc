@@ -86,6 +86,8 @@ std::string CalibrateOptions::Check() const {
   if (refine_start != "global" && refine_start != "local") return "--refine-start: must be global or local";
   if (passes < 1 || passes > 20) return "--passes: must be in [1, 20]";
   if (passes > 1 && model_path == "none") return "--passes: needs a model";
+  if (!then_model_path.empty() && model_path == "none") return "--then-model: needs --model MODEL (the first net)";
+  if (!then_model_path.empty() && passes > 1) return "--then-model: not with --passes (the chain is two passes)";
   if (refine && inject_seed >= 0 && inject_into == "image")
     return "--refine: needs the images as recorded; use --inject-into believed with --inject-seed";
   return "";
@@ -95,6 +97,13 @@ int RunCalibrate(const CalibrateOptions& o) {
   if (std::string e = o.Check(); !e.empty()) throw ConfigError(e);
   std::unique_ptr<Predictor> predictor;
   if (o.model_path != "none") predictor = std::make_unique<Predictor>(o.model_path, o.threads);
+  std::unique_ptr<Predictor> then_predictor;
+  if (!o.then_model_path.empty()) then_predictor = std::make_unique<Predictor>(o.then_model_path, o.threads);
+  // The net of each pass: --passes K times the model, or the model then --then-model.
+  std::vector<const Predictor*> pass_nets;
+  if (predictor) pass_nets.assign(static_cast<size_t>(o.passes), predictor.get());
+  if (then_predictor) pass_nets.push_back(then_predictor.get());
+  const int passes = static_cast<int>(pass_nets.size());
   const Dataset ds = OpenDataset(o.data_path, o.camera);
   const std::vector<DatasetFrame> frames = SelectFrames(ds.frames, o.frames, "--frames");
   if (frames.empty()) throw ConfigError("--frames: selects no frame of " + o.data_path);
@@ -121,10 +130,12 @@ int RunCalibrate(const CalibrateOptions& o) {
   Json result;
   result["model"] = predictor ? Json{{"path", o.model_path}, {"sha256", predictor->model_sha256()}}
                               : Json{{"path", "none"}, {"sha256", nullptr}};
+  if (then_predictor)
+    result["model"]["then"] = {{"path", o.then_model_path}, {"sha256", then_predictor->model_sha256()}};
   result["data"] = o.data_label.empty() ? o.data_path : o.data_label;
   Json out_frames = Json::array();
   CalibrationErrorSums final_sums, net_sums, refined_sums;
-  std::vector<CalibrationErrorSums> pass_sums(static_cast<size_t>(o.passes > 1 ? o.passes : 0));
+  std::vector<CalibrationErrorSums> pass_sums(static_cast<size_t>(passes > 1 ? passes : 0));
   double net_ms = 0, prep_ms = 0, refine_ms = 0;
   int windows = 0;
   const size_t window = o.refine ? static_cast<size_t>(o.window) : 1;
@@ -136,7 +147,7 @@ int RunCalibrate(const CalibrateOptions& o) {
       std::optional<Calibration> truth;
       Prediction p;
       bool has_net = false;
-      std::vector<Calibration> pass_thetas;  // with --passes > 1: each pass's prediction
+      std::vector<Calibration> pass_thetas;  // with more than one pass: each pass's prediction
     };
     std::vector<Work> work(w1 - w0);
     std::vector<RefineFrame> refine_frames;
@@ -169,11 +180,12 @@ int RunCalibrate(const CalibrateOptions& o) {
           wk.believed = *f.truth;
           wk.truth = ApplyCorrection(*f.truth, *dev);
         }
-        for (int pass = 0; pass < o.passes; ++pass) {
+        for (int pass = 0; pass < passes; ++pass) {
+          const Predictor& net = *pass_nets[static_cast<size_t>(pass)];
           const Calibration into = pass == 0 ? wk.believed : wk.p.predicted;  // the depth image's theta
-          wk.p = dev && o.inject_into == "image" ? predictor->PredictSimulated(image, cloud, *f.truth, *wk.truth, into)
-                                                 : predictor->Predict(image, cloud, into);
-          if (o.passes > 1) wk.pass_thetas.push_back(wk.p.predicted);
+          wk.p = dev && o.inject_into == "image" ? net.PredictSimulated(image, cloud, *f.truth, *wk.truth, into)
+                                                 : net.Predict(image, cloud, into);
+          if (passes > 1) wk.pass_thetas.push_back(wk.p.predicted);
           prep_ms += wk.p.prep_ms;
           net_ms += wk.p.net_ms;
         }
@@ -271,9 +283,9 @@ int RunCalibrate(const CalibrateOptions& o) {
     summary["refine_ms_per_window"] = refine_ms / windows;
     summary["refine_ms_per_frame"] = refine_ms / frames.size();
   }
-  if (o.passes > 1) {
-    summary["passes"] = o.passes;
-    summary["ms_per_pass"] = net_ms / frames.size() / o.passes;
+  if (passes > 1) {
+    summary["passes"] = passes;
+    summary["ms_per_pass"] = net_ms / frames.size() / passes;
     for (const CalibrationErrorSums& sums : pass_sums) {
       Json means;
       if (sums.n) sums.WriteMeans(&means);

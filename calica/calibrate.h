@@ -48,6 +48,14 @@ struct CalibrateOptions {
   // errors are in stages.passes / stage_errors.passes and their means in
   // summary.passes.
   int passes = 1;
+  // The isolated pipeline of the paper's ablation: a second model run after
+  // `model_path` on each frame, its depth image built with the first
+  // model's prediction as the believed theta (an intrinsics-only net's f and
+  // xi, then an extrinsics-only net's R and t); the second model's
+  // prediction is the net's. Recorded as two passes (stages.passes,
+  // stage_errors.passes, summary.pass_means); the deviations of --inject-seed
+  // are drawn within the first model's label ranges. Not with passes > 1.
+  std::string then_model_path;
   int threads = 2;
   std::string Check() const;
 };

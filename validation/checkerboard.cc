@@ -288,6 +288,29 @@ double ReprojectionRmse(const BoardGeometry& board, const std::vector<std::vecto
   return Rmse(board, detections, cam_from_board, intrinsics.model, intrinsics.Params(), nullptr);
 }
 
+double ReprojectionRmseForTruth(const BoardGeometry& board, const std::vector<std::vector<Eigen::Vector2d>>& detections,
+                                const std::vector<Rigid3d>& cam_from_board, const std::vector<Calibration>& recorded,
+                                const Calibration& predicted, const Calibration& truth) {
+  CALICA_CHECK(detections.size() == cam_from_board.size() && detections.size() == recorded.size());
+  const auto corners = board.CornersInBoard();
+  const CameraParams pp = predicted.Params(), pt = truth.Params();
+  double sum = 0;
+  long n = 0;
+  for (size_t v = 0; v < detections.size(); ++v) {
+    const CameraParams pr = recorded[v].Params();
+    for (size_t i = 0; i < detections[v].size(); ++i) {
+      const auto up = ImgFromCam(predicted.model, pp.data(), cam_from_board[v] * corners[i]);
+      const auto ray = CamFromImg(recorded[v].model, pr.data(), detections[v][i]);
+      if (!up || !ray) return std::numeric_limits<double>::infinity();
+      const auto moved = ImgFromCam(truth.model, pt.data(), *ray);
+      if (!moved) return std::numeric_limits<double>::infinity();
+      sum += (*up - *moved).squaredNorm();
+      ++n;
+    }
+  }
+  return n ? std::sqrt(sum / n) : std::numeric_limits<double>::infinity();
+}
+
 CheckerboardResult CalibrateCheckerboard(const BoardGeometry& board,
                                          const std::vector<std::vector<Eigen::Vector2d>>& detections,
                                          const Calibration& start, const CheckerboardOptions& options) {
@@ -395,6 +418,73 @@ std::string CheckerboardResult::BriefReport() const {
   return os.str();
 }
 
+namespace {
+
+// SequenceCheckerboardOptions::score_path: the frames of a RESULT.json scored
+// on the recording's corners. InputError naming the file for an unreadable
+// file, a frame without the keys, a theta of another image size, or no frame
+// with a truth.
+nlohmann::ordered_json ScoreResultOnBoard(const std::string& path, const BoardGeometry& board,
+                                          const std::vector<std::vector<Eigen::Vector2d>>& detections,
+                                          const std::vector<Rigid3d>& cam_from_board,
+                                          const std::vector<Calibration>& view_truth) {
+  nlohmann::json result;
+  try {
+    result = nlohmann::json::parse(ReadFileBytes(path, "RESULT.json"));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, "", std::string("not JSON: ") + e.what());
+  }
+  if (!result.is_object() || !result.contains("frames") || !result["frames"].is_array())
+    throw InputError(path, "", "not a RESULT.json of calica calibrate (no frames list)");
+  const Calibration& recorded = view_truth.front();
+  nlohmann::ordered_json per_frame = nlohmann::ordered_json::array();
+  double sum_pred = 0, sum_believed = 0, sum_truth = 0;
+  int n = 0;
+  for (const auto& f : result["frames"]) {
+    if (!f.is_object() || !f.contains("truth") || f["truth"].is_null()) continue;
+    const std::string where = "frame " + (f.contains("frame") ? f["frame"].dump() : std::string("?"));
+    if (!f.contains("predicted") || !f.contains("believed")) throw InputError(path, where, "no predicted or believed theta");
+    const Calibration truth = CalibrationFromJson(f["truth"], path, where + ".truth");
+    const Calibration predicted = CalibrationFromJson(f["predicted"], path, where + ".predicted");
+    const Calibration believed = CalibrationFromJson(f["believed"], path, where + ".believed");
+    for (const Calibration* c : {&truth, &predicted, &believed})
+      if (c->width != recorded.width || c->height != recorded.height)
+        throw InputError(path, where, "image size " + std::to_string(c->width) + "x" + std::to_string(c->height) +
+                                          " differs from the board recording's " + std::to_string(recorded.width) +
+                                          "x" + std::to_string(recorded.height));
+    const double ep = ReprojectionRmseForTruth(board, detections, cam_from_board, view_truth, predicted, truth);
+    const double eb = ReprojectionRmseForTruth(board, detections, cam_from_board, view_truth, believed, truth);
+    // The floor: the true lens at the baseline's poses (not eps0; the poses
+    // were fitted with the baseline's intrinsics).
+    const double et = ReprojectionRmseForTruth(board, detections, cam_from_board, view_truth, truth, truth);
+    // A corner outside a lens's image (a theta far off) is reported as -1
+    // and left out of the pooled RMS, as DESIGN.md does for the image metrics.
+    per_frame.push_back({{"frame", f.value("frame", -1)},
+                         {"id", f.value("id", std::string())},
+                         {"eps_pred_px", std::isfinite(ep) ? ep : -1.0},
+                         {"eps_believed_px", std::isfinite(eb) ? eb : -1.0},
+                         {"eps_truth_px", std::isfinite(et) ? et : -1.0}});
+    if (std::isfinite(ep) && std::isfinite(eb) && std::isfinite(et)) {
+      sum_pred += ep * ep;
+      sum_believed += eb * eb;
+      sum_truth += et * et;
+      ++n;
+    }
+  }
+  if (per_frame.empty()) throw InputError(path, "", "no frame with a true theta to score");
+  nlohmann::ordered_json j;
+  j["result"] = path;
+  j["frames"] = static_cast<int>(per_frame.size());
+  j["frames_pooled"] = n;
+  j["eps_pred_px"] = n ? std::sqrt(sum_pred / n) : -1.0;
+  j["eps_believed_px"] = n ? std::sqrt(sum_believed / n) : -1.0;
+  j["eps_truth_px"] = n ? std::sqrt(sum_truth / n) : -1.0;
+  j["per_frame"] = per_frame;
+  return j;
+}
+
+}  // namespace
+
 CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& options) {
   if (const std::string e = options.calibration.Check(); !e.empty()) throw ConfigError("checkerboard: " + e);
   const Dataset dataset = OpenDataset(options.data);
@@ -411,11 +501,15 @@ CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& op
   if (const std::string e = board.Check(); !e.empty()) throw InputError(scene_yaml, "", e);
 
   std::vector<std::vector<Eigen::Vector2d>> detections;
+  std::vector<Calibration> view_truth;  // the true intrinsics of each view's frame (its nominal without a truth)
   int frames = 0;
   for (const DatasetFrame& frame : dataset.frames) {
     if (options.max_frames > 0 && frames >= options.max_frames) break;
     ++frames;
-    for (auto& d : DetectCheckerboards(frame.image_path, board)) detections.push_back(std::move(d));
+    for (auto& d : DetectCheckerboards(frame.image_path, board)) {
+      detections.push_back(std::move(d));
+      view_truth.push_back(frame.truth ? *frame.truth : frame.nominal);
+    }
   }
   if (detections.empty()) throw InputError(options.data, "", "no checkerboard found in " + std::to_string(frames) + " frames");
   const Calibration& nominal = dataset.frames.front().nominal;
@@ -441,6 +535,8 @@ CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& op
   j["solver"] = result.solver_report;
   if (result.opencv) j[OpenCvCrossCheckKey(result.opencv->model)] = OpenCvCrossCheckJson(*result.opencv);
   if (!std::isfinite(result.rmse_px)) throw InputError(options.data, "", "checkerboard calibration failed: " + result.BriefReport());
+  if (!options.score_path.empty())
+    j["scored"] = ScoreResultOnBoard(options.score_path, board, detections, result.cam_from_board, view_truth);
   WriteFileAtomically(options.out, j.dump(2) + "\n");
   return result;
 }

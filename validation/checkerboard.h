@@ -124,6 +124,18 @@ OpenCvCrossCheck CrossCheckWithOpenCv(const BoardGeometry& board,
 double ReprojectionRmse(const BoardGeometry& board, const std::vector<std::vector<Eigen::Vector2d>>& detections,
                         const std::vector<Rigid3d>& cam_from_board, const Calibration& intrinsics);
 
+// eps_pred for a camera whose true intrinsics are `truth`, scored on corners
+// that a camera with the true intrinsics recorded[v] detected in view v. The
+// paper's protocol re-samples the image from the recorded lens to an injected
+// truth (the same ray, another lens), so each detection d moves with it to
+// pi_truth(pi_recorded^-1(d)) before the RMSE of `predicted` at the
+// baseline's poses (ReprojectionRmse) is taken against it; a truth equal to
+// the recorded intrinsics leaves d where it was (to round-off). Infinity
+// where a corner does not project or unproject.
+double ReprojectionRmseForTruth(const BoardGeometry& board, const std::vector<std::vector<Eigen::Vector2d>>& detections,
+                                const std::vector<Rigid3d>& cam_from_board, const std::vector<Calibration>& recorded,
+                                const Calibration& predicted, const Calibration& truth);
+
 // `calica checkerboard --data SEQ --out CALIB.json`: detect the boards of
 // the sequence's scene.yaml in every frame, calibrate, and write the
 // intrinsics as a theta JSON (cam_from_lidar: the folder's nominal) plus
@@ -135,6 +147,13 @@ struct SequenceCheckerboardOptions {
   std::string out;   // CALIB.json
   int max_frames = 0;  // 0 = all frames
   bool cross_check_opencv = true;  // also run CrossCheckWithOpenCv (result.opencv, CALIB.json OpenCvCrossCheckKey)
+  // A RESULT.json of `calica calibrate` (any data of the same image size)
+  // whose predicted intrinsics are scored on this recording's corners and
+  // board poses: per frame with a truth, eps_pred = ReprojectionRmseForTruth
+  // with the frame's predicted and true theta (and the same for its believed
+  // theta, no correction, and its true theta, the floor at the baseline's
+  // poses), pooled over frames as the RMS; CALIB.json "scored".
+  std::string score_path;
   CheckerboardOptions calibration;
 };
 CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& options);

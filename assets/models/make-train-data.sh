@@ -3,6 +3,7 @@
 # seeds and camera rigs (KITTI pinhole f 721.5 xi 0 at 1242x375 and USM
 # lenses up to xi 1.0), written by `calica sim` into data-train/ (gitignored).
 # Usage: assets/models/make-train-data.sh CALICA_BINARY [FRAMES]
+# OUT=DIR writes into DIR instead of data-train/ (data-train-wide/ with WIDE=1).
 #
 # WIDE=1 renders every rig wider than its nominal lens, f - WIDE_F_PX (175)
 # and xi + WIDE_XI (0.60), into data-train-wide/; a config with
@@ -17,6 +18,7 @@ root=$(cd "$(dirname "$0")/../.." && pwd)
 wide=${WIDE:-0}
 out=$root/data-train
 [ "$wide" = 1 ] && out=$root/data-train-wide
+out=${OUT:-$out}
 mkdir -p "$out/scenes"
 # rig name, f, xi (cx, cy stay at the scene's values; KITTI uses its own)
 rigs=("kitti 721.5377 0.0" "usm025 900.0 0.25" "usm048 1067.9 0.48" "usm075 1262.0 0.75" "usm100 1443.0 1.0")

@@ -120,8 +120,11 @@ double LearningRate(const NetTrainConfig& t, int64_t step, int64_t total) {
   return t.lr;
 }
 
+// Validation means: the loss and its terms (ComputeLoss, label-range units;
+// the paper's ablation compares these "terminal losses") and the physical
+// errors (ComputeErrors).
 struct ValMetrics {
-  double loss = 0, rot_deg = 0, trans_m = 0, f_px = 0, xi = 0;
+  double loss = 0, lf = 0, lxi = 0, lq = 0, lt = 0, rot_deg = 0, trans_m = 0, f_px = 0, xi = 0;
   int n = 0;
 };
 
@@ -143,7 +146,13 @@ ValMetrics Validate(CalicaNet& model, const std::vector<BaseFrame>& val, const N
       items.emplace_back(i % static_cast<int>(val.size()), HashKey(c.train.seed, i, 0, HashPurpose("val")));
     Batch b = MakeBatch(val, items, c, /*augment=*/false);
     Outputs o = model->forward(b.rgb, b.depth);
-    m.loss += ComputeLoss(o, TargetsFromLabels(b.labels, b.believed, c), c).total.item<double>() * items.size();
+    const LossTerms l = ComputeLoss(o, TargetsFromLabels(b.labels, b.believed, c), c);
+    const double n = static_cast<double>(items.size());
+    m.loss += l.total.item<double>() * n;
+    m.lf += l.lf.item<double>() * n;
+    m.lxi += l.lxi.item<double>() * n;
+    m.lq += l.lq.item<double>() * n;
+    m.lt += l.lt.item<double>() * n;
     for (size_t i = 0; i < items.size(); ++i) {
       const CalibrationErrors e =
           ComputeErrors(ApplyCorrection(b.believed[i], CorrectionFromOutputs(o, static_cast<int64_t>(i), b.believed[i], c)), b.truth[i]);
@@ -156,12 +165,15 @@ ValMetrics Validate(CalicaNet& model, const std::vector<BaseFrame>& val, const N
   }
   model->train();
   if (group) {
-    torch::Tensor sums = torch::tensor({m.loss, m.rot_deg, m.trans_m, m.f_px, m.xi, static_cast<double>(m.n)}, torch::kDouble);
+    double* fields[] = {&m.loss, &m.lf, &m.lxi, &m.lq, &m.lt, &m.rot_deg, &m.trans_m, &m.f_px, &m.xi};
+    torch::Tensor sums = torch::zeros({10}, torch::kDouble);
+    for (int i = 0; i < 9; ++i) sums[i] = *fields[i];
+    sums[9] = static_cast<double>(m.n);
     group->AllReduceSum(sums, "the validation all-reduce");
-    m.loss = sums[0].item<double>(), m.rot_deg = sums[1].item<double>(), m.trans_m = sums[2].item<double>();
-    m.f_px = sums[3].item<double>(), m.xi = sums[4].item<double>(), m.n = static_cast<int>(sums[5].item<double>());
+    for (int i = 0; i < 9; ++i) *fields[i] = sums[i].item<double>();
+    m.n = static_cast<int>(sums[9].item<double>());
   }
-  for (double* v : {&m.loss, &m.rot_deg, &m.trans_m, &m.f_px, &m.xi}) *v /= std::max(1, m.n);
+  for (double* v : {&m.loss, &m.lf, &m.lxi, &m.lq, &m.lt, &m.rot_deg, &m.trans_m, &m.f_px, &m.xi}) *v /= std::max(1, m.n);
   return m;
 }
 
@@ -359,7 +371,8 @@ int RunTrain(const TrainOptions& options) {
       }
     }
     if (lead) std::ofstream(csv) << "epoch,step,lr,train_loss,train_lf,train_lxi,train_lq,train_lt,train_nll,val_loss,"
-                          "val_rot_axis_mean_deg,val_trans_axis_mean_m,val_f_err_px,val_xi_err,elapsed_s,samples_per_s\n";
+                          "val_rot_axis_mean_deg,val_trans_axis_mean_m,val_f_err_px,val_xi_err,elapsed_s,samples_per_s,"
+                          "val_lf,val_lxi,val_lq,val_lt\n";
   }
   if (group) {
     // Every rank resumes from the same step (a shared run folder), then
@@ -436,7 +449,7 @@ int RunTrain(const TrainOptions& options) {
         out << epoch + 1 << ',' << step << ',' << lr;
         for (double s : sum) out << ',' << s / n_epoch_steps;
         out << ',' << v.loss << ',' << v.rot_deg << ',' << v.trans_m << ',' << v.f_px << ',' << v.xi << ',' << now << ','
-            << rate << '\n';
+            << rate << ',' << v.lf << ',' << v.lxi << ',' << v.lq << ',' << v.lt << '\n';
         if (progress.on_terminal() && step != total) std::fprintf(stderr, "\n");
         std::printf("calica train: epoch %lld loss %.4f val_loss %.4f val rot %.3f deg trans %.4f m f %.2f px xi %.4f\n",
                      static_cast<long long>(epoch + 1), sum[0] / n_epoch_steps, v.loss, v.rot_deg, v.trans_m, v.f_px, v.xi);

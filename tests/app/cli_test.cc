@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 
@@ -81,6 +82,43 @@ TEST_F(Cli, PngWarningsOnlyWithVerbose) {
     EXPECT_NE(verbose.err.find("libpng: " + (dir_ / "warn.png") + ": tEXt: CRC error"), std::string::npos) << verbose.err;
     EXPECT_EQ(verbose.out, quiet.out);
   }
+}
+
+// `checkerboard --score RESULT.json`: a run whose predicted theta is the
+// truth scores the floor (eps_truth), a believed theta 20 px off scores
+// more; a missing, non-JSON or wrong-sized RESULT.json is exit 2 naming it,
+// and no CALIB.json is written.
+TEST_F(Cli, CheckerboardScoreReadsAResultAndRefusesBadOnes) {
+  const std::string seq = dir_ / "boards";
+  ASSERT_EQ(Calica("sim --scene checkerboard --frames 2 --seed 81 --drift none --quiet --out " + seq).rc, 0);
+  const nlohmann::json truth = nlohmann::json::parse(Slurp(fs::path(seq) / "calib_usm.json"));
+  nlohmann::json off = truth;
+  off["f"] = truth["f"].get<double>() + 20;
+  auto result = [&](const nlohmann::json& predicted, const nlohmann::json& believed) {
+    return nlohmann::json{{"frames", {{{"frame", 0}, {"id", "a"}, {"believed", believed}, {"predicted", predicted}, {"truth", truth}},
+                                      {{"frame", 1}, {"id", "b"}, {"believed", believed}, {"predicted", predicted}, {"truth", nullptr}}}}}
+        .dump();
+  };
+  std::ofstream(dir_ / "good.json") << result(truth, off);
+  const std::string calib = dir_ / "calib.json";
+  const Result ok = Calica("checkerboard --data " + seq + " --score " + (dir_ / "good.json") + " --out " + calib);
+  ASSERT_EQ(ok.rc, 0) << ok.err;
+  const nlohmann::json scored = nlohmann::json::parse(Slurp(calib))["scored"];
+  EXPECT_EQ(scored["frames"], 1) << "the frame without a truth is not scored";
+  EXPECT_DOUBLE_EQ(scored["eps_pred_px"].get<double>(), scored["eps_truth_px"].get<double>());
+  EXPECT_GT(scored["eps_believed_px"].get<double>(), scored["eps_pred_px"].get<double>() + 1.0);
+  nlohmann::json small = truth;
+  small["width"] = 640;
+  std::ofstream(dir_ / "small.json") << result(small, truth);
+  std::ofstream(dir_ / "text.json") << "frames: no";
+  const std::string out = dir_ / "bad-calib.json";
+  ExpectOneLineError("checkerboard --data " + seq + " --score " + (dir_ / "missing.json") + " --out " + out,
+                     {dir_ / "missing.json"});
+  ExpectOneLineError("checkerboard --data " + seq + " --score " + (dir_ / "text.json") + " --out " + out,
+                     {dir_ / "text.json", "not JSON"});
+  ExpectOneLineError("checkerboard --data " + seq + " --score " + (dir_ / "small.json") + " --out " + out,
+                     {dir_ / "small.json", "frame 0", "image size"});
+  EXPECT_FALSE(fs::exists(out));
 }
 
 }  // namespace

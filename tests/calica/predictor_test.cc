@@ -240,6 +240,50 @@ TEST_F(PredictorTest, PassesChainThePredictions) {
   EXPECT_NE(f3["stages"]["passes"][1]["f"], f3["stages"]["passes"][0]["f"]);
 }
 
+// --then-model: the second net runs on the depth image of the first one's
+// prediction. The second model here is an extrinsics-only net (variant
+// extrinsic, random init): the chain's f and xi must be pass 1's exactly (the
+// variant predicts no intrinsic change), its R and t that net's Predict from
+// pass 1; and the same model chained to itself is --passes 2 bit for bit.
+TEST_F(PredictorTest, ThenModelChainsTwoNets) {
+  CalicaNet extrinsic(ParseNetConfig("model: {input_width: 96, input_height: 32, variant: extrinsic, share_weights: false}\n", "test"));
+  {
+    torch::NoGradGuard ng;
+    for (auto& p : extrinsic->named_parameters())
+      if (p.key().rfind("out_", 0) == 0) p.value().mul_(30.0);
+  }
+  const std::string extrinsic_path = (dir_ / "extrinsic.safetensors").string();
+  SaveModel(extrinsic_path, extrinsic);
+  auto run = [&](const std::string& then, int passes, const std::string& name) {
+    CalibrateOptions o = InjectIntoBelieved(name);
+    o.then_model_path = then;
+    o.passes = passes;
+    EXPECT_EQ(RunCalibrate(o), 0);
+    std::ifstream in(o.out_path);
+    return nlohmann::json::parse(in);
+  };
+  const nlohmann::json chain = run(extrinsic_path, 1, "chain.json"), one = run("", 1, "one.json");
+  const nlohmann::json& fc = chain["frames"][0];
+  ASSERT_EQ(fc["stages"]["passes"].size(), 2u);
+  EXPECT_EQ(fc["stages"]["passes"][0], one["frames"][0]["predicted"]) << "pass 1 is the first model's single pass";
+  EXPECT_EQ(fc["predicted"], fc["stages"]["passes"][1]);
+  EXPECT_EQ(fc["predicted"]["f"], fc["stages"]["passes"][0]["f"]);
+  EXPECT_EQ(fc["predicted"]["xi"], fc["stages"]["passes"][0]["xi"]);
+  EXPECT_EQ(chain["model"]["then"]["path"], extrinsic_path);
+  EXPECT_EQ(chain["summary"]["passes"], 2);
+  const Predictor second(extrinsic_path, 2);
+  const Prediction next = second.Predict(image_, cloud_, CalibrationFromJson(fc["stages"]["passes"][0], "pass 1"));
+  ExpectSameTheta(CalibrationFromJson(fc["predicted"], "chain"), next.predicted);
+  EXPECT_GT(RotationAngle(next.correction.delta.rotation), 0.01 * kDeg) << "the second net moves R";
+  const nlohmann::json self = run(model_path_, 1, "self.json"), two = run("", 2, "two.json");
+  EXPECT_EQ(self["frames"][0]["stages"], two["frames"][0]["stages"]);
+  EXPECT_EQ(self["frames"][0]["stage_errors"], two["frames"][0]["stage_errors"]);
+  CalibrateOptions both = InjectIntoBelieved("both.json");
+  both.then_model_path = extrinsic_path;
+  both.passes = 2;
+  EXPECT_NE(both.Check(), "");
+}
+
 // depth image equals the cloud moved by the single transform
 // believed.cam_from_lidar * truth^-1 * recorded (composed in double here)
 // and projected with believed. The two float32 paths differ by ~1e-6 m per

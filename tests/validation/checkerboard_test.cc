@@ -94,6 +94,49 @@ TEST_P(CheckerboardExact, RecoversIntrinsicsAndPoses) {
 
 INSTANTIATE_TEST_SUITE_P(Validation, CheckerboardExact, ::testing::Values(0.0, 0.5, 0.95));
 
+// The paper protocol's eps_pred (ReprojectionRmseForTruth): corners detected
+// by the recording's lens R, scored for a frame whose true lens T differs.
+// The independent reference: the same board poses and the same corner noise
+// seen by T directly. Moving R's detections along their rays into T gives
+// T's projections plus the noise scaled by T's magnification relative to
+// R's, so eps_pred on either set agrees; with T = R it is ReprojectionRmse.
+TEST(Checkerboard, ReprojectionForAnotherTruthMatchesThatCamerasCorners) {
+  const BoardGeometry board{6, 9, 0.1};
+  const Calibration recorded = TrueIntrinsics(0.5);
+  Calibration truth = recorded;  // an injected deviation: f +60 px, xi -0.2
+  truth.f += 60;
+  truth.xi -= 0.2;
+  const auto poses = BoardPoses(20, 5);
+  // 0.1 px noise, drawn from the same seed: the same noise vectors on both.
+  const auto det_r = Project(board, poses, recorded, 0.1, 6);
+  const auto det_t = Project(board, poses, truth, 0.1, 6);
+  Calibration start = recorded;
+  start.f = 600;
+  start.xi = 0.2;
+  const CheckerboardResult base = CalibrateCheckerboard(board, det_r, start, CheckerboardOptions{});
+  ASSERT_TRUE(base.converged) << base.BriefReport();
+  const std::vector<Calibration> views(det_r.size(), recorded);
+  Calibration predicted = truth;
+  predicted.f += 8;
+  predicted.xi += 0.03;
+  // T = R: unproject and project with the same lens (round-off ~1e-12 px).
+  EXPECT_NEAR(ReprojectionRmseForTruth(board, det_r, base.cam_from_board, views, predicted, recorded),
+              ReprojectionRmse(board, det_r, base.cam_from_board, predicted), 1e-9);
+  // T != R against T's own corners at the same poses: the two corner sets
+  // differ by the noise times (T's local magnification / R's - 1), at most
+  // ~15 % here (f +60 px, xi -0.2, at the image edge), of 0.1 px noise; the
+  // RMSE itself is several px.
+  const double moved = ReprojectionRmseForTruth(board, det_r, base.cam_from_board, views, predicted, truth);
+  const double direct = ReprojectionRmse(board, det_t, base.cam_from_board, predicted);
+  EXPECT_GT(direct, 1.0);
+  EXPECT_NEAR(moved, direct, 0.02);
+  // The true lens scores far better than the one 8 px / 0.03 off. It does
+  // not score eps0: the baseline's poses were fitted with its own
+  // intrinsics, whose error (here ~0.6 px at R) the metric keeps.
+  const double perfect = ReprojectionRmseForTruth(board, det_r, base.cam_from_board, views, truth, truth);
+  EXPECT_LT(perfect, 0.2 * moved);
+}
+
 TEST(Checkerboard, NoisyCornersStayWithinBounds) {
   const BoardGeometry board{6, 9, 0.1};
   const Calibration truth = TrueIntrinsics(0.8);
