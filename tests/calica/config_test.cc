@@ -47,6 +47,49 @@ TEST(NetConfig, ShippedConfigsReadAsWritten) {
   EXPECT_EQ(paper.train.schedule, "constant");
 }
 
+// assets/models/ablation/: each experiment is calica-s.yaml with only the
+// paper's switches changed (which branch trains, weight sharing, which
+// outputs), so every run shares the architecture, labels, loss and schedule.
+TEST(NetConfig, AblationConfigsDifferFromTheShippedOnlyInTheirSwitches) {
+  const std::string dir = std::string(CALICA_ASSETS_DIR) + "/models/";
+  const NetConfig shipped = LoadNetConfig(dir + "calica-s.yaml");
+  struct Expect {
+    const char* file;
+    bool freeze_rgb, freeze_depth, share_weights;
+    const char* variant;
+  };
+  const Expect table[] = {{"exp1-rgb-frozen", true, false, false, "full"},
+                          {"exp2-depth-frozen", false, true, false, "full"},
+                          {"exp3-two-trunks", false, false, false, "full"},
+                          {"exp4-siamese", false, false, true, "full"},
+                          {"isolated-intrinsic", false, false, true, "intrinsic"},
+                          {"isolated-extrinsic", false, false, false, "extrinsic"}};
+  for (const Expect& e : table) {
+    const NetConfig c = LoadNetConfig(dir + "ablation/" + e.file + ".yaml");
+    SCOPED_TRACE(e.file);
+    EXPECT_EQ(c.model.freeze_rgb, e.freeze_rgb);
+    EXPECT_EQ(c.model.freeze_depth, e.freeze_depth);
+    EXPECT_EQ(c.model.share_weights, e.share_weights);
+    EXPECT_EQ(c.model.variant, e.variant);
+    EXPECT_EQ(c.model.resnet_depth, shipped.model.resnet_depth);
+    EXPECT_EQ(c.model.width, shipped.model.width);
+    EXPECT_EQ(c.model.input_width, shipped.model.input_width);
+    EXPECT_EQ(c.model.input_height, shipped.model.input_height);
+    EXPECT_EQ(c.model.modality_bn, shipped.model.modality_bn);
+    EXPECT_EQ(c.loss.lq, shipped.loss.lq);
+    EXPECT_EQ(c.loss.nll, shipped.loss.nll);
+    EXPECT_EQ(c.labels.ranges.f_px, shipped.labels.ranges.f_px);
+    EXPECT_EQ(c.labels.ranges.rot_deg, shipped.labels.ranges.rot_deg);
+    EXPECT_EQ(c.labels.rig_rot_deg, shipped.labels.rig_rot_deg);
+    EXPECT_EQ(c.labels.image_margin_px, shipped.labels.image_margin_px);
+    EXPECT_EQ(c.train.batch_size, shipped.train.batch_size);
+    EXPECT_EQ(c.train.lr, shipped.train.lr);
+    EXPECT_EQ(c.train.seed, shipped.train.seed);
+    EXPECT_EQ(c.train.val_labels, 512);  // more than the shipped 128: terminal losses compared to ~1 %
+    EXPECT_TRUE(c.train.sources.empty());
+  }
+}
+
 TEST(NetConfig, OmittedKeysAndEmptySectionsKeepTheDefaults) {
   const NetConfig defaults;
   for (const char* yaml : {"", "model:\n", "model: ~\nloss: {}\n", "labels:\n  believed_jitter:\n"}) {

@@ -6,6 +6,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -143,10 +145,19 @@ TEST(Train, ResumeContinuesExactly) {
   ASSERT_EQ(fa.tensors.size(), fb.tensors.size());
   for (const auto& [name, t] : fa.tensors) EXPECT_EQ(t.bytes, fb.tensors.at(name).bytes) << name;
   std::ifstream csv(dir / "b.safetensors.run" / "metrics.csv");
-  std::string line;
+  std::string line, header;
   int rows = 0;
-  while (std::getline(csv, line)) ++rows;
-  EXPECT_GE(rows, 2);  // header + at least one epoch row
+  std::getline(csv, header);
+  // The validation loss's terms (the paper ablation's terminal losses) close each row.
+  EXPECT_NE(header.find(",val_lf,val_lxi,val_lq,val_lt"), std::string::npos) << header;
+  const auto columns = std::count(header.begin(), header.end(), ',');
+  while (std::getline(csv, line)) {
+    ++rows;
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), columns) << line;
+    const std::string last = line.substr(line.rfind(',') + 1);
+    EXPECT_TRUE(std::isfinite(std::stod(last)) && std::stod(last) >= 0) << line;
+  }
+  EXPECT_GE(rows, 1);  // at least one epoch row
 }
 
 // Crash safety: `calica train` killed (SIGKILL, no chance to clean up) at
