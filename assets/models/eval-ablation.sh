@@ -13,6 +13,8 @@
 #            rotation, translation, f, xi, field and overlay RMS;
 #   rerun:   the terminal losses of the experiment trained twice.
 # Usage: assets/models/eval-ablation.sh CALICA_BINARY OUT [DATA_EVAL_DIR] [KITTI_ROOT]
+# A result already in OUT/eval is kept (a stopped run resumes); remove
+# OUT/eval to evaluate again.
 set -euo pipefail
 bin=$(realpath "${1:?calica binary}")
 out=$(realpath "${2:?run folder of train-ablation.sh}")
@@ -50,20 +52,25 @@ for protocol in image believed; do
     dir=$ev/$protocol/$setup
     mkdir -p "$dir/heldout" "$dir/kitti"
     models=(--model "$e2e"); [ "$setup" = isolated ] && models=(--model "$intr" --then-model "$extr")
-    run() { "$bin" calibrate "${models[@]}" --inject-seed 7 "${extra[@]}" --threads 2 "$@" > /dev/null; }
+    # run RESULT.json ARGS...: calibrate unless the result exists.
+    run() {
+      local result=$1; shift
+      [ -f "$result" ] || "$bin" calibrate "${models[@]}" --inject-seed 7 "${extra[@]}" --threads 2 "$@" --out "$result" > /dev/null
+    }
     for seq in "$data"/*/; do
       seq=${seq%/}
       [ -f "$seq/calib_usm.json" ] || continue
       name=$(basename "$seq")
-      run --data "$seq" --out "$dir/heldout/$name.json"
-      "$bin" checkerboard --data "$(board_for "$seq")" --score "$dir/heldout/$name.json" \
-        --out "$dir/heldout/$name.board.json" > /dev/null
+      run "$dir/heldout/$name.json" --data "$seq"
+      [ -f "$dir/heldout/$name.board.json" ] ||
+        "$bin" checkerboard --data "$(board_for "$seq")" --score "$dir/heldout/$name.json" \
+          --out "$dir/heldout/$name.board.json" > /dev/null
     done
     if [ -d "$kitti/object/testing" ]; then
-      run --data "$kitti/object/testing" --out "$dir/kitti/object-testing.json"
-      run --data "$kitti/object/training" --frames 0:1 --out "$dir/kitti/object-training-000000.json"
-      run --data "$kitti/object/training" --frames 6:7 --out "$dir/kitti/object-training-000006.json"
-      run --data "$kitti/raw/2011_09_26/2011_09_26_drive_UNKNOWN_sync" --out "$dir/kitti/raw-drive-UNKNOWN.json"
+      run "$dir/kitti/object-testing.json" --data "$kitti/object/testing"
+      run "$dir/kitti/object-training-000000.json" --data "$kitti/object/training" --frames 0:1
+      run "$dir/kitti/object-training-000006.json" --data "$kitti/object/training" --frames 6:7
+      run "$dir/kitti/raw-drive-UNKNOWN.json" --data "$kitti/raw/2011_09_26/2011_09_26_drive_UNKNOWN_sync"
     fi
   done
 done
@@ -164,14 +171,16 @@ for protocol in ("image", "believed"):
         have_b = all(os.path.exists(f) for f in b_e2e + b_iso)
         table = [("no correction", rows_of(e2e, lambda s: s["none"]), eps(b_e2e, "eps_believed_px") if have_b else None),
                  ("end to end (Exp IV)", rows_of(e2e, lambda s: s["net"]), eps(b_e2e, "eps_pred_px") if have_b else None),
-                 ("isolated: intrinsic net alone", rows_of(iso, lambda s: s["passes"][0]), None),
+                 # The chain's f and xi are the intrinsic net's (the extrinsic net predicts none).
+                 ("isolated: intrinsic net alone", rows_of(iso, lambda s: s["passes"][0]), eps(b_iso, "eps_pred_px") if have_b else None),
                  ("isolated: intrinsic -> extrinsic", rows_of(iso, lambda s: s["net"]), eps(b_iso, "eps_pred_px") if have_b else None)]
         for label, es, e in table:
             ecell = f"{e:.3f}" if e is not None else "-"
             print(f"| {label} | {ecell} | " + " | ".join(f"{mean(es, k):.{p}f}" for k, _, p in keys) + " |")
         if have_b:
-            print(f"\neps0 (the checkerboard baseline's own RMSE, pooled over the recordings): {eps0(b_e2e):.3f} px")
-print("\nThe paper (KITTI, single pass): intrinsic reprojection 0.021 px (ours) vs 0.024 px (DSNet), baseline 0.018 px; "
+            print(f"\neps0 (the checkerboard baseline's own RMSE, pooled over the recordings): {eps0(b_e2e):.3f} px; "
+                  f"eps_pred of the true intrinsics (the floor at the baseline's poses): {eps(b_e2e, 'eps_truth_px'):.3f} px")
+print("\nKITTI has no checkerboard recording here (eps_pred: -). The paper (KITTI, single pass): intrinsic reprojection 0.021 px (ours) vs 0.024 px (DSNet), baseline 0.018 px; "
       "rotation 0.154 vs 0.204 deg (LCCNet); translation 0.060 vs 0.082 m.")
 PY
 echo "eval-ablation.sh: tables in $out/tables.md"
