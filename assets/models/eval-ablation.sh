@@ -116,6 +116,8 @@ for name, exp, rgb, dep, sia in exps:
 reruns = sorted(glob.glob(os.path.join(out, "rerun-*")))
 for rr in reruns:
     name = os.path.basename(rr)[len("rerun-"):]
+    if seconds(rr) is None or seconds(os.path.join(out, name)) is None:
+        continue  # compared once both runs have finished
     a, b = last_row(os.path.join(out, name, "run")), last_row(os.path.join(rr, "run"))
     if a is None or b is None:
         continue
