@@ -19,7 +19,8 @@
 #                gives the time on a 2-core machine). Longer: STEPS=10000.
 #   DATA=DIR     training data (default data-ablation/, written by
 #                make-train-data.sh CALICA_BINARY 20 when missing: 1160 frames)
-#   EVAL=DIR     held-out sequences (default data-eval/, make-eval-data.sh)
+#   EVAL=DIR     held-out sequences (default data-eval/, written by
+#                make-eval-data.sh when missing)
 #   KITTI=DIR    KITTI samples (default ../shared/data/kitti)
 #   PHASE=all    train | eval | all
 #   RERUN=exp4-siamese   the experiment trained twice ("" = none)
@@ -69,5 +70,7 @@ if [ "$phase" = train ] || [ "$phase" = all ]; then
 fi
 
 if [ "$phase" = eval ] || [ "$phase" = all ]; then
+  # The held-out sequences (kept where they exist) unless EVAL names others.
+  [ -n "${EVAL:-}" ] || "$root/assets/models/make-eval-data.sh" "$bin" > "$out/eval-data.log" 2>&1
   "$root/assets/models/eval-ablation.sh" "$bin" "$out" "$eval_data" "$kitti"
 fi
