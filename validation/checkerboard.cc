@@ -6,8 +6,10 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -18,6 +20,7 @@
 #include "core/dataset.h"
 #include "core/error.h"
 #include "core/image_io.h"
+#include "core/json_io.h"
 #include "scenes/description.h"
 
 namespace calica {
@@ -288,27 +291,37 @@ double ReprojectionRmse(const BoardGeometry& board, const std::vector<std::vecto
   return Rmse(board, detections, cam_from_board, intrinsics.model, intrinsics.Params(), nullptr);
 }
 
+namespace {
+
+// Each detection of view v moved along its ray from recorded[v]'s lens into
+// truth's: pi_truth(pi_recorded^-1(d)). nullopt where one does not unproject
+// or project.
+std::optional<std::vector<std::vector<Eigen::Vector2d>>> MoveDetections(
+    const std::vector<std::vector<Eigen::Vector2d>>& detections, const std::vector<Calibration>& recorded,
+    const Calibration& truth) {
+  CALICA_CHECK(detections.size() == recorded.size());
+  const CameraParams pt = truth.Params();
+  std::vector<std::vector<Eigen::Vector2d>> moved(detections.size());
+  for (size_t v = 0; v < detections.size(); ++v) {
+    const CameraParams pr = recorded[v].Params();
+    for (const Eigen::Vector2d& d : detections[v]) {
+      const auto ray = CamFromImg(recorded[v].model, pr.data(), d);
+      const auto uv = ray ? ImgFromCam(truth.model, pt.data(), *ray) : std::nullopt;
+      if (!uv) return std::nullopt;
+      moved[v].push_back(*uv);
+    }
+  }
+  return moved;
+}
+
+}  // namespace
+
 double ReprojectionRmseForTruth(const BoardGeometry& board, const std::vector<std::vector<Eigen::Vector2d>>& detections,
                                 const std::vector<Rigid3d>& cam_from_board, const std::vector<Calibration>& recorded,
                                 const Calibration& predicted, const Calibration& truth) {
-  CALICA_CHECK(detections.size() == cam_from_board.size() && detections.size() == recorded.size());
-  const auto corners = board.CornersInBoard();
-  const CameraParams pp = predicted.Params(), pt = truth.Params();
-  double sum = 0;
-  long n = 0;
-  for (size_t v = 0; v < detections.size(); ++v) {
-    const CameraParams pr = recorded[v].Params();
-    for (size_t i = 0; i < detections[v].size(); ++i) {
-      const auto up = ImgFromCam(predicted.model, pp.data(), cam_from_board[v] * corners[i]);
-      const auto ray = CamFromImg(recorded[v].model, pr.data(), detections[v][i]);
-      if (!up || !ray) return std::numeric_limits<double>::infinity();
-      const auto moved = ImgFromCam(truth.model, pt.data(), *ray);
-      if (!moved) return std::numeric_limits<double>::infinity();
-      sum += (*up - *moved).squaredNorm();
-      ++n;
-    }
-  }
-  return n ? std::sqrt(sum / n) : std::numeric_limits<double>::infinity();
+  const auto moved = MoveDetections(detections, recorded, truth);
+  if (!moved) return std::numeric_limits<double>::infinity();
+  return ReprojectionRmse(board, *moved, cam_from_board, predicted);
 }
 
 CheckerboardResult CalibrateCheckerboard(const BoardGeometry& board,
@@ -420,47 +433,59 @@ std::string CheckerboardResult::BriefReport() const {
 
 namespace {
 
-// SequenceCheckerboardOptions::score_path: the frames of a RESULT.json scored
-// on the recording's corners. InputError naming the file for an unreadable
-// file, a frame without the keys, a theta of another image size, or no frame
+// A frame of a RESULT.json to score (SequenceCheckerboardOptions::score_path).
+struct ScoredFrame {
+  nlohmann::json frame, id;
+  Calibration truth, predicted, believed;
+};
+
+// The frames of the RESULT.json at `path` that have a truth. InputError
+// naming the file for an unreadable file or invalid JSON, a frame without
+// the keys, a theta of another image size than width x height, or no frame
 // with a truth.
-nlohmann::ordered_json ScoreResultOnBoard(const std::string& path, const BoardGeometry& board,
-                                          const std::vector<std::vector<Eigen::Vector2d>>& detections,
-                                          const std::vector<Rigid3d>& cam_from_board,
-                                          const std::vector<Calibration>& view_truth) {
-  nlohmann::json result;
-  try {
-    result = nlohmann::json::parse(ReadFileBytes(path, "RESULT.json"));
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(path, "", std::string("not JSON: ") + e.what());
-  }
+std::vector<ScoredFrame> ReadScoredFrames(const std::string& path, int width, int height) {
+  const nlohmann::json result = ParseJsonStrict(ReadFileBytes(path, "RESULT.json"), path);
   if (!result.is_object() || !result.contains("frames") || !result["frames"].is_array())
     throw InputError(path, "", "not a RESULT.json of calica calibrate (no frames list)");
-  const Calibration& recorded = view_truth.front();
-  nlohmann::ordered_json per_frame = nlohmann::ordered_json::array();
-  double sum_pred = 0, sum_believed = 0, sum_truth = 0;
-  int n = 0;
+  std::vector<ScoredFrame> frames;
   for (const auto& f : result["frames"]) {
     if (!f.is_object() || !f.contains("truth") || f["truth"].is_null()) continue;
     const std::string where = "frame " + (f.contains("frame") ? f["frame"].dump() : std::string("?"));
     if (!f.contains("predicted") || !f.contains("believed")) throw InputError(path, where, "no predicted or believed theta");
-    const Calibration truth = CalibrationFromJson(f["truth"], path, where + ".truth");
-    const Calibration predicted = CalibrationFromJson(f["predicted"], path, where + ".predicted");
-    const Calibration believed = CalibrationFromJson(f["believed"], path, where + ".believed");
-    for (const Calibration* c : {&truth, &predicted, &believed})
-      if (c->width != recorded.width || c->height != recorded.height)
+    ScoredFrame s{f.value("frame", nlohmann::json(-1)), f.value("id", nlohmann::json("")),
+                  CalibrationFromJson(f["truth"], path, where + ".truth"),
+                  CalibrationFromJson(f["predicted"], path, where + ".predicted"),
+                  CalibrationFromJson(f["believed"], path, where + ".believed")};
+    for (const Calibration* c : {&s.truth, &s.predicted, &s.believed})
+      if (c->width != width || c->height != height)
         throw InputError(path, where, "image size " + std::to_string(c->width) + "x" + std::to_string(c->height) +
-                                          " differs from the board recording's " + std::to_string(recorded.width) +
-                                          "x" + std::to_string(recorded.height));
-    const double ep = ReprojectionRmseForTruth(board, detections, cam_from_board, view_truth, predicted, truth);
-    const double eb = ReprojectionRmseForTruth(board, detections, cam_from_board, view_truth, believed, truth);
-    // The floor: the true lens at the baseline's poses (not eps0; the poses
-    // were fitted with the baseline's intrinsics).
-    const double et = ReprojectionRmseForTruth(board, detections, cam_from_board, view_truth, truth, truth);
+                                          " differs from the board recording's " + std::to_string(width) + "x" +
+                                          std::to_string(height));
+    frames.push_back(std::move(s));
+  }
+  if (frames.empty()) throw InputError(path, "", "no frame with a true theta to score");
+  return frames;
+}
+
+// CALIB.json "scored": per frame eps_pred, eps_believed and eps_truth (the
+// floor: the true lens at the baseline's poses, not eps0, since the poses
+// were fitted with the baseline's intrinsics), pooled over frames as the RMS.
+nlohmann::ordered_json ScoreFrames(const std::string& path, const std::vector<ScoredFrame>& frames,
+                                   const BoardGeometry& board, const std::vector<std::vector<Eigen::Vector2d>>& detections,
+                                   const std::vector<Rigid3d>& cam_from_board, const std::vector<Calibration>& view_truth) {
+  nlohmann::ordered_json per_frame = nlohmann::ordered_json::array();
+  double sum_pred = 0, sum_believed = 0, sum_truth = 0;
+  int n = 0;
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const ScoredFrame& f : frames) {
+    // The corners as the frame's true lens sees them, once for the three scores.
+    const auto moved = MoveDetections(detections, view_truth, f.truth);
+    auto score = [&](const Calibration& c) { return moved ? ReprojectionRmse(board, *moved, cam_from_board, c) : inf; };
+    const double ep = score(f.predicted), eb = score(f.believed), et = score(f.truth);
     // A corner outside a lens's image (a theta far off) is reported as -1
     // and left out of the pooled RMS, as DESIGN.md does for the image metrics.
-    per_frame.push_back({{"frame", f.value("frame", -1)},
-                         {"id", f.value("id", std::string())},
+    per_frame.push_back({{"frame", f.frame},
+                         {"id", f.id},
                          {"eps_pred_px", std::isfinite(ep) ? ep : -1.0},
                          {"eps_believed_px", std::isfinite(eb) ? eb : -1.0},
                          {"eps_truth_px", std::isfinite(et) ? et : -1.0}});
@@ -471,7 +496,6 @@ nlohmann::ordered_json ScoreResultOnBoard(const std::string& path, const BoardGe
       ++n;
     }
   }
-  if (per_frame.empty()) throw InputError(path, "", "no frame with a true theta to score");
   nlohmann::ordered_json j;
   j["result"] = path;
   j["frames"] = static_cast<int>(per_frame.size());
@@ -500,6 +524,11 @@ CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& op
   board.square_m = scene.checkerboard.square_m;
   if (const std::string e = board.Check(); !e.empty()) throw InputError(scene_yaml, "", e);
 
+  const Calibration& nominal = dataset.frames.front().nominal;
+  // A bad RESULT.json fails before the detection's work.
+  std::vector<ScoredFrame> scored;
+  if (!options.score_path.empty()) scored = ReadScoredFrames(options.score_path, nominal.width, nominal.height);
+
   std::vector<std::vector<Eigen::Vector2d>> detections;
   std::vector<Calibration> view_truth;  // the true intrinsics of each view's frame (its nominal without a truth)
   int frames = 0;
@@ -512,7 +541,6 @@ CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& op
     }
   }
   if (detections.empty()) throw InputError(options.data, "", "no checkerboard found in " + std::to_string(frames) + " frames");
-  const Calibration& nominal = dataset.frames.front().nominal;
   Calibration start = nominal;  // size and principal point; f, xi are searched
   CheckerboardResult result = CalibrateCheckerboard(board, detections, start, options.calibration);
   result.intrinsics.cam_from_lidar = nominal.cam_from_lidar;
@@ -536,7 +564,7 @@ CheckerboardResult RunSequenceCheckerboard(const SequenceCheckerboardOptions& op
   if (result.opencv) j[OpenCvCrossCheckKey(result.opencv->model)] = OpenCvCrossCheckJson(*result.opencv);
   if (!std::isfinite(result.rmse_px)) throw InputError(options.data, "", "checkerboard calibration failed: " + result.BriefReport());
   if (!options.score_path.empty())
-    j["scored"] = ScoreResultOnBoard(options.score_path, board, detections, result.cam_from_board, view_truth);
+    j["scored"] = ScoreFrames(options.score_path, scored, board, detections, result.cam_from_board, view_truth);
   WriteFileAtomically(options.out, j.dump(2) + "\n");
   return result;
 }

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include "calica/net/data.h"
 #include "calica/net/distributed.h"
@@ -133,6 +134,8 @@ struct ValMetrics {
 ValMetrics Validate(CalicaNet& model, const std::vector<BaseFrame>& val, const NetConfig& c, ProcessGroup* group = nullptr) {
   ValMetrics m;
   if (val.empty() || c.train.val_labels == 0) return m;
+  double* const sums_of[] = {&m.loss, &m.lf, &m.lxi, &m.lq, &m.lt, &m.rot_deg, &m.trans_m, &m.f_px, &m.xi};
+  const int kSums = static_cast<int>(std::size(sums_of));
   torch::NoGradGuard ng;
   model->eval();
   const int rank = group ? group->rank() : 0, world = group ? group->size() : 1;
@@ -165,15 +168,14 @@ ValMetrics Validate(CalicaNet& model, const std::vector<BaseFrame>& val, const N
   }
   model->train();
   if (group) {
-    double* fields[] = {&m.loss, &m.lf, &m.lxi, &m.lq, &m.lt, &m.rot_deg, &m.trans_m, &m.f_px, &m.xi};
-    torch::Tensor sums = torch::zeros({10}, torch::kDouble);
-    for (int i = 0; i < 9; ++i) sums[i] = *fields[i];
-    sums[9] = static_cast<double>(m.n);
+    torch::Tensor sums = torch::zeros({kSums + 1}, torch::kDouble);
+    for (int i = 0; i < kSums; ++i) sums[i] = *sums_of[i];
+    sums[kSums] = static_cast<double>(m.n);
     group->AllReduceSum(sums, "the validation all-reduce");
-    for (int i = 0; i < 9; ++i) *fields[i] = sums[i].item<double>();
-    m.n = static_cast<int>(sums[9].item<double>());
+    for (int i = 0; i < kSums; ++i) *sums_of[i] = sums[i].item<double>();
+    m.n = static_cast<int>(sums[kSums].item<double>());
   }
-  for (double* v : {&m.loss, &m.lf, &m.lxi, &m.lq, &m.lt, &m.rot_deg, &m.trans_m, &m.f_px, &m.xi}) *v /= std::max(1, m.n);
+  for (double* v : sums_of) *v /= std::max(1, m.n);
   return m;
 }
 

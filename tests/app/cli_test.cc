@@ -86,8 +86,9 @@ TEST_F(Cli, PngWarningsOnlyWithVerbose) {
 
 // `checkerboard --score RESULT.json`: a run whose predicted theta is the
 // truth scores the floor (eps_truth), a believed theta 20 px off scores
-// more; a missing, non-JSON or wrong-sized RESULT.json is exit 2 naming it,
-// and no CALIB.json is written.
+// more; a missing, invalid (a key twice too) or wrong-sized RESULT.json is
+// exit 2 naming it, before the boards are detected, and no CALIB.json is
+// written.
 TEST_F(Cli, CheckerboardScoreReadsAResultAndRefusesBadOnes) {
   const std::string seq = dir_ / "boards";
   ASSERT_EQ(Calica("sim --scene checkerboard --frames 2 --seed 81 --drift none --quiet --out " + seq).rc, 0);
@@ -111,11 +112,14 @@ TEST_F(Cli, CheckerboardScoreReadsAResultAndRefusesBadOnes) {
   small["width"] = 640;
   std::ofstream(dir_ / "small.json") << result(small, truth);
   std::ofstream(dir_ / "text.json") << "frames: no";
+  std::ofstream(dir_ / "twice.json") << "{\"frames\": [], \"frames\": []}";
   const std::string out = dir_ / "bad-calib.json";
   ExpectOneLineError("checkerboard --data " + seq + " --score " + (dir_ / "missing.json") + " --out " + out,
                      {dir_ / "missing.json"});
   ExpectOneLineError("checkerboard --data " + seq + " --score " + (dir_ / "text.json") + " --out " + out,
-                     {dir_ / "text.json", "not JSON"});
+                     {dir_ / "text.json", "invalid JSON"});
+  ExpectOneLineError("checkerboard --data " + seq + " --score " + (dir_ / "twice.json") + " --out " + out,
+                     {dir_ / "twice.json", "frames"});
   ExpectOneLineError("checkerboard --data " + seq + " --score " + (dir_ / "small.json") + " --out " + out,
                      {dir_ / "small.json", "frame 0", "image size"});
   EXPECT_FALSE(fs::exists(out));
