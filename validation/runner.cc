@@ -114,6 +114,12 @@ Prediction MeasurementFromRefine(const RefineResult& r, const Calibration& belie
   return m;
 }
 
+// A refinement the loop uses as a measurement.
+bool RefineUsable(const RefineResult& r) { return r.status == "converged" || r.status == "partial"; }
+// A net prediction this far from the belief [rad] is a jump: the window is
+// also refined from the net's theta.
+constexpr double kJumpRad = 0.3 * M_PI / 180.0;
+
 Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor& predictor, const RunnerOptions& o,
                     Progress* progress, Totals* totals, SuiteRun* run) {
   const auto start = Clock::now();
@@ -148,6 +154,7 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   refine_options.intensity_stage = false;
   refine_options.threads = o.threads;
   std::deque<RefineFrame> window;
+  bool refinement_holds = false;  // the last refinement was used
   int refines = 0, refines_used = 0;
   double refine_ms = 0;
   for (int i = 0; i < s.frames; ++i) {
@@ -162,6 +169,11 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
     const Calibration input_belief = tracker.belief();
     Prediction p = predictor.Predict(bgr, cloud, input_belief, record.truth, nullptr, s.seed, i);
     predicts_intrinsics = p.predicts_intrinsics;
+    // With refinement in the loop the net's prediction is the measurement
+    // only until a refinement is used, and again after one that is not
+    // (re-acquisition); between used refinements the filter runs on process
+    // noise alone, so the net's scene-correlated errors do not pull it.
+    bool measured = true;
     if (s.refine.enabled) {
       const auto tr = Clock::now();
       window.push_back(MakeRefineFrame(bgr, cloud, refine_options));
@@ -169,23 +181,33 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
       if (static_cast<int>(window.size()) == s.refine.window && (i + 1) % s.refine.every == 0) {
         const std::vector<RefineFrame> frames(window.begin(), window.end());
         RefineResult r = Refine(frames, input_belief, refine_options, &input_belief);
-        if (RotationAngle(CorrectionBetween(input_belief, p.predicted).delta.rotation) > 0.3 * M_PI / 180.0) {
+        // A jump the net sees, on a frame whose rotation it can read (its
+        // sigma within the tracker's gate).
+        const bool net_jump = p.sigma_rot_rad <= s.tracker.max_sigma_rot_deg * kRadPerDeg &&
+                              RotationAngle(CorrectionBetween(input_belief, p.predicted).delta.rotation) > kJumpRad;
+        if (net_jump) {
           const RefineResult from_net = Refine(frames, p.predicted, refine_options, &input_belief);
-          const auto used = [](const RefineResult& x) { return x.status == "converged" || x.status == "partial"; };
-          if (used(from_net) && (!used(r) || from_net.cost_final_px < r.cost_final_px)) r = from_net;
+          if (RefineUsable(from_net) && (!RefineUsable(r) || from_net.cost_final_px < r.cost_final_px)) r = from_net;
         }
         ++refines;
-        if (r.status == "converged" || r.status == "partial") {
+        refinement_holds = RefineUsable(r);
+        if (refinement_holds) {
           Prediction m = MeasurementFromRefine(r, input_belief);
           m.prep_ms = p.prep_ms, m.net_ms = p.net_ms;
           m.sift_keypoints = p.sift_keypoints, m.iou = p.iou;
+          // A jump both estimators see: the net's and the refinement's.
+          const double from_belief = RotationAngle(CorrectionBetween(input_belief, r.theta).delta.rotation);
+          m.confirmed_step = net_jump && from_belief > kJumpRad &&
+                             RotationAngle(CorrectionBetween(p.predicted, r.theta).delta.rotation) < from_belief;
           p = m;
           ++refines_used;
         }
+      } else {
+        measured = !refinement_holds;
       }
       refine_ms += MsSince(tr);
     }
-    record.step = tracker.Update(p);
+    record.step = measured ? tracker.Update(p) : tracker.Skip("between refinements");
     record.has_prediction = true;
     record.prediction = std::move(p);
     probes.Measure(image, &record);

@@ -87,9 +87,12 @@ const char* ScenarioKindName(ScenarioKind kind);  // "sim", "kitti"
 
 // Geometric refinement in the loop (calica/refine/refine.h): every `every` frames
 // the last `window` frames are refined from the tracker's belief, and that
-// solution, with its covariance, is the tracker's measurement; the net's
-// prediction is used on the other frames only where no refinement has been
-// accepted yet and, after a jump, as a second start. Suite key `refine`.
+// solution, with its covariance, is the tracker's measurement. The net's
+// prediction is the measurement on the other frames only while the last
+// refinement was not used (none yet, or "unaligned" / "unobservable": the
+// net re-acquires); it is also a second start when it is > 0.3 deg from the
+// belief, and a jump that both the net and the refinement see resets the
+// tracker at once (Prediction::confirmed_step). Suite key `refine`.
 struct RefineLoop {
   bool enabled = false;
   int window = 5;

@@ -51,6 +51,13 @@ struct Prediction {
   bool passed_sift = true, passed_iou = true;
   bool passed_gates() const { return passed_sift && passed_iou; }
 
+  // The caller has evidence independent of this prediction that theta has
+  // stepped (the validator's refinement loop: the net saw a jump and the
+  // refinement started from the net's theta confirmed it). A group that
+  // fails the outlier test is then reset and updated at once instead of
+  // after TrackerOptions::outlier_reset_frames outliers running.
+  bool confirmed_step = false;
+
   double prep_ms = 0;  // input preparation (SIFT, IoU, depth image)
   double net_ms = 0;   // forward pass + decoding (the first call of a Predictor
                        // runs an untimed warm-up pass first: kernel selection)

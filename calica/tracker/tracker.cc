@@ -64,6 +64,26 @@ bool TooUncertain(const Prediction& p, const TrackerOptions& o, int g) {
   }
 }
 
+// Whether measurements y_j (noise R_j) of one quantity agree: the chi-square
+// of their deviations from the weighted mean, sum (y_j - m)^T R_j^-1 (y_j - m)
+// with m = (sum R_j^-1)^-1 sum R_j^-1 y_j, within the `probability` quantile
+// of n (k - 1) degrees of freedom (k measurements of dimension n).
+bool Consistent(const std::vector<OutlierMeasurement>& ms, double probability) {
+  if (ms.size() < 2) return true;
+  const Eigen::Index n = ms[0].y.size();
+  Eigen::MatrixXd info = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
+  for (const auto& m : ms) {
+    const Eigen::MatrixXd ri = m.r.ldlt().solve(Eigen::MatrixXd::Identity(n, n));
+    info += ri;
+    b += ri * m.y;
+  }
+  const Eigen::VectorXd mean = info.ldlt().solve(b);
+  double chi2 = 0;
+  for (const auto& m : ms) chi2 += (m.y - mean).dot(m.r.ldlt().solve(m.y - mean));
+  return chi2 <= Chi2Quantile(static_cast<int>(n * (static_cast<Eigen::Index>(ms.size()) - 1)), probability);
+}
+
 std::string Join(const std::vector<std::string>& parts) {
   std::string s;
   for (const std::string& p : parts) s += (s.empty() ? "" : "; ") + p;
@@ -171,7 +191,19 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
     gs.chi2_limit = Chi2Quantile(n, o.outlier_probability);
     gs.mahalanobis2 = y.dot((p_.block(at, at, n, n) + rg).ldlt().solve(y));
     if (o.outlier_test && gs.mahalanobis2 > gs.chi2_limit) {
-      if (++consecutive_outliers_[g] < o.outlier_reset_frames) {
+      std::vector<OutlierMeasurement>& recent = recent_outliers_[g];
+      recent.push_back({y, rg});
+      ++consecutive_outliers_[g];
+      // A step is taken when outlier_reset_frames outliers running agree with
+      // each other (or the caller confirmed it); scattered outliers are bad
+      // measurements, and the oldest is dropped.
+      const bool step = prediction.confirmed_step ||
+                        (consecutive_outliers_[g] >= o.outlier_reset_frames && Consistent(recent, o.outlier_probability));
+      if (!step) {
+        if (consecutive_outliers_[g] >= o.outlier_reset_frames) {
+          recent.erase(recent.begin());
+          consecutive_outliers_[g] = o.outlier_reset_frames - 1;
+        }
         gs.outlier = true;
         reasons.push_back(std::string("outlier: ") + kGroupName[g]);
         all_updated = false;
@@ -183,6 +215,7 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
       gs.reset = true;
     }
     consecutive_outliers_[g] = 0;
+    recent_outliers_[g].clear();
     const Eigen::MatrixXd pg = p_.block(at, at, n, n);
     const Eigen::MatrixXd k = (pg + rg).ldlt().solve(pg).transpose();  // P S^-1 (P, S symmetric)
     dx.segment(at, n) = k * y;

@@ -28,8 +28,13 @@
 //     axis; translation sigma_trans_m^2 I.
 //   Outlier test: innovation y = z, S = P + R, d2 = y^T S^-1 y against the
 //     chi-square quantile (dof 2 or 3) of outlier_probability. A group with
-//     outlier_reset_frames consecutive outliers is taken to have really
-//     stepped (a shock): P is reset to diag(reset_*^2) and the frame is used.
+//     outlier_reset_frames consecutive outliers that agree with each other
+//     (the chi-square of their deviations from their weighted mean within
+//     the same quantile, dof n (k - 1)) is taken to have really stepped (a
+//     shock): P is reset to diag(reset_*^2) and the frame is used. Outliers
+//     that scatter are bad measurements (an overconfident estimator in a
+//     scene it misreads): the oldest is dropped and the wait goes on. A
+//     prediction with confirmed_step (prediction.h) resets at once.
 //   Update: K = P S^-1, theta_b <- theta_b (+) K y, P <- (I - K) P, and P is
 //     kept at the new belief (the re-centring Jacobian is I to first order at
 //     the small steps of one frame).
@@ -60,6 +65,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "calica/tracker/prediction.h"
 #include "core/calibration.h"
@@ -271,6 +277,13 @@ struct TrackerStep {
   int frames_without_update = 0;
 };
 
+// One rejected measurement of a parameter group (the tracker's consistency
+// test of outliers before a reset).
+struct OutlierMeasurement {
+  Eigen::VectorXd y;  // innovation (tangent of the group)
+  Eigen::MatrixXd r;  // its measurement noise
+};
+
 class Tracker {
  public:
   // ConfigError: options.Check() fails, or the nominal theta is invalid
@@ -300,6 +313,7 @@ class Tracker {
   Eigen::Matrix<double, 8, 8> p_;
   int frame_ = 0;
   int consecutive_outliers_[3] = {0, 0, 0};
+  std::vector<OutlierMeasurement> recent_outliers_[3];  // the running outliers of each group
   int frames_without_update_ = 0;
   int over_threshold_run_ = 0;
   bool predicts_intrinsics_ = true, predicts_extrinsics_ = true;  // of the last prediction

@@ -229,6 +229,49 @@ TEST(Tracker, RejectsOutliers) {
   }
 }
 
+// A reset needs outliers that agree. Overconfident measurements (sigma
+// 0.03 deg per axis, as a biased refinement reports) scattered 0.6-1 deg
+// around the truth in alternating directions are outliers every frame, but
+// no three of them agree within their noise (their spread is ~20 sigma), so
+// the belief is never reset onto one of them; the same measurements all at
+// one 1.5 deg step agree and reset the group at the third. A step confirmed
+// by the caller (Prediction::confirmed_step) resets at the first.
+TEST(Tracker, ResetsOnlyOnOutliersThatAgree) {
+  const Calibration nominal = Nominal();
+  const Noise tight{2.0, 0.005, 0.03, 0.01};
+  const Eigen::Vector3d axes[3] = {{1, 0, 0}, {0, -1, 0}, {0, 0.6, -0.8}};
+  {
+    Tracker tracker(nominal);
+    Synth synth(40, tight);
+    int resets = 0, outliers = 0;
+    for (int i = 0; i < 60; ++i) {
+      Prediction p = synth.Predict(nominal, tracker.belief());
+      const double deg = (i % 2 ? -1.0 : 1.0) * (0.6 + 0.2 * (i % 3));
+      p.predicted = ApplyCorrection(p.predicted, Offset(0, 0, axes[i % 3] * deg, {0, 0, 0}));
+      p.correction = CorrectionBetween(p.believed, p.predicted);
+      const TrackerStep s = tracker.Update(p);
+      resets += s.rotation.reset;
+      outliers += s.rotation.outlier;
+    }
+    EXPECT_EQ(resets, 0);
+    EXPECT_EQ(outliers, 60);
+    EXPECT_LT(ComputeErrors(tracker.belief(), nominal).rot_geodesic_deg, 0.05);
+  }
+  const Calibration after = ApplyCorrection(nominal, Offset(0, 0, Eigen::Vector3d(1, 2, -1).normalized() * 1.5, {0, 0, 0}));
+  for (const bool confirmed : {false, true}) {
+    Tracker tracker(nominal);
+    Synth synth(41, tight);
+    int first_reset = -1;
+    for (int i = 0; i < 10 && first_reset < 0; ++i) {
+      Prediction p = synth.Predict(after, tracker.belief());
+      p.confirmed_step = confirmed;
+      if (tracker.Update(p).rotation.reset) first_reset = i;
+    }
+    EXPECT_EQ(first_reset, confirmed ? 0 : 2) << (confirmed ? "confirmed" : "agreeing outliers");
+    EXPECT_LT(ComputeErrors(tracker.belief(), after).rot_geodesic_deg, 0.1);
+  }
+}
+
 // Gates: the model's SIFT / IoU verdicts, explicit limits instead of them,
 // and the per-group predicted-uncertainty gate. A gated frame leaves the
 // belief exactly as it was and only adds process noise to P.

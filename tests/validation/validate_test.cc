@@ -267,6 +267,54 @@ TEST_F(Validate, KittiLoopProtocolScoresAgainstTheBelievedTheta) {
 // nothing), merged, give the unsharded report.json apart from timings, the
 // same plot data and images on the page, and the same gate verdict; the
 // shards' folders given in any order.
+// Refinement in the loop (suite.h RefineLoop), oracle net (exact plus
+// 0.15 deg/axis noise), windows of 4 frames refined every 4th frame:
+//  - static: once the refinement of frames 0-3 is used, the net's
+//    predictions of frames 4-6 are not measurements ("between
+//    refinements"), so the belief stays exactly where frame 3 left it;
+//  - a 1.5 deg shock at frame 4: frames 4-6 are skipped too, and the
+//    refinement of frames 4-7 (started from the net's theta, which sees the
+//    jump) confirms it, so the tracker resets at frame 7 itself: the belief
+//    is within 0.3 deg of the truth there. Without the confirmation frame 7
+//    is the first outlier of the three a reset waits for, and the belief
+//    would still be 1.5 deg off.
+TEST_F(Validate, RefineLoopMeasuresWithTheRefinementAndConfirmsAJump) {
+  const fs::path suite = dir_ / "refine.yaml";
+  std::ofstream(suite) << R"(name: refine-loop
+seed: 3
+defaults:
+  camera_scale: 0.5
+  refine: {enabled: true, window: 4, every: 4}
+  scoring: {warmup_frames: 2, shock_settle_frames: 4, settle_hold_frames: 2, starved_window: 4}
+scenarios:
+  - name: static
+    scene: city
+    frames: 8
+    drift: none
+  - name: shock
+    scene: city
+    frames: 8
+    drift: {components: [{profile: shock, frame: 4, rot_deg: 1.5, trans_m: 0.0, f_px: 0.0}]}
+)";
+  const fs::path out = dir_ / "refine-out";
+  const Result r = RunCalica("validate --suite " + suite.string() + " --predictor oracle --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const nlohmann::json report = ReadReport(out);
+  const nlohmann::json& still = report["scenarios"][0];
+  ASSERT_EQ(still["refine"]["used"], 2) << still["refine"];
+  const nlohmann::json& frames = still["per_frame"];
+  for (int i = 4; i <= 6; ++i) {
+    EXPECT_EQ(frames[i]["rejected_by"], "between refinements") << i;
+    EXPECT_EQ(frames[i]["believed"], frames[3]["believed"]) << i;
+  }
+  const nlohmann::json& shock = report["scenarios"][1]["per_frame"];
+  for (int i = 4; i <= 6; ++i) {
+    EXPECT_EQ(shock[i]["rejected_by"], "between refinements") << i;
+    EXPECT_GT(shock[i]["errors"]["believed"]["rot_deg"].get<double>(), 1.4) << i;
+  }
+  EXPECT_LT(shock[7]["errors"]["believed"]["rot_deg"].get<double>(), 0.3);
+}
+
 TEST_F(Validate, ShardsMergeToTheUnshardedReport) {
   const fs::path whole = dir_ / "whole", merged = dir_ / "merged";
   const std::string args = "validate --suite " + suite_ + " --predictor none ";
