@@ -71,16 +71,17 @@ bool TooUncertain(const Prediction& p, const TrackerOptions& o, int g) {
 bool Consistent(const std::vector<OutlierMeasurement>& ms, double probability) {
   if (ms.size() < 2) return true;
   const Eigen::Index n = ms[0].y.size();
+  std::vector<Eigen::MatrixXd> r_inv;
   Eigen::MatrixXd info = Eigen::MatrixXd::Zero(n, n);
   Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
   for (const auto& m : ms) {
-    const Eigen::MatrixXd ri = m.r.ldlt().solve(Eigen::MatrixXd::Identity(n, n));
-    info += ri;
-    b += ri * m.y;
+    r_inv.push_back(m.r.ldlt().solve(Eigen::MatrixXd::Identity(n, n)));
+    info += r_inv.back();
+    b += r_inv.back() * m.y;
   }
   const Eigen::VectorXd mean = info.ldlt().solve(b);
   double chi2 = 0;
-  for (const auto& m : ms) chi2 += (m.y - mean).dot(m.r.ldlt().solve(m.y - mean));
+  for (size_t j = 0; j < ms.size(); ++j) chi2 += (ms[j].y - mean).dot(r_inv[j] * (ms[j].y - mean));
   return chi2 <= Chi2Quantile(static_cast<int>(n * (static_cast<Eigen::Index>(ms.size()) - 1)), probability);
 }
 
@@ -191,19 +192,15 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
     gs.chi2_limit = Chi2Quantile(n, o.outlier_probability);
     gs.mahalanobis2 = y.dot((p_.block(at, at, n, n) + rg).ldlt().solve(y));
     if (o.outlier_test && gs.mahalanobis2 > gs.chi2_limit) {
+      // The running outliers of the group; a step is taken when
+      // outlier_reset_frames of them agree with each other (or the caller
+      // confirmed it). Scattered outliers are bad measurements: the oldest
+      // is dropped.
       std::vector<OutlierMeasurement>& recent = recent_outliers_[g];
       recent.push_back({y, rg});
-      ++consecutive_outliers_[g];
-      // A step is taken when outlier_reset_frames outliers running agree with
-      // each other (or the caller confirmed it); scattered outliers are bad
-      // measurements, and the oldest is dropped.
-      const bool step = prediction.confirmed_step ||
-                        (consecutive_outliers_[g] >= o.outlier_reset_frames && Consistent(recent, o.outlier_probability));
-      if (!step) {
-        if (consecutive_outliers_[g] >= o.outlier_reset_frames) {
-          recent.erase(recent.begin());
-          consecutive_outliers_[g] = o.outlier_reset_frames - 1;
-        }
+      const bool full = static_cast<int>(recent.size()) >= o.outlier_reset_frames;
+      if (!prediction.confirmed_step && !(full && Consistent(recent, o.outlier_probability))) {
+        if (full) recent.erase(recent.begin());
         gs.outlier = true;
         reasons.push_back(std::string("outlier: ") + kGroupName[g]);
         all_updated = false;
@@ -214,7 +211,6 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
       p_.block(at, at, n, n) = sr.segment(at, n).cwiseProduct(sr.segment(at, n)).asDiagonal();
       gs.reset = true;
     }
-    consecutive_outliers_[g] = 0;
     recent_outliers_[g].clear();
     const Eigen::MatrixXd pg = p_.block(at, at, n, n);
     const Eigen::MatrixXd k = (pg + rg).ldlt().solve(pg).transpose();  // P S^-1 (P, S symmetric)

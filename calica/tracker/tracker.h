@@ -312,8 +312,7 @@ class Tracker {
   Calibration nominal_, belief_;
   Eigen::Matrix<double, 8, 8> p_;
   int frame_ = 0;
-  int consecutive_outliers_[3] = {0, 0, 0};
-  std::vector<OutlierMeasurement> recent_outliers_[3];  // the running outliers of each group
+  std::vector<OutlierMeasurement> recent_outliers_[3];  // each group's outliers running (< outlier_reset_frames kept)
   int frames_without_update_ = 0;
   int over_threshold_run_ = 0;
   bool predicts_intrinsics_ = true, predicts_extrinsics_ = true;  // of the last prediction
