@@ -58,6 +58,8 @@ Json RefineJson(const RefineResult& r) {
           {"observable", obs},
           {"sigma_rot_deg", {Finite(r.sigma_rot_deg[0]), Finite(r.sigma_rot_deg[1]), Finite(r.sigma_rot_deg[2])}},
           {"sigma_trans_m", {Finite(r.sigma_trans_m[0]), Finite(r.sigma_trans_m[1]), Finite(r.sigma_trans_m[2])}},
+          {"sigma_trans_vertical_m",
+           {Finite(r.sigma_trans_vertical_m[0]), Finite(r.sigma_trans_vertical_m[1]), Finite(r.sigma_trans_vertical_m[2])}},
           {"sigma_f_px", Finite(r.sigma_f_px)},
           {"sigma_g_px", Finite(r.sigma_g_px)},
           {"sigma_xi", Finite(r.sigma_xi)},

@@ -315,7 +315,7 @@ int Solve(const std::vector<RefineFrame>& frames, const std::vector<Level>& leve
 // Every sigma of r unknown (+inf), the covariance zero.
 void SetSigmasUnknown(RefineResult* r) {
   const double inf = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < 3; ++i) r->sigma_rot_deg[i] = r->sigma_trans_m[i] = inf;
+  for (int i = 0; i < 3; ++i) r->sigma_rot_deg[i] = r->sigma_trans_m[i] = r->sigma_trans_vertical_m[i] = inf;
   r->sigma_g_px = r->sigma_f_px = r->sigma_xi = inf;
   r->covariance.setZero();
 }
@@ -323,17 +323,51 @@ void SetSigmasUnknown(RefineResult* r) {
 struct Uncertainty {
   Eigen::Matrix<double, 8, 8> covariance = Eigen::Matrix<double, 8, 8>::Zero();
   double sigma[8];
+  double sigma_vertical[8];  // the same from the vertical edges' points alone
 };
 
-// Inflated sigma^2 (J^T J)^-1 at x on the finest level (header comment).
-// Held parameters get sigma 0; a direction the Hessian does not see gets a
-// sigma of +inf.
+// cov = inflation * sigma2 * h^-1 over the parameters in `free` (the rest
+// zero) and their marginal sigmas; held parameters get sigma 0, a direction
+// that h does not see (or sigma2 not finite) +inf. The inverse is taken over
+// the spectrum of the diagonally normalised h: directions below 1e-10 of its
+// largest eigenvalue carry no information.
+void Invert(const Eigen::Matrix<double, 8, 8>& h, const std::vector<int>& free, double sigma2, double inflation,
+            Eigen::Matrix<double, 8, 8>* covariance, double sigma[8]) {
+  covariance->setZero();
+  for (int i = 0; i < 8; ++i) sigma[i] = 0;
+  const int m = static_cast<int>(free.size());
+  if (m == 0) return;
+  Eigen::MatrixXd hf(m, m);
+  for (int a = 0; a < m; ++a)
+    for (int b = 0; b < m; ++b) hf(a, b) = h(free[a], free[b]);
+  Eigen::VectorXd d = hf.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd hn = d.asDiagonal() * hf * d.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(hn);
+  const double lmax = std::max(es.eigenvalues().maxCoeff(), 0.0);
+  Eigen::MatrixXd inv = Eigen::MatrixXd::Zero(m, m);
+  Eigen::VectorXd unseen = Eigen::VectorXd::Zero(m);
+  for (int k = 0; k < m; ++k) {
+    const double l = es.eigenvalues()[k];
+    const Eigen::VectorXd v = es.eigenvectors().col(k);
+    if (lmax > 0 && l > 1e-10 * lmax) inv += v * v.transpose() / l;
+    else unseen += v.cwiseAbs2();
+  }
+  const Eigen::MatrixXd cov = d.asDiagonal() * inv * d.asDiagonal() * (sigma2 * inflation);
+  for (int a = 0; a < m; ++a) {
+    const bool blind = unseen[a] > 1e-6 || hf(a, a) <= 0 || !std::isfinite(sigma2);
+    sigma[free[a]] = blind ? std::numeric_limits<double>::infinity() : std::sqrt(std::max(cov(a, a), 0.0));
+    for (int b = 0; b < m; ++b) (*covariance)(free[a], free[b]) = std::isfinite(sigma2) ? cov(a, b) : 0.0;
+  }
+}
+
+// Inflated sigma^2 (J^T J)^-1 at x on the finest level (header comment),
+// and the marginal sigmas of J^T J over the vertical edges' rows alone.
 Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& finest, int li, const Parametrised& par,
                        const std::vector<std::vector<Eigen::Vector3d>>& rotated, const double* x,
                        const std::vector<int>& held, const RefineOptions& o) {
   Uncertainty u;
   const Calibration at = ThetaOf(par, x);
-  Eigen::Matrix<double, 8, 8> h = Eigen::Matrix<double, 8, 8>::Zero();
+  Eigen::Matrix<double, 8, 8> h = Eigen::Matrix<double, 8, 8>::Zero(), h_vertical = h;
   double ss = 0;
   int n_in = 0;
   for (size_t fi = 0; fi < frames.size(); ++fi) {
@@ -348,6 +382,8 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
     const double* params[1] = {x};
     cost.Evaluate(params, r.data(), jac);
     h += j.transpose() * j;
+    for (int i = 0; i < n; ++i)
+      if (!frames[fi].edge_points[i].across_rows) h_vertical += j.row(i).transpose() * j.row(i);
     const double cap = frames[fi].caps_px[li];
     for (int i = 0; i < n; ++i)
       if (r[i] < cap * 0.999 && j.row(i).squaredNorm() > 0) ss += r[i] * r[i], ++n_in;
@@ -355,33 +391,11 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
   std::vector<int> free;
   for (int i = 0; i < 8; ++i)
     if (std::find(held.begin(), held.end(), i) == held.end()) free.push_back(i);
-  for (int i = 0; i < 8; ++i) u.sigma[i] = 0;
-  if (free.empty()) return u;
   const int m = static_cast<int>(free.size());
-  Eigen::MatrixXd hf(m, m);
-  for (int a = 0; a < m; ++a)
-    for (int b = 0; b < m; ++b) hf(a, b) = h(free[a], free[b]);
   const double sigma2 = n_in > m ? ss / (n_in - m) : std::numeric_limits<double>::infinity();
-  // Spectrum of the diagonally normalised Hessian; directions below 1e-10 of
-  // its largest eigenvalue carry no information.
-  Eigen::VectorXd d = hf.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd hn = d.asDiagonal() * hf * d.asDiagonal();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(hn);
-  const double lmax = std::max(es.eigenvalues().maxCoeff(), 0.0);
-  Eigen::MatrixXd inv = Eigen::MatrixXd::Zero(m, m);
-  Eigen::VectorXd unseen = Eigen::VectorXd::Zero(m);
-  for (int k = 0; k < m; ++k) {
-    const double l = es.eigenvalues()[k];
-    const Eigen::VectorXd v = es.eigenvectors().col(k);
-    if (lmax > 0 && l > 1e-10 * lmax) inv += v * v.transpose() / l;
-    else unseen += v.cwiseAbs2();
-  }
-  const Eigen::MatrixXd cov = d.asDiagonal() * inv * d.asDiagonal() * (sigma2 * o.covariance_inflation);
-  for (int a = 0; a < m; ++a) {
-    const bool blind = unseen[a] > 1e-6 || hf(a, a) <= 0 || !std::isfinite(sigma2);
-    u.sigma[free[a]] = blind ? std::numeric_limits<double>::infinity() : std::sqrt(std::max(cov(a, a), 0.0));
-    for (int b = 0; b < m; ++b) u.covariance(free[a], free[b]) = std::isfinite(sigma2) ? cov(a, b) : 0.0;
-  }
+  Invert(h, free, sigma2, o.covariance_inflation, &u.covariance, u.sigma);
+  Eigen::Matrix<double, 8, 8> unused;
+  Invert(h_vertical, free, sigma2, o.covariance_inflation, &unused, u.sigma_vertical);
   return u;
 }
 
@@ -552,7 +566,10 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
   auto within_limits = [&](int i) {
     switch (group_of[i]) {
       case kRefineRotation: return u.sigma[i] * 180 / M_PI <= o.max_sigma_rot_deg;
-      case kRefineTranslation: return u.sigma[i] <= o.max_sigma_trans_m;
+      case kRefineTranslation:
+        // Lateral translation (camera x, i = 3) also on the vertical edges alone.
+        return u.sigma[i] <= o.max_sigma_trans_m &&
+               (i != 3 || !o.vertical_translation_test || u.sigma_vertical[i] <= o.max_sigma_trans_m);
       case kRefineG: return u.sigma[i] <= o.max_sigma_g_rel * x_hold[6];
       default: return u.sigma[i] <= o.max_sigma_xi;
     }
@@ -582,6 +599,7 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
   for (int i = 0; i < 3; ++i) {
     res.sigma_rot_deg[i] = u.sigma[i] * 180.0 / M_PI;
     res.sigma_trans_m[i] = u.sigma[3 + i];
+    res.sigma_trans_vertical_m[i] = u.sigma_vertical[3 + i];
   }
   res.sigma_g_px = u.sigma[6];
   res.sigma_xi = u.sigma[7];

@@ -68,7 +68,19 @@
 // A parameter group (rotation, translation, g, xi) whose marginal sigma
 // exceeds its limit, or whose part of the Hessian is rank-deficient, is
 // reported unobservable and held at Refine's `hold` while the rest is solved
-// again.
+// again. Lateral translation (the camera's x) must also pass its limit on
+// the vertical edges alone (the Hessian of the within-row points,
+// RefineResult::sigma_trans_vertical_m): a vertical edge's image column
+// moves by f / Z px per metre of t_x and its point is placed to half an
+// azimuth step (0.09 deg), while a horizontal edge sees t_x only through
+// its slope in the image, along which its point's place is uncertain by
+// the rows' staircase (a ring crosses a receding guard rail's top once,
+// then follows it up to half a row gap off, 0.2 deg on an HDL-64E). On the
+// straight highway the rails' edges alone made a translation 0.1-0.26 m off
+// look as sure as 0.02 m; its vertical edges give t_x sigmas of 0.04-0.07 m
+// there against 0.005-0.008 m in the city (docs/refine.md). The vertical
+// edges do not see t_y at all and t_z only weakly (0.014-0.05 m on scenes
+// where the whole Hessian fixes it), so the test is on t_x alone.
 #pragma once
 
 #include <Eigen/Core>
@@ -109,6 +121,7 @@ struct RefineOptions {
   // Observability (marginal 1-sigma limits) and honesty.
   double covariance_inflation = 3.0;
   double max_sigma_rot_deg = 0.1, max_sigma_trans_m = 0.03, max_sigma_g_rel = 0.005, max_sigma_xi = 0.05;
+  bool vertical_translation_test = true;  // t_x must also pass max_sigma_trans_m on the vertical edges alone (header)
   int min_edge_points = 100;         // over the window, seen in the image at the start
   double max_alignment_ratio = 0.80; // RefineResult::alignment_ratio above this: "unaligned", nothing updated
   // Intensity stage: where the edges do not align (status "unaligned"), a
@@ -137,9 +150,12 @@ struct RefineOptions {
 constexpr int kRefineOrientationBins = 4;
 
 // A Lidar edge point and, at the same range, the direction of the far
-// return beside it (Lidar frame, m).
+// return beside it (Lidar frame, m). across_rows: the jump lies between two
+// laser rows (a horizontal edge), else between two returns of one row (a
+// vertical edge).
 struct LidarEdgePoint {
   Eigen::Vector3d point, across;
+  bool across_rows = false;
 };
 
 // One frame's alignment data, made once and reused by every solve.
@@ -181,6 +197,7 @@ struct RefineResult {
   // 1-sigma, from the (inflated) covariance; +inf where not computable.
   double sigma_rot_deg[3] = {0, 0, 0};  // camera-side rotation vector components
   double sigma_trans_m[3] = {0, 0, 0};
+  double sigma_trans_vertical_m[3] = {0, 0, 0};  // the same from the vertical edges' points alone (t_x: the observability test)
   double sigma_g_px = 0, sigma_f_px = 0, sigma_xi = 0;
   Eigen::Matrix<double, 8, 8> covariance = Eigen::Matrix<double, 8, 8>::Zero();  // x = (omega, t, g, xi)
   int edge_points = 0;      // in the image at the solution, over the window

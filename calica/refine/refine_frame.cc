@@ -57,8 +57,8 @@ std::vector<LidarEdgePoint> LidarEdgePoints(const LidarCloud& cloud, const Refin
   }
   auto unit = [&](int i) -> Eigen::Vector3d { return cloud[i].position() / range[i]; };
   auto jump_of = [&](int near) { return std::max(o.min_jump_m, o.rel_jump * range[near]); };
-  auto emit = [&](int near, int far) {
-    out.push_back({range[near] * (unit(near) + unit(far)).normalized(), range[near] * unit(far)});
+  auto emit = [&](int near, int far, bool across_rows) {
+    out.push_back({range[near] * (unit(near) + unit(far)).normalized(), range[near] * unit(far), across_rows});
   };
   // Along rows: the nearest neighbouring return on each side decides.
   for (int row = row_min; row <= row_max; ++row) {
@@ -69,7 +69,7 @@ std::vector<LidarEdgePoint> LidarEdgePoints(const LidarCloud& cloud, const Refin
         for (int g = 1; g <= o.max_gap_bins; ++g) {
           const int k = cell(row, ((col + side * g) % n_az + n_az) % n_az);
           if (k < 0) continue;
-          if (range[k] - range[i] > jump_of(i)) emit(i, k);
+          if (range[k] - range[i] > jump_of(i)) emit(i, k, false);
           break;
         }
       }
@@ -100,7 +100,7 @@ std::vector<LidarEdgePoint> LidarEdgePoints(const LidarCloud& cloud, const Refin
       if (dir.norm() < 1e-6) continue;
       const Eigen::Vector2d d = dir.normalized();
       const Eigen::Vector2d w = pf - pn;
-      if (std::abs(w.x() * d.y() - w.y() * d.x()) > jump_of(near)) emit(near, far);
+      if (std::abs(w.x() * d.y() - w.y() * d.x()) > jump_of(near)) emit(near, far, true);
     }
   }
   return out;

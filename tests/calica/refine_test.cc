@@ -120,6 +120,55 @@ TEST(Refine, ATexturelessSceneIsReportedUnobservable) {
   EXPECT_EQ(Refine(flat, start, o).status, "unobservable");
 }
 
+TEST(Refine, TranslationSeenOnlyByHorizontalEdgesIsHeld) {
+  // A road between two guard rails (0.7 m high, 120 m long, +-3.5 m to the
+  // side) crossed by low kerbs at 6-29 m, wider than the view: every
+  // silhouette is horizontal in the image or recedes, the sweep's edge
+  // points lie between laser rows (on the rails, the staircase of the rows
+  // crossing their tops), and no vertical edge fixes the lateral
+  // translation. The whole Hessian says that it is seen (the kerbs' and
+  // rails' parallax); the vertical edges alone do not, and translation is
+  // held at the start while rotation is solved.
+  const Calibration truth = Truth();
+  RefineOptions o;
+  o.global_start = false;
+  // A limit that the whole Hessian's translation sigmas pass on this window
+  // (0.016, 0.004, 0.031 m), t_x of the vertical edges alone does not (0.09 m).
+  o.max_sigma_trans_m = 0.05;
+  std::vector<RefineFrame> frames;
+  for (int i = 0; i < 4; ++i) {
+    AnalyticScene s;
+    s.wall_x = 0;
+    s.ground_z = -1.7;
+    const double y = 3.5 + 0.2 * i;
+    s.boxes = {{Eigen::Vector3d(4, y, -1.7), Eigen::Vector3d(124, y + 0.3, -1.0)},
+               {Eigen::Vector3d(4, -y - 0.6, -1.7), Eigen::Vector3d(124, -y - 0.3, -1.0)}};
+    for (double x : {6.0, 9.0, 13.0, 18.0, 26.0})
+      s.boxes.push_back({Eigen::Vector3d(x + i, -60, -1.7), Eigen::Vector3d(x + i + 0.3, 60, -1.45)});
+    frames.push_back(MakeRefineFrame(test_scene::Render(truth, s), test_scene::Scan(s, -15.0, 5.0, 0.4), o));
+  }
+  for (const RefineFrame& f : frames) {
+    int vertical = 0;
+    for (const LidarEdgePoint& e : f.edge_points) vertical += !e.across_rows;
+    std::printf("rails: %zu edge points, %d within rows\n", f.edge_points.size(), vertical);
+  }
+  const Calibration start = Deviated(truth, {0.3, -0.3, 0.3}, {0.05, -0.05, 0.05}, 0.0, 0.0);
+  const RefineResult r = Refine(frames, start, o);
+  std::printf("rails: %s\n", r.status.c_str());
+  EXPECT_FALSE(r.observable[kRefineTranslation]);
+  EXPECT_TRUE(r.observable[kRefineRotation]);
+  EXPECT_EQ(r.theta.cam_from_lidar.translation, start.cam_from_lidar.translation);
+  EXPECT_LT(ComputeErrors(r.theta, truth).rot_geodesic_deg, ComputeErrors(start, truth).rot_geodesic_deg);
+  // Without the test the same window reports its translation as seen.
+  RefineOptions all = o;
+  all.vertical_translation_test = false;
+  const RefineResult r_all = Refine(frames, start, all);
+  std::printf("rails, without the test: %s, sigma t %.3f %.3f %.3f m, vertical edges alone %.3f %.3f %.3f m\n",
+              r_all.status.c_str(), r_all.sigma_trans_m[0], r_all.sigma_trans_m[1], r_all.sigma_trans_m[2],
+              r_all.sigma_trans_vertical_m[0], r_all.sigma_trans_vertical_m[1], r_all.sigma_trans_vertical_m[2]);
+  EXPECT_TRUE(r_all.observable[kRefineTranslation]);
+}
+
 TEST(Refine, AnImageOfAnotherSceneIsReportedUnaligned) {
   // Each frame's image shows other boxes than its sweep (a painted wall, at
   // the extreme): the solve finds some minimum, the covariance may be small,
