@@ -48,12 +48,31 @@ TEST(Suite, DefaultSuiteHasTheScenariosOfIssue6) {
   const Scenario& stat = Named(s, "city-static");
   EXPECT_EQ(stat.frames, 200);
   EXPECT_TRUE(stat.drift.components.empty());
-  // The suite-wide defaults reach every scenario.
-  for (const Scenario& sc : s.scenarios) EXPECT_EQ(sc.thresholds.count("tracking.false_alarms"), 1u) << sc.name;
+  // The suite-wide defaults reach every scenario, refinement in the loop among them.
+  for (const Scenario& sc : s.scenarios) {
+    EXPECT_EQ(sc.thresholds.count("tracking.false_alarms"), 1u) << sc.name;
+    EXPECT_TRUE(sc.refine.enabled) << sc.name;
+  }
+  // Issue 19's numbers gate the two drifting city and residential scenarios.
+  for (const char* name : {"city-shock", "residential-drift"}) {
+    const Scenario& sc = Named(s, name);
+    EXPECT_DOUBLE_EQ(sc.thresholds.at("tracking.rot_rmse_deg"), 0.05) << name;
+    EXPECT_DOUBLE_EQ(sc.thresholds.at("tracking.trans_rmse_m"), 0.02) << name;
+    EXPECT_DOUBLE_EQ(sc.thresholds.at("tracking.field_rms_px"), 1.0) << name;
+  }
   // The 10-minute budget: about 1000 full frames at ~0.2 s (suite header).
   int frames = 0;
   for (const Scenario& sc : s.scenarios) frames += sc.frames;
   EXPECT_LE(frames, 1200);
+  // The ablation: the same scenarios with the net alone in the loop.
+  const Suite net = LoadSuite(kAssets + "/suites/net-loop.yaml");
+  ASSERT_EQ(net.scenarios.size(), s.scenarios.size());
+  for (size_t i = 0; i < s.scenarios.size(); ++i) {
+    EXPECT_EQ(net.scenarios[i].name, s.scenarios[i].name);
+    EXPECT_EQ(net.scenarios[i].seed, s.scenarios[i].seed);
+    EXPECT_EQ(net.scenarios[i].frames, s.scenarios[i].frames);
+    EXPECT_FALSE(net.scenarios[i].refine.enabled) << net.scenarios[i].name;
+  }
 }
 
 TEST(Suite, KittiSuiteListsOnlyEvaluationFrames) {

@@ -1,28 +1,24 @@
-# calica validation suite 'refine': the default suite's scenarios with geometric refinement in the
-# loop (validation/suite.h RefineLoop: every 5 frames the last 5 frames refined from the tracker's
-# belief, calica/refine.h), for the refine on/off ablation against assets/suites/default.yaml.
-# calica validate --suite assets/suites/refine.yaml --out refine-report
+# calica validation suite 'net-loop': the default suite's scenarios with the net alone in the loop
+# (refinement off): the ablation of the refinement, and the net's own release criteria.
+# calica validate --suite assets/suites/net-loop.yaml --out net-loop-report
 # Keys: validation/suite.h. Metrics and their meaning: validation/report.h, scoring.h.
 #
 # Sized for <= 10 minutes on a 2-core machine: 890 full-size frames; a
 # loaded-machine run of 990 frames took 490 s of CPU time in all (rendering,
 # network on one thread, gates, checkerboard detection, scoring).
 #
-# Thresholds: the default suite's (the release criteria of issue 6: zero false
-# alarms without drift, tracked errors under the tracker's own flag
-# thresholds), tightened on city-shock and residential-drift to what the
-# refinement is for (issue 19): tracked rotation <= 0.05 deg, translation
-# <= 0.02 m and field RMS <= 1 px, back under 0.1 deg within 10 frames of
-# the shock. The default suite's ratio to the single pass is not used here:
-# the single passes are the refinements themselves on every 5th frame, and a
-# refinement that regresses must fail on its own numbers.
+# Thresholds come from the release criteria of issue 6, not from a model's
+# results: tracking at most half the single-pass error on drifting scenes,
+# back under 0.3 deg within 20 frames of a 1.5 deg shock, zero false alarms
+# without drift, and tracked errors under the tracker's own flag thresholds
+# (0.25 deg, 0.10 m, 10 px, 0.05: an error the tracker would flag as a
+# miscalibration is a failed tracking).
 # Scenario seeds 211-216: never used for training data (make-train-data.sh:
 # 11-43, 100-159) or for the model card's held-out set (91-96).
-name: refine
+name: net-loop
 seed: 1
 defaults:
   frames: 100
-  refine: {enabled: true, window: 5, every: 5}
   scoring:
     warmup_frames: 10
     shock_settle_frames: 20
@@ -47,16 +43,16 @@ scenarios:
     drift:
       components:
         - {profile: shock, frame: 50, f_px: 0.0, xi: 0.0, rot_deg: 1.5, trans_m: 0.05}
-    scoring: {settle_rot_deg: 0.1}
     thresholds:
       tracking:
-        settle_frames: 10
+        settle_frames: 20
         detect_delay_frames: 10
         missed_detections: 0
-        rot_rmse_deg: 0.05
-        trans_rmse_m: 0.02
-        field_rms_px: 1.0
-        final_rot_err_deg: 0.1
+        rot_rmse_deg: 0.25
+        trans_rmse_m: 0.10
+        final_rot_err_deg: 0.3
+        rot_rmse_over_single_pass: 0.5
+        trans_rmse_over_single_pass: 0.5
 
   # Slow wear and warm-up: random walk of every parameter plus thermal focal drift.
   # The filter's random walk matches the profile's (scenes/drift.h: 4 px, 0.004,
@@ -70,11 +66,12 @@ scenarios:
     tracker: &walk {process_f_px: 1.3, process_xi: 0.0013, process_rot_deg: 0.025, process_trans_m: 0.002}
     thresholds:
       tracking:
-        rot_rmse_deg: 0.05
-        trans_rmse_m: 0.02
-        field_rms_px: 1.0
+        rot_rmse_deg: 0.25
+        trans_rmse_m: 0.10
         f_rmse_px: 10.0
         xi_rmse: 0.05
+        rot_rmse_over_single_pass: 0.5
+        trans_rmse_over_single_pass: 0.5
 
   # Feature-poor: the belief must stay bounded and the tracker must say when
   # it has too little to go on (robustness.unreported_starved_frames).
