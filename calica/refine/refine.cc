@@ -32,6 +32,9 @@ namespace {
 using Grid = ceres::Grid2D<float, 1>;
 using Interpolator = ceres::BiCubicInterpolator<Grid>;
 
+// Index of t_x in the parameter vector x = (omega[3], t[3], g, xi).
+constexpr int kTx = 3;
+
 double Scalar(double x) { return x; }
 template <typename J>
 double Scalar(const J& x) {
@@ -327,13 +330,14 @@ struct Uncertainty {
 };
 
 // cov = inflation * sigma2 * h^-1 over the parameters in `free` (the rest
-// zero) and their marginal sigmas; held parameters get sigma 0, a direction
-// that h does not see (or sigma2 not finite) +inf. The inverse is taken over
+// zero; not written where `covariance` is null) and their marginal sigmas;
+// held parameters get sigma 0, a direction that h does not see (or sigma2
+// not finite) +inf. The inverse is taken over
 // the spectrum of the diagonally normalised h: directions below 1e-10 of its
 // largest eigenvalue carry no information.
 void Invert(const Eigen::Matrix<double, 8, 8>& h, const std::vector<int>& free, double sigma2, double inflation,
             Eigen::Matrix<double, 8, 8>* covariance, double sigma[8]) {
-  covariance->setZero();
+  if (covariance) covariance->setZero();
   for (int i = 0; i < 8; ++i) sigma[i] = 0;
   const int m = static_cast<int>(free.size());
   if (m == 0) return;
@@ -356,7 +360,8 @@ void Invert(const Eigen::Matrix<double, 8, 8>& h, const std::vector<int>& free, 
   for (int a = 0; a < m; ++a) {
     const bool blind = unseen[a] > 1e-6 || hf(a, a) <= 0 || !std::isfinite(sigma2);
     sigma[free[a]] = blind ? std::numeric_limits<double>::infinity() : std::sqrt(std::max(cov(a, a), 0.0));
-    for (int b = 0; b < m; ++b) (*covariance)(free[a], free[b]) = std::isfinite(sigma2) ? cov(a, b) : 0.0;
+    if (covariance)
+      for (int b = 0; b < m; ++b) (*covariance)(free[a], free[b]) = std::isfinite(sigma2) ? cov(a, b) : 0.0;
   }
 }
 
@@ -382,11 +387,11 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
     const double* params[1] = {x};
     cost.Evaluate(params, r.data(), jac);
     h += j.transpose() * j;
-    for (int i = 0; i < n; ++i)
-      if (!frames[fi].edge_points[i].across_rows) h_vertical += j.row(i).transpose() * j.row(i);
     const double cap = frames[fi].caps_px[li];
-    for (int i = 0; i < n; ++i)
+    for (int i = 0; i < n; ++i) {
+      if (!frames[fi].edge_points[i].across_rows) h_vertical += j.row(i).transpose() * j.row(i);
       if (r[i] < cap * 0.999 && j.row(i).squaredNorm() > 0) ss += r[i] * r[i], ++n_in;
+    }
   }
   std::vector<int> free;
   for (int i = 0; i < 8; ++i)
@@ -394,8 +399,7 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
   const int m = static_cast<int>(free.size());
   const double sigma2 = n_in > m ? ss / (n_in - m) : std::numeric_limits<double>::infinity();
   Invert(h, free, sigma2, o.covariance_inflation, &u.covariance, u.sigma);
-  Eigen::Matrix<double, 8, 8> unused;
-  Invert(h_vertical, free, sigma2, o.covariance_inflation, &unused, u.sigma_vertical);
+  Invert(h_vertical, free, sigma2, o.covariance_inflation, nullptr, u.sigma_vertical);
   return u;
 }
 
@@ -567,9 +571,9 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
     switch (group_of[i]) {
       case kRefineRotation: return u.sigma[i] * 180 / M_PI <= o.max_sigma_rot_deg;
       case kRefineTranslation:
-        // Lateral translation (camera x, i = 3) also on the vertical edges alone.
+        // Lateral translation (x[3] = t_x) also on the vertical edges alone.
         return u.sigma[i] <= o.max_sigma_trans_m &&
-               (i != 3 || !o.vertical_translation_test || u.sigma_vertical[i] <= o.max_sigma_trans_m);
+               (i != kTx || !o.vertical_translation_test || u.sigma_vertical[i] <= o.max_sigma_trans_m);
       case kRefineG: return u.sigma[i] <= o.max_sigma_g_rel * x_hold[6];
       default: return u.sigma[i] <= o.max_sigma_xi;
     }
