@@ -1,4 +1,4 @@
-// calica train --config FILE.yaml --out MODEL.safetensors [--resume] [--run-dir DIR] [--max-steps N] [--init MODEL [--init-grow]] [--recalibrate-bn N]
+// calica train --config FILE.yaml --out MODEL.safetensors [--resume] [--run-dir DIR] [--max-steps N] [--init MODEL [--init-grow]] [--recalibrate-bn N] [--fit-sigma N]
 //              [--world-size N --rank R --master HOST:PORT [--dist-timeout S]]
 #include "app/command.h"
 
@@ -21,6 +21,9 @@ void RegisterTrain(CLI::App& app, Runner& runner) {
                 "With --init: the config may add modules the file lacks (e.g. model.corr_fine); they start at the file's function");
   sub->add_option("--recalibrate-bn", opts->recalibrate_bn,
                   "No training: re-estimate the --init model's BatchNorm statistics over N training batches and write it");
+  sub->add_option("--fit-sigma", opts->fit_sigma,
+                  "No training: calibrate the --init model's predicted sigmas on N validation labels (2-sigma coverage 95 %) "
+                  "and write it");
   sub->add_option("--max-steps", opts->max_steps, "Stop after this many steps (overrides train.max_steps)");
   sub->add_option("--world-size", opts->world_size,
                   "Data-parallel: the number of ranks (default $WORLD_SIZE, else $SLURM_NTASKS, else 1)");

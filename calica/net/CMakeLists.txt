@@ -14,6 +14,7 @@ add_library(calica_net
   safetensors.cc
   model.cc
   labels.cc
+  augment.cc
   weights.cc
   data.cc
   train.cc

@@ -60,9 +60,20 @@ void VisitLabels(V& v, NetLabelConfig& x) {
   v.Field("image_margin_px", x.image_margin_px);
   v.Field("fov_mask", x.fov_mask);
   v.Field("mirror_probability", x.mirror_probability);
+  v.Field("loop_fraction", x.loop_fraction);
   v.Section("believed_jitter", [&] {
     v.Field("f_px", x.believed_jitter_f_px);
     v.Field("xi", x.believed_jitter_xi);
+  });
+}
+
+template <typename V>
+void VisitUncertainty(V& v, NetUncertaintyConfig& x) {
+  v.Section("sigma_scale", [&] {
+    v.Field("scale", x.scale);
+    v.Field("xi", x.xi);
+    v.Field("rot", x.rot);
+    v.Field("trans", x.trans);
   });
 }
 
@@ -85,13 +96,15 @@ void ReadSources(Reader& r, std::vector<NetDataSource>* sources) {
     if (item.IsScalar()) {
       s.path = item.Scalar();
     } else {
-      if (!item.IsMap()) r.Throw(item, "sources[" + std::to_string(i) + "]", "expected a path or {path, frames}");
+      if (!item.IsMap()) r.Throw(item, "sources[" + std::to_string(i) + "]", "expected a path or {path, frames, weight}");
       Reader sr(item, r.source(), key);
       sr.Field("path", s.path);
       sr.Field("frames", s.frames);
+      sr.Field("weight", s.weight);
       sr.CheckNoUnknownKeys();
     }
     if (s.path.empty()) r.Throw(item, "sources[" + std::to_string(i) + "].path", "must not be empty");
+    if (!(s.weight > 0 && s.weight <= 1000)) r.Throw(item, "sources[" + std::to_string(i) + "].weight", "must be in (0, 1000]");
     sources->push_back(s);
   }
 }
@@ -105,6 +118,13 @@ void ReadTrain(Reader& v, NetTrainConfig& x) {
   v.Field("lr", x.lr);
   v.Field("weight_decay", x.weight_decay);
   v.Field("photometric_jitter", x.photometric_jitter);
+  v.Section("camera_realism", [&] {
+    v.Field("blur_px", x.camera_realism.blur_px);
+    v.Field("vignetting", x.camera_realism.vignetting);
+    v.Field("gamma", x.camera_realism.gamma);
+    v.Field("colour", x.camera_realism.colour);
+    v.Field("noise", x.camera_realism.noise);
+  });
   v.Field("schedule", x.schedule);
   v.Field("warmup_steps", x.warmup_steps);
   v.Field("val_labels", x.val_labels);
@@ -156,6 +176,9 @@ std::string NetConfig::Check() const {
     return "labels.believed_jitter: f_px must be in [0, 500] and xi in [0, 1]";
   if (!(labels.mirror_probability >= 0 && labels.mirror_probability <= 1))
     return "labels.mirror_probability: must be in [0, 1]";
+  if (!(labels.loop_fraction >= 0 && labels.loop_fraction <= 1)) return "labels.loop_fraction: must be in [0, 1]";
+  for (double u : {uncertainty.scale, uncertainty.xi, uncertainty.rot, uncertainty.trans})
+    if (!(u > 0 && u <= 1000)) return "uncertainty.sigma_scale: factors must be in (0, 1000]";
   if (gates.sift_min_keypoints < 0) return "gates.sift_min_keypoints: must be >= 0";
   if (!(gates.iou_min >= 0 && gates.iou_min <= 1)) return "gates.iou_min: must be in [0, 1]";
   const auto& t = train;
@@ -166,6 +189,13 @@ std::string NetConfig::Check() const {
   if (!(t.lr > 0) || !std::isfinite(t.lr)) return "train.lr: must be > 0";
   if (!(t.weight_decay >= 0)) return "train.weight_decay: must be >= 0";
   if (!(t.photometric_jitter >= 0 && t.photometric_jitter < 1)) return "train.photometric_jitter: must be in [0, 1)";
+  {
+    const auto& c = t.camera_realism;
+    if (!(c.blur_px >= 0 && c.blur_px <= 3) || !(c.vignetting >= 0 && c.vignetting <= 0.9) ||
+        !(c.gamma >= 0 && c.gamma <= 1) || !(c.colour >= 0 && c.colour <= 0.5) || !(c.noise >= 0 && c.noise <= 0.2))
+      return "train.camera_realism: blur_px in [0, 3], vignetting in [0, 0.9], gamma in [0, 1], colour in [0, 0.5], noise in "
+             "[0, 0.2]";
+  }
   if (t.schedule != "cosine" && t.schedule != "step" && t.schedule != "constant")
     return "train.schedule: must be cosine, step or constant";
   if (t.warmup_steps < 0 || t.val_labels < 0 || t.checkpoint_every < 1)
@@ -191,6 +221,7 @@ NetConfig ParseNetConfig(const std::string& yaml_text, const std::string& where)
     r.Section("loss", [&] { VisitLoss(r, c.loss); });
     r.Section("labels", [&] { VisitLabels(r, c.labels); });
     r.Section("gates", [&] { VisitGates(r, c.gates); });
+    r.Section("uncertainty", [&] { VisitUncertainty(r, c.uncertainty); });
     r.Section("train", [&] { ReadTrain(r, c.train); });
     r.CheckNoUnknownKeys();
   } catch (const InputError& e) {

@@ -93,6 +93,25 @@ struct NetLabelConfig {
   // (validation labels are never mirrored). 0 = off (the shipped model;
   // measured in MODEL_CARD.md, "Fourth attempt").
   double mirror_probability = 0.0;
+  // Probability [0, 1] that a label is drawn in the loop's protocol
+  // (MakeLoopSample: the image as recorded, the deviation carried by the
+  // believed theta, as `calibrate --inject-into believed`, the tracker and a
+  // car see it) instead of the paper's (MakeSample: the image re-sampled to a
+  // deviated true lens, the believed theta the recorded one). Decided per
+  // label from its key, for training and validation labels alike. 0 = the
+  // paper's protocol only.
+  double loop_fraction = 0.0;
+};
+
+// Calibration of the predicted sigmas (`calica train --fit-sigma`): each
+// group's sigma from the log-variance head is multiplied by its factor, fitted
+// on validation labels so that 95 % of the per-axis errors fall within 2
+// sigma. 1 = the head's own sigma.
+struct NetUncertaintyConfig {
+  double scale = 1.0;  // the centre magnification ln g (and so f)
+  double xi = 1.0;
+  double rot = 1.0;    // rotation (the RMS geodesic angle)
+  double trans = 1.0;  // translation per axis
 };
 
 struct NetGateConfig {
@@ -104,6 +123,20 @@ struct NetGateConfig {
 struct NetDataSource {
   std::string path;          // a calica sequence, KITTI raw drive/day or KITTI object split folder
   std::string frames;        // "A:B" (half-open) or empty = all
+  // Mixing weight: each frame of this source gets max(1, round(weight *
+  // labels.labels_per_frame)) labels per epoch (fresh deviations every
+  // epoch), so that a source of few frames (KITTI's 11 training frames) can
+  // carry a chosen share of the labels. In (0, 1000].
+  double weight = 1.0;
+};
+
+// train.camera_realism (calica/net/augment.h): ranges of the per-label draws.
+struct NetCameraRealismConfig {
+  double blur_px = 0.0;     // max Gaussian sigma [net px], [0, 3]
+  double vignetting = 0.0;  // max corner darkening, [0, 0.9]
+  double gamma = 0.0;       // max |ln gamma|, [0, 1]
+  double colour = 0.0;      // max per-channel gain change, [0, 0.5]
+  double noise = 0.0;       // max noise sigma [grey, 0..1], [0, 0.2]
 };
 
 struct NetTrainConfig {
@@ -118,6 +151,7 @@ struct NetTrainConfig {
   // sample, gain in [1/(1+j), 1+j] and offset in [-j, j] (normalised units)
   // on the valid image area; 0 = off.
   double photometric_jitter = 0.0;
+  NetCameraRealismConfig camera_realism;  // training samples only
   std::string schedule = "cosine";  // cosine | step | constant
   int warmup_steps = 50;
   int val_labels = 64;
@@ -144,6 +178,7 @@ struct NetConfig {
   NetLossConfig loss;
   NetLabelConfig labels;
   NetGateConfig gates;
+  NetUncertaintyConfig uncertainty;
   NetTrainConfig train;
   std::string yaml;  // the source text (stored in the weights' metadata)
 

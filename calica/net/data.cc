@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <exception>
 #include <cstdio>
 #include <filesystem>
@@ -167,6 +168,8 @@ TrainData BuildTrainData(const NetConfig& config, const std::string& base_dir, b
         const Job& j = jobs[i];
         BaseFrame b = LoadTrainingFrame(j.frame, config);
         b.group = FrameGroup(datasets[j.dataset], j.frame);
+        b.label_weight = config.train.sources[j.dataset].weight;
+        b.real = datasets[j.dataset].kind != DatasetKind::kCalicaSequence;
         loaded[i] = std::move(b);
       } catch (...) {
         std::lock_guard<std::mutex> lock(error_mutex);
@@ -217,6 +220,43 @@ TrainData BuildTrainData(const NetConfig& config, const std::string& base_dir, b
   r.val_groups = n_val;
   r.train_groups = n - n_val;
   return data;
+}
+
+LabelSchedule::LabelSchedule(const NetConfig& config, const std::vector<BaseFrame>& frames, int min_batch)
+    : c_(config) {
+  k_.resize(frames.size());
+  int rounds = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    k_[i] = std::max(1, static_cast<int>(std::lround(frames[i].label_weight * config.labels.labels_per_frame)));
+    rounds = std::max(rounds, k_[i]);
+  }
+  for (int r = 0; r < rounds; ++r)
+    for (size_t i = 0; i < frames.size(); ++i)
+      if (k_[i] > r) slots_.emplace_back(static_cast<int>(i), r);
+  per_epoch_ = static_cast<int64_t>(slots_.size());
+  steps_per_epoch_ = per_epoch_ / config.train.batch_size;
+  if (per_epoch_ % config.train.batch_size >= min_batch) ++steps_per_epoch_;
+  steps_per_epoch_ = std::max<int64_t>(1, steps_per_epoch_);
+}
+
+std::vector<std::pair<int, uint64_t>> LabelSchedule::Items(int64_t step) {
+  const int64_t epoch = step / steps_per_epoch_;
+  if (epoch != perm_epoch_) {
+    perm_.resize(per_epoch_);
+    std::vector<std::pair<uint64_t, int64_t>> keyed(per_epoch_);
+    for (int64_t i = 0; i < per_epoch_; ++i) keyed[i] = {HashKey(c_.train.seed, epoch, i, HashPurpose("order")), i};
+    std::sort(keyed.begin(), keyed.end());
+    for (int64_t i = 0; i < per_epoch_; ++i) perm_[i] = keyed[i].second;
+    perm_epoch_ = epoch;
+  }
+  std::vector<std::pair<int, uint64_t>> items;
+  const int64_t begin = (step % steps_per_epoch_) * c_.train.batch_size;
+  for (int64_t j = begin; j < std::min(per_epoch_, begin + c_.train.batch_size); ++j) {
+    const auto [frame, round] = slots_[perm_[j]];
+    const int64_t label = epoch * k_[frame] + round;
+    items.emplace_back(frame, HashKey(c_.train.seed, frame, label, HashPurpose("label")));
+  }
+  return items;
 }
 
 }  // namespace calica::net

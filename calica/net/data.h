@@ -52,6 +52,32 @@ BaseFrame LoadBaseFrame(const DatasetFrame& frame, const Calibration& theta0, co
 // moved by train.believed_lens_offset (xi clamped at 0), extrinsics as recorded.
 Calibration BelievedLens(const Calibration& recorded, const NetTrainConfig& train);
 
+// The labels of each training step: a seeded permutation of the epoch's
+// (frame, label) pairs, so every pair is seen once per epoch and label k of
+// step s depends only on (train.seed, s, k) (--resume repeats the batches).
+// Frame i has k_i = max(1, round(label_weight_i * labels.labels_per_frame))
+// labels per epoch (train.sources[].weight), each with a key of its own
+// (fresh deviations every epoch). Pairs are numbered round by round (round r
+// holds the frames with k_i > r), which with equal weights is
+// pair = r * n_frames + frame.
+class LabelSchedule {
+ public:
+  // `min_batch`: an epoch's last, partial batch with fewer labels is
+  // skipped (data-parallel runs need a label per rank; 1 keeps every batch).
+  LabelSchedule(const NetConfig& config, const std::vector<BaseFrame>& frames, int min_batch = 1);
+  int64_t steps_per_epoch() const { return steps_per_epoch_; }
+  int64_t labels_per_epoch() const { return per_epoch_; }
+  // (frame index, label key) of step `step`'s labels.
+  std::vector<std::pair<int, uint64_t>> Items(int64_t step);
+
+ private:
+  const NetConfig& c_;
+  std::vector<int> k_;
+  std::vector<std::pair<int, int>> slots_;  // (frame, round)
+  int64_t per_epoch_ = 0, steps_per_epoch_ = 1, perm_epoch_ = -1;
+  std::vector<int64_t> perm_;
+};
+
 // All sources of config.train (relative paths resolved against base_dir),
 // gated (when config.gates.enabled) and split.
 TrainData BuildTrainData(const NetConfig& config, const std::string& base_dir, bool verbose);

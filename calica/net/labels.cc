@@ -376,6 +376,26 @@ Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& c
   return s;
 }
 
+Sample MakeLoopSample(const BaseFrame& base, const Correction& c, const NetConfig& config,
+                      const Eigen::Quaterniond& rig_rotation) {
+  const Rigid3d turn(rig_rotation, Eigen::Vector3d::Zero());
+  Sample s;
+  s.truth = base.theta0;
+  s.truth.cam_from_lidar = turn * base.theta0.cam_from_lidar;
+  s.believed = ApplyCorrection(base.theta0, c);
+  s.believed.cam_from_lidar = turn * s.believed.cam_from_lidar;
+  s.label = CorrectionBetween(s.believed, s.truth);
+  // As MakeSample: a recorded-camera point p is turn * p in the turned true
+  // camera, and believed * truth^-1 takes it into the believed camera.
+  RenderSample(base, s.believed.cam_from_lidar * s.truth.cam_from_lidar.Inverse() * turn, config, rig_rotation, &s);
+  return s;
+}
+
+bool DrawLoopLabel(const NetConfig& config, uint64_t key) {
+  const double p = config.labels.loop_fraction;
+  return p > 0 && (p >= 1 || RandomStream(key, 0, 0, "loop-label").Uniform() < p);
+}
+
 Sample MakeSampleBetween(const BaseFrame& base, const Calibration& truth, const Calibration& believed,
                          const NetConfig& config) {
   Sample s;

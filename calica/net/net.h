@@ -153,6 +153,10 @@ struct BaseFrame {
   // With labels.fov_mask: CommonFovMask of theta0 ([1, H, W] at the net's
   // resolution), the mask of every sample whose believed intrinsics are theta0's.
   torch::Tensor fov_mask;
+  // Labels per epoch relative to labels.labels_per_frame (its source's
+  // train.sources[].weight).
+  double label_weight = 1.0;
+  bool real = false;  // from a KITTI folder (the domain `--fit-sigma` reports)
 };
 
 // image: 8-bit BGR (OpenCV) at theta0's resolution; cloud: [N, 3] Lidar frame.
@@ -208,6 +212,17 @@ Correction DrawDeviation(const NetConfig& config, const Calibration& theta0, uin
 // translation length).
 Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& config,
                   const Eigen::Quaterniond& rig_rotation = Eigen::Quaterniond::Identity());
+// The loop's protocol (labels.loop_fraction): the image as recorded (truth =
+// base.theta0, the image only scaled and, with a rig rotation R, turned), the
+// believed theta deviated: believed = ApplyCorrection(theta0, c), both
+// cam_from_lidar premultiplied by R. The label is CorrectionBetween(believed,
+// truth) (c's inverse, conjugated by R), the depth image is rendered with the
+// believed lens and extrinsics: what `calibrate --inject-into believed`, the
+// tracker and a car give the net. MakeSample with believed and truth swapped.
+Sample MakeLoopSample(const BaseFrame& base, const Correction& c, const NetConfig& config,
+                      const Eigen::Quaterniond& rig_rotation = Eigen::Quaterniond::Identity());
+// Whether label `key` is drawn in the loop's protocol (labels.loop_fraction).
+bool DrawLoopLabel(const NetConfig& config, uint64_t key);
 // theta with f moved by df and xi by dxi, xi clamped at 0 (the believed lens
 // of train.believed_lens_offset and of labels.believed_jitter).
 Calibration ShiftLens(const Calibration& theta, double df, double dxi);

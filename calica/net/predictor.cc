@@ -79,7 +79,9 @@ struct Predictor::Impl {
   static void SetSigmas(const Outputs& out, const NetConfig& config, Prediction* p) {
     // exp in the head's float32, as RESULT.json has always reported it.
     const torch::Tensor sig = torch::exp(0.5 * out.log_var[0]).to(torch::kDouble).cpu();
-    const auto sigma = [&](int k) { return sig[k].item<double>(); };
+    const NetUncertaintyConfig& u = config.uncertainty;
+    const double factor[4] = {u.scale, u.xi, u.rot, u.trans};
+    const auto sigma = [&](int k) { return sig[k].item<double>() * factor[k]; };
     const DeviationRanges& r = config.labels.ranges;
     const Calibration& b = p->believed;
     p->sigma_ln_g = sigma(0) * config.labels.scale_range;

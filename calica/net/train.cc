@@ -13,6 +13,9 @@
 #include <fstream>
 #include <iterator>
 
+#include <yaml-cpp/yaml.h>
+
+#include "calica/net/augment.h"
 #include "calica/net/data.h"
 #include "calica/net/distributed.h"
 #include "calica/net/weights.h"
@@ -59,7 +62,10 @@ Batch MakeBatch(const std::vector<BaseFrame>& frames, const std::vector<std::pai
                         RandomStream(key, 0, 0, "mirror").Uniform() < config.labels.mirror_probability;
     const BaseFrame base = WithBelievedLens(mirror ? MirrorBaseFrame(frames[fi]) : frames[fi],
                                             DrawBelievedLens(config, frames[fi].theta0, key));
-    Sample s = MakeSample(base, DrawDeviation(config, base.theta0, key), config, DrawRigRotation(config, key));
+    const Correction c = DrawDeviation(config, base.theta0, key);
+    const Eigen::Quaterniond turn = DrawRigRotation(config, key);
+    Sample s = DrawLoopLabel(config, key) ? MakeLoopSample(base, c, config, turn) : MakeSample(base, c, config, turn);
+    if (augment) s.rgb = ApplyCameraRealism(s.rgb, s.valid, config.train.camera_realism, key);
     if (augment && config.train.photometric_jitter > 0) JitterPhotometric(&s, config.train.photometric_jitter, key);
     rgb.push_back(s.rgb);
     depth.push_back(s.depth);
@@ -71,47 +77,6 @@ Batch MakeBatch(const std::vector<BaseFrame>& frames, const std::vector<std::pai
   b.depth = torch::stack(depth);
   return b;
 }
-
-// The items of step `step`: a seeded permutation of the epoch's
-// (frame, label) pairs, so every pair is seen once per epoch.
-class Schedule {
- public:
-  // `min_batch`: an epoch's last, partial batch with fewer labels is
-  // skipped (data-parallel runs need a label per rank; 1 keeps every batch).
-  Schedule(const NetConfig& c, int n_frames, int min_batch = 1) : c_(c), n_frames_(n_frames) {
-    per_epoch_ = static_cast<int64_t>(n_frames) * c.labels.labels_per_frame;
-    steps_per_epoch_ = per_epoch_ / c.train.batch_size;
-    if (per_epoch_ % c.train.batch_size >= min_batch) ++steps_per_epoch_;
-    steps_per_epoch_ = std::max<int64_t>(1, steps_per_epoch_);
-  }
-  int64_t steps_per_epoch() const { return steps_per_epoch_; }
-  std::vector<std::pair<int, uint64_t>> Items(int64_t step) {
-    const int64_t epoch = step / steps_per_epoch_;
-    if (epoch != perm_epoch_) {
-      perm_.resize(per_epoch_);
-      std::vector<std::pair<uint64_t, int64_t>> keyed(per_epoch_);
-      for (int64_t i = 0; i < per_epoch_; ++i) keyed[i] = {HashKey(c_.train.seed, epoch, i, HashPurpose("order")), i};
-      std::sort(keyed.begin(), keyed.end());
-      for (int64_t i = 0; i < per_epoch_; ++i) perm_[i] = keyed[i].second;
-      perm_epoch_ = epoch;
-    }
-    std::vector<std::pair<int, uint64_t>> items;
-    const int64_t begin = (step % steps_per_epoch_) * c_.train.batch_size;
-    for (int64_t j = begin; j < std::min(per_epoch_, begin + c_.train.batch_size); ++j) {
-      const int64_t pair = perm_[j];
-      const int frame = static_cast<int>(pair % n_frames_);
-      const int64_t label = epoch * c_.labels.labels_per_frame + pair / n_frames_;
-      items.emplace_back(frame, HashKey(c_.train.seed, frame, label, HashPurpose("label")));
-    }
-    return items;
-  }
-
- private:
-  const NetConfig& c_;
-  int n_frames_;
-  int64_t per_epoch_, steps_per_epoch_, perm_epoch_ = -1;
-  std::vector<int64_t> perm_;
-};
 
 double LearningRate(const NetTrainConfig& t, int64_t step, int64_t total) {
   if (step < t.warmup_steps) return t.lr * (step + 1) / static_cast<double>(t.warmup_steps + 1);
@@ -191,13 +156,84 @@ void RecalibrateBatchNorm(CalicaNet& model, const std::vector<BaseFrame>& frames
   }
   torch::NoGradGuard ng;
   model->train();
-  Schedule schedule(config, static_cast<int>(frames.size()));
+  LabelSchedule schedule(config, frames);
   for (int s = 0; s < batches; ++s) {
     Batch b = MakeBatch(frames, schedule.Items(s), config, /*augment=*/true);
     model->forward(b.rgb, b.depth);
   }
   for (auto& [bn, momentum] : bns) bn->options.momentum(momentum);
   model->eval();
+}
+
+// See TrainOptions::fit_sigma. Ratios |error| / sigma of the head's own
+// sigmas (factors 1), per group and domain (0 synthetic, 1 KITTI).
+struct SigmaRatios {
+  std::vector<double> r[2][4];
+  int labels[2] = {0, 0};
+};
+
+SigmaRatios CollectSigmaRatios(CalicaNet& model, const std::vector<BaseFrame>& val, const NetConfig& c, int n_labels) {
+  SigmaRatios out;
+  const auto& r = c.labels.ranges;
+  const double rot_range_rad = r.rot_deg * M_PI / 180.0;
+  torch::NoGradGuard ng;
+  model->eval();
+  for (int begin = 0; begin < n_labels; begin += c.train.batch_size) {
+    const int end = std::min(n_labels, begin + c.train.batch_size);
+    std::vector<std::pair<int, uint64_t>> items;
+    for (int i = begin; i < end; ++i)
+      items.emplace_back(i % static_cast<int>(val.size()), HashKey(c.train.seed, i, 0, HashPurpose("sigma-fit")));
+    Batch b = MakeBatch(val, items, c, /*augment=*/false);
+    Outputs o = model->forward(b.rgb, b.depth);
+    const Targets t = TargetsFromLabels(b.labels, b.believed, c);
+    const torch::Tensor sig = torch::exp(0.5 * o.log_var).to(torch::kDouble);
+    for (size_t i = 0; i < items.size(); ++i) {
+      const int64_t k = static_cast<int64_t>(i);
+      const int domain = val[items[i].first].real ? 1 : 0;
+      ++out.labels[domain];
+      out.r[domain][0].push_back(std::abs(o.f_n[k].item<double>() - t.f_n[k].item<double>()) / sig[k][0].item<double>());
+      out.r[domain][1].push_back(std::abs(o.xi_n[k].item<double>() - t.xi_n[k].item<double>()) / sig[k][1].item<double>());
+      // Physical errors of the extrinsics (camera frame), per axis.
+      const Calibration p = ApplyCorrection(b.believed[i], CorrectionFromOutputs(o, k, b.believed[i], c));
+      const Eigen::Vector3d dr = RotationVectorFromQuaternion(p.cam_from_lidar.rotation * b.truth[i].cam_from_lidar.rotation.conjugate());
+      const Eigen::Vector3d dt = p.cam_from_lidar.translation - b.truth[i].cam_from_lidar.translation;
+      const double s_rot_axis = sig[k][2].item<double>() * rot_range_rad / std::sqrt(3.0);
+      const double s_trans = sig[k][3].item<double>() * r.trans_m;
+      for (int a = 0; a < 3; ++a) {
+        out.r[domain][2].push_back(std::abs(dr[a]) / s_rot_axis);
+        out.r[domain][3].push_back(std::abs(dt[a]) / s_trans);
+      }
+    }
+  }
+  return out;
+}
+
+double Quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const double pos = q * (v.size() - 1);
+  const size_t i = static_cast<size_t>(pos);
+  return i + 1 < v.size() ? v[i] + (pos - i) * (v[i + 1] - v[i]) : v.back();
+}
+
+double Coverage(const std::vector<double>& ratios, double factor) {
+  if (ratios.empty()) return std::nan("");
+  return static_cast<double>(std::count_if(ratios.begin(), ratios.end(), [&](double x) { return x <= 2.0 * factor; }))
+         / ratios.size();
+}
+
+// The config text with uncertainty.sigma_scale set (the rest re-emitted as
+// YAML; comments are not kept).
+std::string WithSigmaScale(const std::string& yaml, const NetUncertaintyConfig& u) {
+  YAML::Node root = yaml.empty() ? YAML::Node(YAML::NodeType::Map) : YAML::Load(yaml);
+  YAML::Node s = root["uncertainty"]["sigma_scale"];
+  s["scale"] = u.scale;
+  s["xi"] = u.xi;
+  s["rot"] = u.rot;
+  s["trans"] = u.trans;
+  YAML::Emitter e;
+  e.SetDoublePrecision(6);
+  e << root;
+  return std::string(e.c_str()) + "\n";
 }
 
 // A run killed after its last checkpoint may have written metrics.csv rows
@@ -281,6 +317,10 @@ std::string TrainOptions::Check() const {
   if (recalibrate_bn < 0) return "--recalibrate-bn: must be >= 0";
   if (recalibrate_bn > 0 && init_path.empty()) return "--recalibrate-bn: needs --init MODEL";
   if (init_grow && init_path.empty()) return "--init-grow: needs --init MODEL";
+  if (fit_sigma < 0) return "--fit-sigma: must be >= 0";
+  if (fit_sigma > 0 && init_path.empty()) return "--fit-sigma: needs --init MODEL";
+  if (fit_sigma > 0 && recalibrate_bn > 0) return "--fit-sigma: not with --recalibrate-bn (run one, then the other)";
+  if (init_grow && fit_sigma > 0) return "--init-grow: not with --fit-sigma (new modules have no trained weights)";
   if (init_grow && recalibrate_bn > 0) return "--init-grow: not with --recalibrate-bn (new modules have no trained weights)";
   if (world_size < 0) return "--world-size: must be >= 1";
   if (!(dist_timeout_s > 0) || !std::isfinite(dist_timeout_s)) return "--dist-timeout: must be > 0 seconds";
@@ -325,6 +365,36 @@ int RunTrain(const TrainOptions& options) {
                       std::to_string(dist.world_size) + " ranks");
 
   CalicaNet model(config);
+  if (options.fit_sigma > 0) {
+    if (data.val.empty())
+      throw ConfigError(options.config_path + ": --fit-sigma: no validation frames (train.val_fraction > 0 and two groups needed)");
+    LoadTensorsInto(model, ReadSafeTensors(options.init_path), options.init_path, /*depth_bn_from_shared=*/true);
+    const SigmaRatios ratios = CollectSigmaRatios(model, data.val, config, options.fit_sigma);
+    NetUncertaintyConfig u;
+    double* const factor[4] = {&u.scale, &u.xi, &u.rot, &u.trans};
+    const char* const names[4] = {"scale", "xi", "rot", "trans"};
+    for (int g = 0; g < 4; ++g) {
+      std::vector<double> pooled = ratios.r[0][g];
+      pooled.insert(pooled.end(), ratios.r[1][g].begin(), ratios.r[1][g].end());
+      *factor[g] = std::clamp(0.5 * Quantile(pooled, 0.95), 1e-3, 1000.0);
+    }
+    for (int d = 0; d < 2; ++d) {
+      if (ratios.labels[d] == 0) continue;
+      std::printf("calica train: %s validation, %d labels: 2-sigma coverage", d ? "KITTI" : "synthetic", ratios.labels[d]);
+      for (int g = 0; g < 4; ++g)
+        std::printf("%s %s %.3f -> %.3f", g ? "," : "", names[g], Coverage(ratios.r[d][g], 1.0),
+                    Coverage(ratios.r[d][g], *factor[g]));
+      std::printf("\n");
+    }
+    const NetConfig fitted = ParseNetConfig(WithSigmaScale(config.yaml, u), options.config_path + " (with the fitted sigma_scale)");
+    CalicaNet out_model(fitted);
+    LoadTensorsInto(out_model, ReadSafeTensors(options.init_path), options.init_path, /*depth_bn_from_shared=*/true);
+    out_model->eval();
+    SaveModel(options.out_path, out_model);
+    std::printf("calica train: sigma_scale scale %.3f, xi %.3f, rot %.3f, trans %.3f (%.0f s); model %s\n", u.scale, u.xi,
+                u.rot, u.trans, elapsed(), options.out_path.c_str());
+    return 0;
+  }
   if (options.recalibrate_bn > 0) {
     LoadTensorsInto(model, ReadSafeTensors(options.init_path), options.init_path, /*depth_bn_from_shared=*/true);
     const ValMetrics before = Validate(model, data.val, config);
@@ -351,7 +421,12 @@ int RunTrain(const TrainOptions& options) {
     model->SynchroniseBatchNorm(group.get());
     if (lead) std::printf("calica train: rank 0 of %d (master %s:%d)\n", dist.world_size, dist.master_addr.c_str(), dist.master_port);
   }
-  Schedule schedule(config, static_cast<int>(data.train.size()), dist.world_size);
+  LabelSchedule schedule(config, data.train, dist.world_size);
+  if (lead) {
+    int64_t loop_share = static_cast<int64_t>(std::lround(100 * config.labels.loop_fraction));
+    std::printf("calica train: %lld labels per epoch from %zu frames (%lld %% in the loop's protocol)\n",
+                static_cast<long long>(schedule.labels_per_epoch()), data.train.size(), static_cast<long long>(loop_share));
+  }
   int64_t total = schedule.steps_per_epoch() * config.train.epochs;
   if (config.train.max_steps > 0) total = std::min<int64_t>(total, config.train.max_steps);
   int64_t step = 0;

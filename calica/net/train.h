@@ -44,6 +44,15 @@ struct TrainOptions {
   // model.modality_bn it turns a model trained before the switch into one
   // with per-modality statistics.
   int recalibrate_bn = 0;
+  // > 0: no training. The predicted sigmas of the --init model are calibrated
+  // on this many validation labels (drawn as validation draws them, both
+  // protocols as labels.loop_fraction says): per group (scale, xi, rotation
+  // per axis with sigma_rot / sqrt(3), translation per axis) the factor is
+  // half the 95th percentile of |error| / sigma, so that 95 % of the errors
+  // fall within 2 sigma. Prints the coverage before and after per domain
+  // (synthetic, KITTI) and writes the model with uncertainty.sigma_scale set
+  // in its config. Needs validation frames (train.val_fraction > 0).
+  int fit_sigma = 0;
   // Data-parallel group; unset values come from the environment (above):
   // world_size 0, rank -1, master "" (HOST:PORT).
   int world_size = 0;

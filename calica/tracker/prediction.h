@@ -10,15 +10,17 @@
 //   [1] dxi / ranges.xi,
 //   [2] the geodesic rotation angle / ranges.rot_deg (in radians),
 //   [3] the per-axis translation / ranges.trans_m (mean over the 3 axes).
-// Physical 1-sigma values (first-order propagation, s and dxi independent):
-//   sigma_ln_g    = exp(lv0 / 2) * scale_range
-//   sigma_xi      = exp(lv1 / 2) * ranges.xi
+// Physical 1-sigma values (first-order propagation, s and dxi independent;
+// u_k the model's calibration factors, uncertainty.sigma_scale, 1 unless
+// `calica train --fit-sigma` fitted them):
+//   sigma_ln_g    = u_scale * exp(lv0 / 2) * scale_range
+//   sigma_xi      = u_xi * exp(lv1 / 2) * ranges.xi
 //   f = g * (1 + xi) with g = g_b * exp(s * scale_range), so
 //   sigma_f_px^2  = (f * sigma_ln_g)^2 + (g * sigma_xi)^2,
 //   cov(f, xi)    = g * sigma_xi^2          (corr_f_xi = cov / (sigma_f sigma_xi))
-//   sigma_rot_rad = exp(lv2 / 2) * ranges.rot_deg * pi / 180   (RMS geodesic angle;
+//   sigma_rot_rad = u_rot * exp(lv2 / 2) * ranges.rot_deg * pi / 180   (RMS geodesic angle;
 //                   per axis divide by sqrt(3) for an isotropic error)
-//   sigma_trans_m = exp(lv3 / 2) * ranges.trans_m              (per axis)
+//   sigma_trans_m = u_trans * exp(lv3 / 2) * ranges.trans_m            (per axis)
 // For a model variant that does not predict a group (model.variant
 // "intrinsic" / "extrinsic") that group's correction is zero and its sigmas
 // are meaningless; predicts_intrinsics / predicts_extrinsics say so.

@@ -41,6 +41,21 @@ TEST(NetConfig, ShippedConfigsReadAsWritten) {
   EXPECT_EQ(s.train.lr, 0.003);
   EXPECT_EQ(s.train.photometric_jitter, 0.15);
   EXPECT_EQ(s.train.seed, 1u);
+  // The loop fine-tune (issue 20): calica-s with its switches for the loop
+  // and real sensors; the architecture must stay calica-s's (--init).
+  const NetConfig loop = LoadNetConfig(std::string(CALICA_ASSETS_DIR) + "/models/calica-s-loop.yaml");
+  EXPECT_EQ(loop.labels.loop_fraction, 0.5);
+  EXPECT_EQ(loop.train.camera_realism.blur_px, 1.0);
+  EXPECT_EQ(loop.train.camera_realism.noise, 0.03);
+  EXPECT_EQ(loop.train.max_steps, 3000);
+  EXPECT_EQ(loop.model.width, s.model.width);
+  EXPECT_EQ(loop.model.input_width, s.model.input_width);
+  EXPECT_EQ(loop.model.trunk_stages, s.model.trunk_stages);
+  EXPECT_EQ(loop.model.modality_bn, s.model.modality_bn);
+  EXPECT_EQ(loop.labels.ranges.rot_deg, s.labels.ranges.rot_deg);
+  EXPECT_EQ(loop.labels.rig_rot_deg, s.labels.rig_rot_deg);
+  EXPECT_EQ(s.labels.loop_fraction, 0.0);
+  EXPECT_EQ(s.train.camera_realism.blur_px, 0.0);
   const NetConfig paper = LoadNetConfig(std::string(CALICA_ASSETS_DIR) + "/models/calica-paper.yaml");
   EXPECT_EQ(paper.model.resnet_depth, 50);
   EXPECT_EQ(paper.train.batch_size, 60);
@@ -101,7 +116,7 @@ TEST(NetConfig, OmittedKeysAndEmptySectionsKeepTheDefaults) {
   }
   const NetConfig c = ParseNetConfig(
       "labels: {believed_jitter: {f_px: 50, xi: 0.12}}\ntrain:\n  believed_lens_offset: {f_px: 175, xi: -0.6}\n"
-      "  sources:\n    - /data/a\n    - {path: /data/b, frames: '10:20'}\n",
+      "  sources:\n    - /data/a\n    - {path: /data/b, frames: '10:20', weight: 15}\n",
       "net.yaml");
   EXPECT_EQ(c.labels.believed_jitter_f_px, 50.0);
   EXPECT_EQ(c.labels.believed_jitter_xi, 0.12);
@@ -112,6 +127,10 @@ TEST(NetConfig, OmittedKeysAndEmptySectionsKeepTheDefaults) {
   EXPECT_EQ(c.train.sources[0].frames, "");
   EXPECT_EQ(c.train.sources[1].path, "/data/b");
   EXPECT_EQ(c.train.sources[1].frames, "10:20");
+  EXPECT_EQ(c.train.sources[0].weight, 1.0);
+  EXPECT_EQ(c.train.sources[1].weight, 15.0);
+  EXPECT_EQ(c.labels.loop_fraction, 0.0);
+  EXPECT_EQ(ParseNetConfig("labels: {loop_fraction: 0.5}\n", "net.yaml").labels.loop_fraction, 0.5);
 }
 
 TEST(NetConfig, ErrorsNameFileLineAndKey) {
@@ -124,6 +143,9 @@ TEST(NetConfig, ErrorsNameFileLineAndKey) {
             "net.yaml:3: key 'train.sources[0].path': must not be empty");
   EXPECT_EQ(ErrorOf("train:\n  sources:\n    - {path: a, step: 2}\n").rfind("net.yaml:3: key 'train.sources[0].step'", 0),
             0u);
+  EXPECT_EQ(ErrorOf("train:\n  sources:\n    - {path: a, weight: 0}\n"),
+            "net.yaml:3: key 'train.sources[0].weight': must be in (0, 1000]");
+  EXPECT_EQ(ErrorOf("labels: {loop_fraction: 1.5}\n"), "net.yaml: labels.loop_fraction: must be in [0, 1]");
   EXPECT_EQ(ErrorOf("- a\n"), "net.yaml: expected a YAML map of options");
   EXPECT_NE(ErrorOf("model: [1\n").find("YAML syntax"), std::string::npos);
   // Ranges are Check()'s, with its messages.

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <set>
 #include <opencv2/imgproc.hpp>
 
 #include "calica/net/data.h"
@@ -165,6 +166,74 @@ TEST(LabelRigRotation, TurnsTheWholeRig) {
     EXPECT_LT(RotationAngle(t.cam_from_lidar.rotation.conjugate() * s.truth.cam_from_lidar.rotation), 1e-12);
     EXPECT_LT((t.cam_from_lidar.translation - s.truth.cam_from_lidar.translation).norm(), 1e-12);
   }
+}
+
+// labels.loop_fraction: a loop label is the input that inference builds
+// (Predictor::Predict: MakeBaseFrame from the believed theta, a zero
+// correction) for the recorded image and a believed theta = theta0 + c, the
+// reference here. The image is only scaled in both, so the RGB input is
+// the same to float rounding (1e-4 in normalised units: ~2e-5 of the [0, 1]
+// grey divided by the ~0.23 normalisation std); the depth image is
+// the same cloud through the same believed theta, built through a different
+// chain of float32 transforms, so a point within ~1e-5 px of a pixel border
+// may round to the neighbour (<= 0.5 % of the occupied pixels, as
+// LabelRoundTrip). The label leads from believed back to the truth theta0,
+// and a paper label of the same key differs (its image is re-sampled).
+TEST(LabelLoop, LoopLabelIsWhatInferenceSees) {
+  NetConfig config = ParseNetConfig("model: {input_width: 160, input_height: 48}\n", "test");
+  config.gates.enabled = false;
+  Calibration theta0 = Camera(640, 192, 380.0, 0.2);
+  theta0.cam_from_lidar = Rigid3d(QuaternionFromEulerXYZ(Eigen::Vector3d(0.5, -1.0, 0.3) * (M_PI / 180.0)),
+                                  Eigen::Vector3d(0.0, -0.08, -0.27));
+  // Points within 24 deg (8 deg vertically) of the optical axis: they reach the image under
+  // theta0 and every believed theta of the label ranges, so both base frames
+  // keep them all.
+  RandomStream rs(5, 0, 0, "loop-points");
+  torch::Tensor cloud = torch::empty({20000, 3});
+  for (int i = 0; i < 20000; ++i) {
+    const Eigen::Vector3d cam(rs.Uniform(-0.45, 0.45), rs.Uniform(-0.14, 0.14), 1.0);
+    const Eigen::Vector3d lidar = theta0.cam_from_lidar.Inverse() * (cam * rs.Uniform(5, 60));
+    for (int k = 0; k < 3; ++k) cloud[i][k] = static_cast<float>(lidar[k]);
+  }
+  cv::Mat image(theta0.height, theta0.width, CV_8UC3);
+  for (int v = 0; v < image.rows; ++v)
+    for (int u = 0; u < image.cols; ++u)
+      image.at<cv::Vec3b>(v, u) = cv::Vec3b(static_cast<uchar>(128 + 100 * std::sin(u / 9.0)),
+                                            static_cast<uchar>(128 + 100 * std::cos(v / 7.0)), 90);
+  const BaseFrame base = MakeBaseFrame(image, cloud, theta0, config);
+  for (uint64_t key = 0; key < 4; ++key) {
+    const Correction c = DrawDeviation(config, theta0, key);
+    const Sample loop = MakeLoopSample(base, c, config);
+    const Calibration believed = ApplyCorrection(theta0, c);
+    EXPECT_EQ(loop.believed.UsmParams(), believed.UsmParams());
+    EXPECT_EQ(loop.truth.UsmParams(), theta0.UsmParams());
+    const Calibration back = ApplyCorrection(loop.believed, loop.label);
+    EXPECT_NEAR(back.f, theta0.f, 1e-9);
+    EXPECT_NEAR(back.xi, theta0.xi, 1e-12);
+    EXPECT_LT(RotationAngle(back.cam_from_lidar.rotation.conjugate() * theta0.cam_from_lidar.rotation), 1e-12);
+    EXPECT_LT((back.cam_from_lidar.translation - theta0.cam_from_lidar.translation).norm(), 1e-12);
+
+    const BaseFrame inference_base = MakeBaseFrame(image, cloud, believed, config);
+    const Sample inference = MakeSample(inference_base, Correction{}, config);
+    EXPECT_LE((loop.rgb - inference.rgb).abs().max().item<float>(), 1e-4f) << "key " << key;
+    const int64_t occupied = inference.depth.gt(0).sum().item<int64_t>();
+    EXPECT_GT(occupied, 400);  // 571-2000 for these keys
+    EXPECT_LE((loop.depth - inference.depth).abs().gt(1e-4).sum().item<int64_t>(), occupied / 200) << "key " << key;
+    const Sample paper = MakeSample(base, c, config);
+    EXPECT_GT((paper.rgb - inference.rgb).abs().max().item<float>(), 0.1f);
+  }
+  // The protocol of a label is a function of its key, in the given share.
+  config.labels.loop_fraction = 0.3;
+  int loops = 0;
+  for (uint64_t key = 0; key < 2000; ++key) {
+    EXPECT_EQ(DrawLoopLabel(config, key), DrawLoopLabel(config, key));
+    loops += DrawLoopLabel(config, key);
+  }
+  EXPECT_NEAR(loops / 2000.0, 0.3, 0.04);  // binomial sigma 0.010
+  config.labels.loop_fraction = 0.0;
+  EXPECT_FALSE(DrawLoopLabel(config, 1));
+  config.labels.loop_fraction = 1.0;
+  EXPECT_TRUE(DrawLoopLabel(config, 1));
 }
 
 // The turned image and the believed depth image of a turned rig stay aligned
@@ -519,6 +588,51 @@ TEST(LabelTargets, NegativeXiIsProjectedAtThePredictedMagnification) {
 }
 
 std::string KittiObjectTraining() { return std::string(CALICA_KITTI_ROOT) + "/object/training"; }
+
+// train.sources[].weight: frame i gets max(1, round(w_i * labels_per_frame))
+// labels per epoch, each key once, fresh keys every epoch; with equal
+// weights the order is the one runs before the weights had (pair p: frame
+// p % n, label epoch * labels_per_frame + p / n, written out here), so
+// their weights and --resume stay reproducible.
+TEST(LabelSchedule, WeightsSetTheLabelsPerEpoch) {
+  NetConfig config;
+  config.labels.labels_per_frame = 2;
+  config.train.batch_size = 4;
+  std::vector<BaseFrame> frames(3);
+  frames[2].label_weight = 3.0;
+  frames[1].label_weight = 0.1;  // still one label per epoch
+  LabelSchedule schedule(config, frames);
+  EXPECT_EQ(schedule.labels_per_epoch(), 2 + 1 + 6);
+  EXPECT_EQ(schedule.steps_per_epoch(), 3);
+  std::set<uint64_t> keys;
+  for (int epoch = 0; epoch < 2; ++epoch) {
+    std::vector<int> count(3, 0);
+    for (int64_t step = epoch * 3; step < (epoch + 1) * 3; ++step)
+      for (const auto& [frame, key] : schedule.Items(step)) {
+        ++count[frame];
+        EXPECT_TRUE(keys.insert(key).second) << "a key seen twice";
+      }
+    EXPECT_EQ(count, (std::vector<int>{2, 1, 6})) << "epoch " << epoch;
+  }
+
+  std::vector<BaseFrame> equal(5);
+  config.labels.labels_per_frame = 3;
+  LabelSchedule uniform(config, equal);
+  const int n = 5, per_epoch = n * 3, steps = (per_epoch + 3) / 4;
+  for (int64_t step = 0; step < 2 * steps; ++step) {
+    const int64_t epoch = step / steps;
+    std::vector<std::pair<uint64_t, int64_t>> keyed(per_epoch);
+    for (int64_t i = 0; i < per_epoch; ++i) keyed[i] = {HashKey(config.train.seed, epoch, i, HashPurpose("order")), i};
+    std::sort(keyed.begin(), keyed.end());
+    std::vector<std::pair<int, uint64_t>> legacy;
+    for (int64_t j = (step % steps) * 4; j < std::min<int64_t>(per_epoch, (step % steps) * 4 + 4); ++j) {
+      const int64_t pair = keyed[j].second;
+      const int frame = static_cast<int>(pair % n);
+      legacy.emplace_back(frame, HashKey(config.train.seed, frame, epoch * 3 + pair / n, HashPurpose("label")));
+    }
+    EXPECT_EQ(uniform.Items(step), legacy) << "step " << step;
+  }
+}
 
 TEST(LabelData, KittiGatesAndSplit) {
   if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();

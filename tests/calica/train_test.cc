@@ -13,6 +13,7 @@
 #include <fstream>
 
 #include "calica/net/data.h"
+#include "calica/net/predictor.h"
 #include "calica/net/train.h"
 #include "calica/net/weights.h"
 #include "core/error.h"
@@ -287,6 +288,57 @@ TEST(Train, RecalibrateBnReestimatesStatisticsOnly) {
   EXPECT_FALSE(torch::allclose(buffers["trunk.0.body.0.bn.running_mean"], buffers["trunk.0.body.0.bn_depth.running_mean"]));
   o.init_path.clear();
   EXPECT_THROW(RunTrain(o), ConfigError);  // needs --init
+}
+
+// --fit-sigma: no weight changes; the predicted sigmas become the head's
+// times the fitted factors (the Predictor's rotation and translation sigmas
+// on a KITTI frame, init model against fitted model); and the fit is
+// idempotent (it fits the head's own sigmas, so a refit of the fitted model
+// gives the same factors).
+TEST(Train, FitSigmaScalesThePredictedSigmasOnly) {
+  if (!fs::exists(KittiObjectTraining())) GTEST_SKIP() << "no KITTI samples at " << KittiObjectTraining();
+  const testing_util::TempDir tmp("calica_fit_sigma_test_");
+  const fs::path dir = tmp.path();
+  const std::string cfg = WriteKittiConfig(dir, 2, "batch_size: 4");
+  torch::manual_seed(5);
+  CalicaNet init_model(ParseNetConfig("model: {width: 0.25, input_width: 96, input_height: 48}\n", "t"));
+  const std::string init_path = (dir / "init.safetensors").string();
+  SaveModel(init_path, init_model);
+  TrainOptions o;
+  o.config_path = cfg;
+  o.out_path = (dir / "fitted.safetensors").string();
+  o.init_path = init_path;
+  o.fit_sigma = 24;
+  ASSERT_EQ(RunTrain(o), 0);
+  const SafeTensorsFile before = ReadSafeTensors(init_path), after = ReadSafeTensors(o.out_path);
+  ASSERT_EQ(before.tensors.size(), after.tensors.size());
+  for (const auto& [name, t] : after.tensors) EXPECT_EQ(t.bytes, before.tensors.at(name).bytes) << name;
+  const NetUncertaintyConfig u = LoadModel(o.out_path)->config().uncertainty;
+  for (double f : {u.scale, u.xi, u.rot, u.trans}) {
+    EXPECT_GT(f, 0.0);
+    EXPECT_NE(f, 1.0);  // an untrained head's sigmas are not calibrated
+  }
+
+  const Dataset ds = OpenDataset(KittiObjectTraining());
+  const DatasetFrame& frame = ds.frames.at(1);
+  const cv::Mat image = ReadFrameImage(frame, *frame.truth);
+  const LidarCloud cloud = ReadVelodyneBin(frame.cloud_path);
+  const Prediction a = Predictor(init_path, 1).Predict(image, cloud, *frame.truth);
+  const Prediction b = Predictor(o.out_path, 1).Predict(image, cloud, *frame.truth);
+  EXPECT_NEAR(b.sigma_rot_rad / a.sigma_rot_rad, u.rot, 1e-9 * u.rot);
+  EXPECT_NEAR(b.sigma_trans_m / a.sigma_trans_m, u.trans, 1e-9 * u.trans);
+  EXPECT_NEAR(b.sigma_xi / a.sigma_xi, u.xi, 1e-9 * u.xi);
+  EXPECT_NEAR(b.sigma_ln_g / a.sigma_ln_g, u.scale, 1e-9 * u.scale);
+  EXPECT_EQ(b.predicted.UsmParams(), a.predicted.UsmParams());
+
+  TrainOptions again = o;
+  again.init_path = o.out_path;
+  again.out_path = (dir / "refitted.safetensors").string();
+  ASSERT_EQ(RunTrain(again), 0);
+  const NetUncertaintyConfig v = LoadModel(again.out_path)->config().uncertainty;
+  EXPECT_NEAR(v.scale, u.scale, 1e-5 * u.scale);  // the YAML keeps 6 digits
+  EXPECT_NEAR(v.rot, u.rot, 1e-5 * u.rot);
+  EXPECT_NEAR(v.trans, u.trans, 1e-5 * u.trans);
 }
 
 }  // namespace
