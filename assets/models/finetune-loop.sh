@@ -12,7 +12,8 @@
 # Usage: assets/models/finetune-loop.sh CALICA_BINARY OUT_DIR
 # Environment: DATA (data-ablation/), EVAL (data-eval/), KITTI
 # (../shared/data/kitti), INIT (assets/models/calica-s.safetensors),
-# KITTI_WEIGHT (15), SIGMA_LABELS (512). An interrupted run resumes from its
+# KITTI_WEIGHT (15), SIGMA_LABELS (512), STEPS (the config's 3000; fewer for a
+# smoke run). An interrupted run resumes from its
 # checkpoint when the script is run again.
 set -euo pipefail
 bin=$(realpath "${1:?calica binary}")
@@ -23,6 +24,8 @@ eval_data=${EVAL:-$root/data-eval}
 kitti=$(realpath "${KITTI:-$root/../shared/data/kitti}")
 init=$(realpath "${INIT:-$root/assets/models/calica-s.safetensors}")
 weight=${KITTI_WEIGHT:-15}
+steps=()
+[ -n "${STEPS:-}" ] && steps=(--max-steps "$STEPS")
 log() { echo "[$(date -u +%H:%M:%S)] $*" | tee -a "$out/finetune.log"; }
 
 OUT=$data "$root/assets/models/make-train-data.sh" "$bin" 20 > "$out/data.log" 2>&1
@@ -34,7 +37,7 @@ OUT=$data "$root/assets/models/make-train-data.sh" "$bin" 20 > "$out/data.log" 2
 } > "$out/train.yaml"
 log "training into $out (KITTI weight $weight, from $init)"
 t0=$SECONDS
-"$bin" train --config "$out/train.yaml" --init "$init" --out "$out/trained.safetensors" --run-dir "$out/run" --resume \
+"$bin" train --config "$out/train.yaml" --init "$init" --out "$out/trained.safetensors" --run-dir "$out/run" --resume "${steps[@]}" \
   > "$out/train.log" 2>&1
 log "trained in $((SECONDS - t0)) s"
 "$bin" train --config "$out/train.yaml" --init "$out/trained.safetensors" --fit-sigma "${SIGMA_LABELS:-512}" \
