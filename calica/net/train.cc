@@ -341,6 +341,7 @@ int RunTrain(const TrainOptions& options) {
       ResolveDistributed(options.world_size, options.rank, master_host, master_port, options.dist_timeout_s);
   if (std::string e = dist.Check(); !e.empty()) throw ConfigError(e);
   if (dist.enabled() && options.recalibrate_bn > 0) throw ConfigError("--recalibrate-bn: runs in one process (--world-size 1)");
+  if (dist.enabled() && options.fit_sigma > 0) throw ConfigError("--fit-sigma: runs in one process (--world-size 1)");
   if (dist.enabled() && config.train.batch_size < dist.world_size)
     throw ConfigError(options.config_path + ": train.batch_size " + std::to_string(config.train.batch_size) +
                       " is smaller than the world size " + std::to_string(dist.world_size) + " (each rank needs a label)");
