@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The loop and real-sensor fine-tune of calica-s (issue 20; MODEL_CARD.md, "For
 # the loop and for real sensors"):
-#   1. training data: make-train-data.sh CALICA 20 into DATA (kept where it
-#      exists: 88 sequences, 1160 frames, as the ablation uses);
+#   1. training data: make-train-data.sh CALICA 20 into DATA unless DATA
+#      exists (88 sequences, 1160 frames, as the ablation uses);
 #   2. train: assets/models/calica-s-loop.yaml with every sequence of DATA and
 #      KITTI's object/training frames (weight KITTI_WEIGHT; the evaluation-only
 #      frames of SPLITS.md are never loaded) as sources, from INIT's weights;
@@ -28,7 +28,7 @@ steps=()
 [ -n "${STEPS:-}" ] && steps=(--max-steps "$STEPS")
 log() { echo "[$(date -u +%H:%M:%S)] $*" | tee -a "$out/finetune.log"; }
 
-OUT=$data "$root/assets/models/make-train-data.sh" "$bin" 20 > "$out/data.log" 2>&1
+[ -d "$data" ] || OUT=$data "$root/assets/models/make-train-data.sh" "$bin" 20 > "$out/data.log" 2>&1
 {
   sed -e '/^  sources:/d' "$root/assets/models/calica-s-loop.yaml"
   echo "  sources:    # every sequence of $data, then KITTI's training frames"
