@@ -297,6 +297,25 @@ void RenderSample(const BaseFrame& base, const Rigid3d& believed_cam_from_record
   s->depth = (RenderDepth(moved, believed_n) / config.labels.max_depth_m).clamp(0.0, 1.0);
 }
 
+// The sample of a rig whose true and believed thetas are `truth` and
+// `believed` before the turn R = rig_rotation: both cam_from_lidar get R
+// premultiplied, the label is CorrectionBetween of the turned thetas, and the
+// image shows the turned true camera, where a recorded-camera point p is
+// R * p; believed * truth^-1 then takes it into the believed camera (the
+// Lidar re-labelled so that truth's extrinsics hold).
+Sample MakeTurnedSample(const BaseFrame& base, const Calibration& truth, const Calibration& believed,
+                        const NetConfig& config, const Eigen::Quaterniond& rig_rotation) {
+  const Rigid3d turn(rig_rotation, Eigen::Vector3d::Zero());
+  Sample s;
+  s.truth = truth;
+  s.truth.cam_from_lidar = turn * truth.cam_from_lidar;
+  s.believed = believed;
+  s.believed.cam_from_lidar = turn * believed.cam_from_lidar;
+  s.label = CorrectionBetween(s.believed, s.truth);
+  RenderSample(base, s.believed.cam_from_lidar * s.truth.cam_from_lidar.Inverse() * turn, config, rig_rotation, &s);
+  return s;
+}
+
 }  // namespace
 
 Calibration ShiftLens(const Calibration& theta, double df, double dxi) {
@@ -363,32 +382,12 @@ Sample MakeSample(const BaseFrame& base, const Correction& c, const NetConfig& c
     RenderSample(base, c.delta.Inverse(), config, rig_rotation, &s);
     return s;
   }
-  const Rigid3d turn(rig_rotation, Eigen::Vector3d::Zero());
-  s.believed = base.theta0;
-  s.believed.cam_from_lidar = turn * base.theta0.cam_from_lidar;
-  s.truth = ApplyCorrection(base.theta0, c);
-  s.truth.cam_from_lidar = turn * s.truth.cam_from_lidar;
-  s.label = CorrectionBetween(s.believed, s.truth);
-  // The image shows the turned true camera; a recorded-camera point p is
-  // turn * p there, and the Lidar is re-labelled so that truth's extrinsics
-  // hold (as MakeSampleBetween).
-  RenderSample(base, s.believed.cam_from_lidar * s.truth.cam_from_lidar.Inverse() * turn, config, rig_rotation, &s);
-  return s;
+  return MakeTurnedSample(base, ApplyCorrection(base.theta0, c), base.theta0, config, rig_rotation);
 }
 
 Sample MakeLoopSample(const BaseFrame& base, const Correction& c, const NetConfig& config,
                       const Eigen::Quaterniond& rig_rotation) {
-  const Rigid3d turn(rig_rotation, Eigen::Vector3d::Zero());
-  Sample s;
-  s.truth = base.theta0;
-  s.truth.cam_from_lidar = turn * base.theta0.cam_from_lidar;
-  s.believed = ApplyCorrection(base.theta0, c);
-  s.believed.cam_from_lidar = turn * s.believed.cam_from_lidar;
-  s.label = CorrectionBetween(s.believed, s.truth);
-  // As MakeSample: a recorded-camera point p is turn * p in the turned true
-  // camera, and believed * truth^-1 takes it into the believed camera.
-  RenderSample(base, s.believed.cam_from_lidar * s.truth.cam_from_lidar.Inverse() * turn, config, rig_rotation, &s);
-  return s;
+  return MakeTurnedSample(base, base.theta0, ApplyCorrection(base.theta0, c), config, rig_rotation);
 }
 
 bool DrawLoopLabel(const NetConfig& config, uint64_t key) {

@@ -361,15 +361,17 @@ int RunTrain(const TrainOptions& options) {
   TrainData data = BuildTrainData(config, base_dir, lead);
   if (lead) std::printf("calica train: %s (%.1f s)\n", data.report.Brief().c_str(), elapsed());
   if (data.train.empty()) throw InputError(options.config_path, "train.sources", "no training frames left after the gates");
-  if (static_cast<int64_t>(data.train.size()) * config.labels.labels_per_frame < dist.world_size)
-    throw ConfigError(options.config_path + ": an epoch has fewer labels (frames x labels.labels_per_frame) than the " +
+  LabelSchedule schedule(config, data.train, dist.world_size);
+  if (schedule.labels_per_epoch() < dist.world_size)
+    throw ConfigError(options.config_path + ": an epoch has fewer labels (frames x labels.labels_per_frame x weight) than the " +
                       std::to_string(dist.world_size) + " ranks");
 
   CalicaNet model(config);
   if (options.fit_sigma > 0) {
     if (data.val.empty())
       throw ConfigError(options.config_path + ": --fit-sigma: no validation frames (train.val_fraction > 0 and two groups needed)");
-    LoadTensorsInto(model, ReadSafeTensors(options.init_path), options.init_path, /*depth_bn_from_shared=*/true);
+    const SafeTensorsFile init = ReadSafeTensors(options.init_path);
+    LoadTensorsInto(model, init, options.init_path, /*depth_bn_from_shared=*/true);
     const SigmaRatios ratios = CollectSigmaRatios(model, data.val, config, options.fit_sigma);
     NetUncertaintyConfig u;
     double* const factor[4] = {&u.scale, &u.xi, &u.rot, &u.trans};
@@ -389,7 +391,7 @@ int RunTrain(const TrainOptions& options) {
     }
     const NetConfig fitted = ParseNetConfig(WithSigmaScale(config.yaml, u), options.config_path + " (with the fitted sigma_scale)");
     CalicaNet out_model(fitted);
-    LoadTensorsInto(out_model, ReadSafeTensors(options.init_path), options.init_path, /*depth_bn_from_shared=*/true);
+    LoadTensorsInto(out_model, init, options.init_path, /*depth_bn_from_shared=*/true);
     out_model->eval();
     SaveModel(options.out_path, out_model);
     std::printf("calica train: sigma_scale scale %.3f, xi %.3f, rot %.3f, trans %.3f (%.0f s); model %s\n", u.scale, u.xi,
@@ -422,7 +424,6 @@ int RunTrain(const TrainOptions& options) {
     model->SynchroniseBatchNorm(group.get());
     if (lead) std::printf("calica train: rank 0 of %d (master %s:%d)\n", dist.world_size, dist.master_addr.c_str(), dist.master_port);
   }
-  LabelSchedule schedule(config, data.train, dist.world_size);
   if (lead) {
     int64_t loop_share = static_cast<int64_t>(std::lround(100 * config.labels.loop_fraction));
     std::printf("calica train: %lld labels per epoch from %zu frames (%lld %% in the loop's protocol)\n",
