@@ -1,7 +1,7 @@
 // calica sim --scene NAME|FILE.yaml [--frames N] [--seed S] [--drift PROFILE|FILE]
 //            --out SEQ|BASE|X.bag [--layout calica|kitti-raw|kitti-odometry]
 //            [--kitti-date YYYY_MM_DD] [--kitti-drive N] [--pcd]
-//            [--shard K/N] [--spp N] [--no-camera-noise] [--quiet]
+//            [--shard K/N] [--spp N] [--no-camera-noise] [--raw-sweep] [--quiet]
 // Another layout or a bag: the sequence is rendered in calica's layout into a
 // work folder beside the output, then written by interop/ (kitti_layout.h,
 // rosbag_io.h) and the work folder removed.
@@ -53,6 +53,8 @@ void RegisterSim(CLI::App& app, Runner& runner) {
   cmd->add_option("--spp", options->samples_per_pixel, "Camera samples per pixel")->capture_default_str();
   cmd->add_flag("--no-camera-noise{false}", options->camera_noise,
                 "Render the camera without sensor noise (e.g. checkerboard baselines on noise-free renders)");
+  cmd->add_flag("--raw-sweep{false}", options->motion_compensation,
+                "Write each sweep uncompensated (points in the Lidar frame of their firing time, as KITTI records)");
   cmd->add_flag("--quiet", *quiet, "No progress output");
   cmd->callback([&runner, options, shard, quiet, layout_name, layout] {
     runner = [options, shard, quiet, layout_name, layout] {

@@ -45,7 +45,7 @@ std::string FrameName(int frame, const char* extension) {
 class FrameSource {
  public:
   FrameSource(const SceneDescription& description, int frames, uint64_t seed, const DriftSpec& drift,
-              int samples_per_pixel, bool camera_noise)
+              int samples_per_pixel, bool camera_noise, bool motion_compensation)
       : description_(description),
         scene_(GenerateScene(description, seed)),
         embree_(scene_),
@@ -56,6 +56,7 @@ class FrameSource {
     camera_options_.noise = camera_noise;
     camera_options_.seed = seed;
     lidar_options_.seed = seed;
+    lidar_options_.motion_compensation = motion_compensation;
     const std::string why = camera_options_.Check();
     if (!why.empty()) throw ConfigError(why);
   }
@@ -136,7 +137,8 @@ void WriteSharedFiles(const std::string& dir, const SceneDescription& descriptio
   WritePoses(dir + "/poses.txt", poses);
   std::ostringstream yaml;
   yaml << "# Written by: calica sim --scene " << description.source << " --frames " << options.frames << " --seed "
-       << options.seed << " --drift " << options.drift << (options.camera_noise ? "" : " --no-camera-noise") << "\n";
+       << options.seed << " --drift " << options.drift << (options.camera_noise ? "" : " --no-camera-noise")
+       << (options.motion_compensation ? "" : " --raw-sweep") << "\n";
   yaml << "# Re-run with --scene <this file> and the same --frames/--seed/--drift.\n";
   yaml << "# Drift profile (resolved):\n";
   std::istringstream drift_lines(DriftSpecYaml(drift));
@@ -221,7 +223,7 @@ SequenceSummary WriteSequence(const SequenceOptions& options) {
   const SceneDescription description = LoadSceneDescription(options.scene);
   const DriftSpec drift = LoadDriftSpec(options.drift);
   const FrameSource source(description, options.frames, options.seed, drift, options.samples_per_pixel,
-                           options.camera_noise);
+                           options.camera_noise, options.motion_compensation);
   int begin = 0, end = 0;
   ShardRange(options.frames, options.shard_index, options.shard_count, &begin, &end);
 
@@ -273,7 +275,7 @@ SequenceSummary WriteSequence(const SequenceOptions& options) {
 std::function<void()> SequenceFrameWriter(const std::string& scene_name, const std::string& scratch_dir) {
   constexpr int kFrames = 1000;  // frames available to successive calls (wraps)
   const SceneDescription description = LoadSceneDescription(scene_name);
-  auto source = std::make_shared<FrameSource>(description, kFrames, 0, LoadDriftSpec("none"), 1, true);
+  auto source = std::make_shared<FrameSource>(description, kFrames, 0, LoadDriftSpec("none"), 1, true, true);
   MakeFrameFolders(scratch_dir);
   auto next = std::make_shared<int>(0);
   return [source, next, scratch_dir] {

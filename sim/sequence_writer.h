@@ -48,6 +48,8 @@ struct SequenceOptions {
   int shard_count = 1;         // N
   int samples_per_pixel = 1;
   bool camera_noise = true;    // sensor noise of the camera (false: --no-camera-noise, noise-free renders)
+  bool motion_compensation = true;  // false (--raw-sweep): each point in the Lidar frame of its firing
+                                    // time, an uncompensated rolling sweep as KITTI records (sim/lidar.h)
   bool progress = true;        // progress bar / lines on stderr
   std::string Check() const;   // empty when valid, else the message naming the option
 };

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <cmath>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <sys/wait.h>
@@ -16,6 +17,7 @@
 #include "core/calib_json.h"
 #include "core/dataset.h"
 #include "core/image_io.h"
+#include "core/kitti_io.h"
 #include "core/error.h"
 #include "core/point_cloud_io.h"
 #include "scenes/description.h"
@@ -260,6 +262,60 @@ TEST(Sequence, NextRunRemovesWorkFoldersOfDeadRunsOnly) {
   for (const auto& e : fs::directory_iterator(root))
     EXPECT_EQ(e.path().filename().string().find(".seq.tmp-" + std::to_string(getpid())), std::string::npos);
   fs::remove_all(root.parent_path());
+}
+
+// --raw-sweep: the camera files are byte-identical, and each sweep is the same
+// rays expressed in the Lidar frame of their own firing instant. Re-expressing a
+// raw point in the reference frame through poses.txt must give the compensated
+// point: firing time dt = -azimuth / (2 pi 10 Hz) (lidar_model.h; a raw point is
+// range times its laser direction, and hdl64e has no laser azimuth offsets, so
+// the point's azimuth is its column's), the pose at t_k + dt interpolated from the
+// frame poses k and k+1 (linear translation, slerped rotation). Tolerance 1 cm:
+// the interpolation's error against the trajectory's own (its wobble is a 0.5 deg
+// yaw and 0.15 m sinusoid over tens of metres: under a millimetre over 50 ms)
+// plus float rounding of ranges up to 120 m (6e-8 relative: 0.01 mm).
+TEST_F(SequenceTest, RawSweepIsTheCompensatedSweepAtEachFiringTime) {
+  const std::string raw_dir = TempDir("raw");
+  SequenceOptions o = Options(raw_dir);
+  o.motion_compensation = false;
+  WriteSequence(o);
+  std::ifstream header(raw_dir + "/scene.yaml");
+  std::string first_line;
+  std::getline(header, first_line);
+  EXPECT_NE(first_line.find(" --raw-sweep"), std::string::npos) << first_line;
+  const std::vector<Rigid3d> poses = ReadPoses(raw_dir + "/poses.txt");
+  ASSERT_EQ(static_cast<int>(poses.size()), kFrames);
+  const int k = 2;
+  char name[16];
+  std::snprintf(name, sizeof(name), "%010d", k);
+  for (const char* camera_file : {"/image_02/data/", "/depth_02/data/"}) {
+    const std::string ext = camera_file[1] == 'i' ? ".png" : ".exr";
+    EXPECT_EQ(ReadFileBytes(raw_dir + camera_file + name + ext), ReadFileBytes(whole_ + camera_file + name + ext));
+  }
+  const LidarCloud raw = ReadVelodyneBin(raw_dir + "/velodyne_points/data/" + name + ".bin");
+  const LidarCloud comp = ReadVelodyneBin(whole_ + "/velodyne_points/data/" + name + ".bin");
+  ASSERT_EQ(raw.size(), comp.size());
+  ASSERT_GT(raw.size(), 20000u);
+  const Rigid3d ref_from_world = poses[k].Inverse();
+  const Eigen::Vector3d step = poses[k + 1].translation - poses[k].translation;  // per 0.1 s
+  const Eigen::Quaterniond turn = poses[k].rotation.inverse() * poses[k + 1].rotation;
+  double worst = 0, moved = 0;
+  for (size_t i = 0; i < raw.size(); ++i) {
+    const Eigen::Vector3d p = raw[i].position();
+    const double dt = -std::atan2(p.y(), p.x()) / (2 * M_PI * 10.0);
+    const double a = dt / 0.1;  // fraction of the frame step, in [-0.5, 0.5]
+    const Rigid3d world_from_fire(poses[k].rotation * Eigen::Quaterniond::Identity().slerp(a, turn),
+                                  poses[k].translation + a * step);
+    const Eigen::Vector3d expected = ref_from_world * (world_from_fire * p);
+    worst = std::max(worst, (expected - comp[i].position()).norm());
+    moved = std::max(moved, (p - comp[i].position()).norm());
+    EXPECT_EQ(raw[i].reflectance, comp[i].reflectance);
+  }
+  EXPECT_LT(worst, 0.01);
+  // The ego moves 8 m/s (the city's speed_mps): a side point fires up to 0.05 s
+  // from the reference, so the raw sweep differs by up to 0.4 m.
+  EXPECT_GT(moved, 0.3);
+  EXPECT_LT(moved, 0.45);
 }
 
 }  // namespace
