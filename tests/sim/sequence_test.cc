@@ -271,9 +271,10 @@ TEST(Sequence, NextRunRemovesWorkFoldersOfDeadRunsOnly) {
 // range times its laser direction, and hdl64e has no laser azimuth offsets, so
 // the point's azimuth is its column's), the pose at t_k + dt interpolated from the
 // frame poses k and k+1 (linear translation, slerped rotation). Tolerance 1 cm:
-// the interpolation's error against the trajectory's own (its wobble is a 0.5 deg
-// yaw and 0.15 m sinusoid over tens of metres: under a millimetre over 50 ms)
-// plus float rounding of ranges up to 120 m (6e-8 relative: 0.01 mm).
+// this interpolation differs from the trajectory's own by its wobble (a 0.5 deg
+// yaw and 0.15 m sinusoid) over 50 ms, which at ranges up to 120 m measured 4.2 mm;
+// float rounding adds 0.01 mm. A sweep compensated to the wrong instant, or not at
+// all, is off by up to 0.4 m.
 TEST_F(SequenceTest, RawSweepIsTheCompensatedSweepAtEachFiringTime) {
   const std::string raw_dir = TempDir("raw");
   SequenceOptions o = Options(raw_dir);
@@ -311,6 +312,8 @@ TEST_F(SequenceTest, RawSweepIsTheCompensatedSweepAtEachFiringTime) {
     moved = std::max(moved, (p - comp[i].position()).norm());
     EXPECT_EQ(raw[i].reflectance, comp[i].reflectance);
   }
+  std::cout << "raw sweep: largest deviation from the compensated point " << worst << " m, largest shift " << moved
+            << " m\n";
   EXPECT_LT(worst, 0.01);
   // The ego moves 8 m/s (the city's speed_mps): a side point fires up to 0.05 s
   // from the reference, so the raw sweep differs by up to 0.4 m.
