@@ -8,11 +8,17 @@ Per file: the net's errors (means over the frames with truth) beside no correcti
 image-space field / overlay RMS (docs/DESIGN.md), the rotation bias (norm of the
 mean signed rotation error: a net without bias gives about 0), and the coverage of
 the predicted 2-sigma intervals per group (confidence: f, xi, rotation and
-translation per camera axis; 0.85-0.99 is issue 20's target).
+translation per camera axis; 0.85-0.99 is issue 20's target), and what the
+tracker's sigma gate makes of the frames: a frame whose predicted rotation sigma
+exceeds the gate (TrackerOptions::max_sigma_rot_deg, 0.45 deg) is rejected and the
+believed theta kept, so "gated" errors are the net's on accepted frames and no
+correction's on rejected ones.
 Files NAME-sSEED.json (the KITTI frames, one file per deviation seed) share a row;
 a last row per protocol pools the frames of all files.
 """
 import glob, json, math, os, re, sys
+
+GATE_SIGMA_ROT_DEG = 0.45  # calica/tracker/tracker.h TrackerOptions::max_sigma_rot_deg
 
 KEYS = ["rot_axis_mean_deg", "trans_axis_mean_m", "f_err_px", "xi_err", "field_rms_px", "overlay_rms_px"]
 
@@ -60,7 +66,11 @@ def row(name, frames):
     covs = [s[1] for s in stats if s[1]]
     cov = " / ".join("%.2f" % (sum(c[g] for c in covs) / len(covs)) for g in ("f", "xi", "rot", "trans")) if covs else "-"
     fmt = lambda m: "%.3f | %.4f | %.1f | %.3f | %.1f | %.1f" % tuple(m)
-    return "| %s | %d | %s | %s | %.3f | %s |" % (name, n, fmt(net), fmt(none), bias, cov)
+    accepted = [x.get("confidence", {}).get("sigma_rot_deg", 0.0) <= GATE_SIGMA_ROT_DEG for x in frames]
+    gated = [(x["errors"] if a else x["stage_errors"]["none"]) for x, a in zip(frames, accepted)]
+    gate = "%d/%d | %.3f | %.4f | %.1f" % (sum(accepted), n, *[sum(g[k] for g in gated) / n for k in
+                                                              ("rot_axis_mean_deg", "trans_axis_mean_m", "field_rms_px")])
+    return "| %s | %d | %s | %s | %.3f | %s | %s |" % (name, n, fmt(net), fmt(none), bias, cov, gate)
 
 
 out = sys.argv[1]
@@ -70,8 +80,9 @@ for protocol in sorted(os.listdir(out)):
         continue
     print(f"\n{protocol}\n")
     print("| data | frames | rot [deg] | trans [m] | f [px] | xi | field [px] | overlay [px] "
-          "| none: rot | trans | f | xi | field | overlay | rot bias [deg] | 2-sigma coverage f / xi / rot / trans |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| none: rot | trans | f | xi | field | overlay | rot bias [deg] | 2-sigma coverage f / xi / rot / trans "
+          "| gate: accepted | rot | trans | field |")
+    print("|---" * 20 + "|")
     # Files NAME-sSEED.json (one per deviation seed) make one row NAME.
     groups = {}
     for f in files:
