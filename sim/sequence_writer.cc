@@ -44,19 +44,21 @@ std::string FrameName(int frame, const char* extension) {
 // Everything needed to render frames of one sequence; built once.
 class FrameSource {
  public:
-  FrameSource(const SceneDescription& description, int frames, uint64_t seed, const DriftSpec& drift,
-              int samples_per_pixel, bool camera_noise, bool motion_compensation)
+  // From `options`: frames, seed, samples_per_pixel, camera_noise and
+  // motion_compensation (the rest is the writer's).
+  FrameSource(const SceneDescription& description, const DriftSpec& drift, const SequenceOptions& options)
       : description_(description),
-        scene_(GenerateScene(description, seed)),
+        scene_(GenerateScene(description, options.seed)),
         embree_(scene_),
         lidar_(embree_, LidarModelByName(description.rig.lidar)),
         camera_(embree_),
-        thetas_(DriftedCalibrations(drift, description.rig.theta0, frames, scene_.frame_period_s, seed)) {
-    camera_options_.samples_per_pixel = samples_per_pixel;
-    camera_options_.noise = camera_noise;
-    camera_options_.seed = seed;
-    lidar_options_.seed = seed;
-    lidar_options_.motion_compensation = motion_compensation;
+        thetas_(DriftedCalibrations(drift, description.rig.theta0, options.frames, scene_.frame_period_s,
+                                    options.seed)) {
+    camera_options_.samples_per_pixel = options.samples_per_pixel;
+    camera_options_.noise = options.camera_noise;
+    camera_options_.seed = options.seed;
+    lidar_options_.seed = options.seed;
+    lidar_options_.motion_compensation = options.motion_compensation;
     const std::string why = camera_options_.Check();
     if (!why.empty()) throw ConfigError(why);
   }
@@ -222,8 +224,7 @@ SequenceSummary WriteSequence(const SequenceOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   const SceneDescription description = LoadSceneDescription(options.scene);
   const DriftSpec drift = LoadDriftSpec(options.drift);
-  const FrameSource source(description, options.frames, options.seed, drift, options.samples_per_pixel,
-                           options.camera_noise, options.motion_compensation);
+  const FrameSource source(description, drift, options);
   int begin = 0, end = 0;
   ShardRange(options.frames, options.shard_index, options.shard_count, &begin, &end);
 
@@ -275,7 +276,9 @@ SequenceSummary WriteSequence(const SequenceOptions& options) {
 std::function<void()> SequenceFrameWriter(const std::string& scene_name, const std::string& scratch_dir) {
   constexpr int kFrames = 1000;  // frames available to successive calls (wraps)
   const SceneDescription description = LoadSceneDescription(scene_name);
-  auto source = std::make_shared<FrameSource>(description, kFrames, 0, LoadDriftSpec("none"), 1, true, true);
+  SequenceOptions options;  // seed 0, 1 sample per pixel, camera noise, compensated sweeps
+  options.frames = kFrames;
+  auto source = std::make_shared<FrameSource>(description, LoadDriftSpec("none"), options);
   MakeFrameFolders(scratch_dir);
   auto next = std::make_shared<int>(0);
   return [source, next, scratch_dir] {

@@ -289,10 +289,9 @@ TEST_F(SequenceTest, RawSweepIsTheCompensatedSweepAtEachFiringTime) {
   const int k = 2;
   char name[16];
   std::snprintf(name, sizeof(name), "%010d", k);
-  for (const char* camera_file : {"/image_02/data/", "/depth_02/data/"}) {
-    const std::string ext = camera_file[1] == 'i' ? ".png" : ".exr";
-    EXPECT_EQ(ReadFileBytes(raw_dir + camera_file + name + ext), ReadFileBytes(whole_ + camera_file + name + ext));
-  }
+  for (const std::string& file :
+       {"/image_02/data/" + std::string(name) + ".png", "/depth_02/data/" + std::string(name) + ".exr"})
+    EXPECT_EQ(ReadFileBytes(raw_dir + file), ReadFileBytes(whole_ + file)) << file;
   const LidarCloud raw = ReadVelodyneBin(raw_dir + "/velodyne_points/data/" + name + ".bin");
   const LidarCloud comp = ReadVelodyneBin(whole_ + "/velodyne_points/data/" + name + ".bin");
   ASSERT_EQ(raw.size(), comp.size());
