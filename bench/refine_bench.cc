@@ -60,6 +60,7 @@ std::string RunRefineBench(const RefineBenchOptions& o) {
     for (size_t i = 0; i < images.size(); ++i) {
       const auto t0 = std::chrono::steady_clock::now();
       frames.push_back(MakeRefineFrame(images[i], clouds[i], ro));
+      frames.back().world_from_lidar = ds.frames[i].world_from_lidar;
       prep_ms.push_back(MsSince(t0));
     }
     const auto t0 = std::chrono::steady_clock::now();

@@ -64,6 +64,7 @@ Json RefineJson(const RefineResult& r) {
           {"sigma_g_px", Finite(r.sigma_g_px)},
           {"sigma_xi", Finite(r.sigma_xi)},
           {"edge_points", r.edge_points},
+          {"effective_frames", Finite(r.effective_frames)},
           {"cost_start_px", Finite(r.cost_start_px)},
           {"cost_final_px", Finite(r.cost_final_px)},
           {"random_px", Finite(r.random_px)},
@@ -196,6 +197,7 @@ int RunCalibrate(const CalibrateOptions& o) {
       if (o.refine) {
         const auto t1 = std::chrono::steady_clock::now();
         refine_frames.push_back(MakeRefineFrame(image, cloud, refine_options));
+        refine_frames.back().world_from_lidar = f.world_from_lidar;
         refine_ms += MsSince(t1);
       }
     }

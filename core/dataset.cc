@@ -162,7 +162,14 @@ void AddCalicaSequence(const fs::path& root, const std::string& camera, Dataset*
     truth.resize(ds->frames.size());
     truth.insert(truth.end(), rows.begin(), rows.end());
   }
+  const size_t first = ds->frames.size();
   AddFrames(FoldersOf(root, camera), nominal, &truth, ds);
+  // poses.txt (DESIGN.md): row i is frame i of this member.
+  if (const fs::path poses = root / "poses.txt"; IsFile(poses)) {
+    const std::vector<Rigid3d> rows = ReadPoses(poses.string());
+    for (size_t k = first; k < ds->frames.size(); ++k)
+      if (k - first < rows.size()) ds->frames[k].world_from_lidar = rows[k - first];
+  }
 }
 }  // namespace
 

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "core/calibration.h"
+#include "core/rigid3.h"
 
 namespace calica {
 
@@ -40,6 +41,9 @@ struct DatasetFrame {
   // The known true theta: calibration_truth.csv row of a sequence, the KITTI
   // calibration (xi = 0) for KITTI; nullopt when unknown.
   std::optional<Calibration> truth;
+  // The rig's pose (poses.txt's world_from_lidar, row i for frame i) where
+  // the folder has one (calica sequences); nullopt otherwise.
+  std::optional<Rigid3d> world_from_lidar;
 };
 
 struct Dataset {

@@ -177,6 +177,7 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
     if (s.refine.enabled) {
       const auto tr = Clock::now();
       window.push_back(MakeRefineFrame(bgr, cloud, refine_options));
+      window.back().world_from_lidar = scene.trajectory.At(i * scene.frame_period_s);  // as poses.txt
       if (static_cast<int>(window.size()) > s.refine.window) window.pop_front();
       if (static_cast<int>(window.size()) == s.refine.window && (i + 1) % s.refine.every == 0) {
         const std::vector<RefineFrame> frames(window.begin(), window.end());

@@ -369,7 +369,7 @@ void Invert(const Eigen::Matrix<double, 8, 8>& h, const std::vector<int>& free, 
 // and the marginal sigmas of J^T J over the vertical edges' rows alone.
 Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& finest, int li, const Parametrised& par,
                        const std::vector<std::vector<Eigen::Vector3d>>& rotated, const double* x,
-                       const std::vector<int>& held, const RefineOptions& o) {
+                       const std::vector<int>& held, double inflation) {
   Uncertainty u;
   const Calibration at = ThetaOf(par, x);
   Eigen::Matrix<double, 8, 8> h = Eigen::Matrix<double, 8, 8>::Zero(), h_vertical = h;
@@ -398,12 +398,38 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
     if (std::find(held.begin(), held.end(), i) == held.end()) free.push_back(i);
   const int m = static_cast<int>(free.size());
   const double sigma2 = n_in > m ? ss / (n_in - m) : std::numeric_limits<double>::infinity();
-  Invert(h, free, sigma2, o.covariance_inflation, &u.covariance, u.sigma);
-  Invert(h_vertical, free, sigma2, o.covariance_inflation, nullptr, u.sigma_vertical);
+  Invert(h, free, sigma2, inflation, &u.covariance, u.sigma);
+  Invert(h_vertical, free, sigma2, inflation, nullptr, u.sigma_vertical);
   return u;
 }
 
 }  // namespace
+
+double EffectiveFrames(const std::vector<RefineFrame>& frames, const RefineOptions& o) {
+  const double n = static_cast<double>(frames.size());
+  for (const RefineFrame& f : frames)
+    if (!f.world_from_lidar) return n;
+  double effective = frames.empty() ? 0.0 : 1.0;
+  for (size_t k = 1; k < frames.size(); ++k) {
+    const std::vector<LidarEdgePoint>& points = frames[k].edge_points;
+    if (points.empty()) {
+      effective += 1.0;  // nothing to compare: no shared placement error either
+      continue;
+    }
+    double moved_deg = std::numeric_limits<double>::infinity();
+    for (size_t j = 0; j < k; ++j) {
+      const Rigid3d j_from_k = frames[j].world_from_lidar->Inverse() * *frames[k].world_from_lidar;
+      double sum = 0;
+      for (const LidarEdgePoint& e : points) {
+        const Eigen::Vector3d q = j_from_k * e.point;
+        sum += std::atan2(e.point.cross(q).norm(), e.point.dot(q));
+      }
+      moved_deg = std::min(moved_deg, sum / points.size() * 180.0 / M_PI);
+    }
+    effective += std::min(1.0, moved_deg / o.view_decorrelation_deg);
+  }
+  return effective;
+}
 
 double ReverseEdgeScore(const std::vector<RefineFrame>& frames, const Calibration& theta, double cap_px) {
   double ss = 0;
@@ -509,6 +535,7 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
 
   RefineResult res;
   res.frames = static_cast<int>(frames.size());
+  res.effective_frames = EffectiveFrames(frames, o);
   res.theta = hold;
   res.start = start;
   size_t n_points = 0;
@@ -561,7 +588,9 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
       res.start = b;
     }
   }
-  Uncertainty u = Covariance(frames, levels[finest], finest, par, rotated, x, held, o);
+  // Correlated views count less (EffectiveFrames).
+  const double inflation = o.covariance_inflation * static_cast<double>(frames.size()) / res.effective_frames;
+  Uncertainty u = Covariance(frames, levels[finest], finest, par, rotated, x, held, inflation);
 
   // Groups beyond their sigma limits go back to `hold` and are held; the
   // rest is solved again on the finest level.
@@ -578,27 +607,52 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
       default: return u.sigma[i] <= o.max_sigma_xi;
     }
   };
-  bool changed = false;
-  for (int g = 0; g < kRefineGroups; ++g) {
-    bool free_here = false, ok = true;
-    for (int i = 0; i < 8; ++i) {
-      if (group_of[i] != g || std::find(held.begin(), held.end(), i) != held.end()) continue;
-      free_here = true;
-      ok &= within_limits(i);
+  // Every group decided on the full covariance, in the order of RefineGroup.
+  auto decide = [&] {
+    bool changed = false;
+    for (int g = 0; g < kRefineGroups; ++g) {
+      bool free_here = false, ok = true;
+      for (int i = 0; i < 8; ++i) {
+        if (group_of[i] != g || std::find(held.begin(), held.end(), i) != held.end()) continue;
+        free_here = true;
+        ok &= within_limits(i);
+      }
+      // xi is read as the bend of edges far from the centre relative to g's
+      // scale: with g held (unseen) xi is held too.
+      if (g == kRefineXi && free_here && !res.observable[kRefineG] && o.solve_xi) ok = false;
+      res.observable[g] = free_here && ok;
+      if (free_here && !ok) {
+        for (int i = 0; i < 8; ++i)
+          if (group_of[i] == g) x[i] = x_hold[i], held.push_back(i);
+        changed = true;
+      }
     }
-    res.observable[g] = free_here && ok;
-    if (free_here && !ok) {
-      for (int i = 0; i < 8; ++i)
-        if (group_of[i] == g) x[i] = x_hold[i], held.push_back(i);
-      changed = true;
-    }
-  }
-  if (changed) {
+    return changed;
+  };
+  // The free groups are solved again on the finest level from where they
+  // stopped. Where the intrinsics were held they may sit where they
+  // compensated them (a rotation that made up for a sliding xi: 0.69 deg
+  // off on the checkerboard, docs/refine.md), so they are also solved coarse
+  // to fine from the winning begin with the held groups at `hold`, and the
+  // lower finest-level cost is kept. (The same restart where only
+  // translation is held moved the highway's loop to 0.143 deg / 0.047 m /
+  // overlay 3.41 px from 0.194 / 0.038 / 3.13: not used there.)
+  auto resolve = [&] {
     std::sort(held.begin(), held.end());
     held.erase(std::unique(held.begin(), held.end()), held.end());
     res.iterations += Solve(frames, levels, finest, par, rotated, x, held, o);
-    u = Covariance(frames, levels[finest], finest, par, rotated, x, held, o);
-  }
+    if (o.solve_intrinsics && !res.observable[kRefineG]) {
+      double xr[8];
+      XOf(res.start, par.r_start, xr);
+      for (int i : held) xr[i] = x_hold[i];
+      res.iterations += Solve(frames, levels, 0, par, rotated, xr, held, o);
+      if (SumSquares(frames, levels[finest], finest, ThetaOf(par, xr), 1, nullptr) <
+          SumSquares(frames, levels[finest], finest, ThetaOf(par, x), 1, nullptr))
+        std::copy(xr, xr + 8, x);
+    }
+    u = Covariance(frames, levels[finest], finest, par, rotated, x, held, inflation);
+  };
+  if (decide()) resolve();
   res.covariance = u.covariance;
   for (int i = 0; i < 3; ++i) {
     res.sigma_rot_deg[i] = u.sigma[i] * 180.0 / M_PI;

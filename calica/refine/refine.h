@@ -64,11 +64,16 @@
 // covariance_inflation: neighbouring edge points share an image edge,
 // so their residuals are correlated and (J^T J)^-1 alone is too optimistic
 // (inflation measured against the spread of solutions over scenes: test
-// Refine.CovarianceMatchesTheSpreadOverSeeds).
+// Refine.CovarianceMatchesTheSpreadOverSeeds); and times frames /
+// effective_frames: frames that repeat a view repeat its placement errors
+// too, so a static rig's window is worth one frame (EffectiveFrames).
 // A parameter group (rotation, translation, g, xi) whose marginal sigma
 // exceeds its limit, or whose part of the Hessian is rank-deficient, is
 // reported unobservable and held at Refine's `hold` while the rest is solved
-// again. Lateral translation (the camera's x) must also pass its limit on
+// again (from where it stopped and, coarse to fine, from the start with the
+// held groups at `hold`: the lower cost wins, so that nothing stays where it
+// compensated a held group). xi is held with g (it is the bend of the
+// edges far from the centre at g's scale). Lateral translation (the camera's x) must also pass its limit on
 // the vertical edges alone (the Hessian of the within-row points,
 // RefineResult::sigma_trans_vertical_m): a vertical edge's image column
 // moves by f / Z px per metre of t_x and its point is placed to half an
@@ -86,11 +91,13 @@
 #include <Eigen/Core>
 #include <array>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/calibration.h"
 #include "core/point_cloud_io.h"
+#include "core/rigid3.h"
 
 namespace calica {
 
@@ -120,6 +127,14 @@ struct RefineOptions {
   bool solve_xi = true;              // false: xi held, g solved (f = g (1 + xi_start))
   // Observability (marginal 1-sigma limits) and honesty.
   double covariance_inflation = 3.0;
+  // Frames of a window that see nearly the same view share their edge
+  // points' placement errors (the rows' staircase on a silhouette moves with
+  // the view, not with the frame), so they count as fewer than one frame
+  // each in the covariance (RefineResult::effective_frames). A frame counts
+  // fully once its edge points have moved by this angle [deg] relative to
+  // the Lidar's beams since the most similar earlier frame: the HDL-64E's
+  // row gap (~0.4 deg), the period of the staircase.
+  double view_decorrelation_deg = 0.4;
   double max_sigma_rot_deg = 0.1, max_sigma_trans_m = 0.03, max_sigma_g_rel = 0.005, max_sigma_xi = 0.05;
   bool vertical_translation_test = true;  // t_x must also pass max_sigma_trans_m on the vertical edges alone (header)
   int min_edge_points = 100;         // over the window, seen in the image at the start
@@ -174,6 +189,9 @@ struct RefineFrame {
   // reflectance), <= RefineOptions::max_intensity_points (a fixed stride).
   cv::Mat grey;
   std::vector<Eigen::Vector4f> intensity_points;
+  // The rig's pose at the frame (poses.txt's world_from_lidar), set by the
+  // caller where known; it only sizes the covariance (effective_frames).
+  std::optional<Rigid3d> world_from_lidar;
 };
 
 // image: 8-bit, 1 or 3 channels (BGR). Throws ConfigError for bad options and
@@ -202,6 +220,9 @@ struct RefineResult {
   Eigen::Matrix<double, 8, 8> covariance = Eigen::Matrix<double, 8, 8>::Zero();  // x = (omega, t, g, xi)
   int edge_points = 0;      // in the image at the solution, over the window
   int frames = 0;
+  // How many independent views the window holds (EffectiveFrames); the
+  // covariance is the one of J^T J scaled by frames / effective_frames.
+  double effective_frames = 0;
   double cost_start_px = 0; // RMS residual at the finest cap (RefineCost's), at the caller's start
   double cost_final_px = 0; // the same at the solution
   // What a point at a random place scores at the finest cap (the maps' RMS
@@ -226,6 +247,16 @@ struct RefineResult {
 // or hold theta of a camera model other than USM.
 RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& start, const RefineOptions& options,
                     const Calibration* hold = nullptr);
+
+// The number of independent views among `frames`, in [1, frames.size()]:
+// 1 + sum over k >= 1 of min(1, a_k / view_decorrelation_deg), a_k the mean
+// angle [deg] by which frame k's edge points (Lidar frame, as seen from the
+// Lidar) move when seen from the rig's pose at the most similar earlier
+// frame (smallest a_k over j < k). A static rig repeating one view counts
+// once; a car at 8 m/s in a street, whose edge points move by ~2 deg a
+// frame, counts every frame. Without a pose on every frame: frames.size()
+// (each frame independent).
+double EffectiveFrames(const std::vector<RefineFrame>& frames, const RefineOptions& options);
 
 // The reverse (image-to-sweep) half of a symmetric chamfer score: RMS over
 // the frames' image edge samples of their distance [px] to the nearest

@@ -25,6 +25,7 @@ std::string RefineOptions::Check() const {
   if (max_iterations < 1 || max_iterations > 1000) return "refine: max_iterations must be in [1, 1000]";
   if (!(max_alignment_ratio > 0)) return "refine: max_alignment_ratio must be > 0";
   if (!(covariance_inflation >= 1)) return "refine: covariance_inflation must be >= 1";
+  if (!(view_decorrelation_deg > 0 && view_decorrelation_deg <= 10)) return "refine: view_decorrelation_deg must be in (0, 10]";
   if (!(max_sigma_rot_deg > 0 && max_sigma_trans_m > 0 && max_sigma_g_rel > 0 && max_sigma_xi > 0))
     return "refine: the sigma limits must be > 0";
   if (min_edge_points < 1) return "refine: min_edge_points must be >= 1";

@@ -49,6 +49,21 @@ TEST_F(Cli, ThreadsBeyondTheBoundAreExitTwoNamingFlagAndBound) {
 #endif
 }
 
+#if CALICA_TEST_HAVE_NET
+// poses.txt sizes the refinement's covariance (effective frames), so a
+// sequence's broken poses.txt is exit 2 naming the file and line, before any
+// frame is read, and no RESULT.json is written.
+TEST_F(Cli, BrokenPosesAreExitTwoNamingTheFile) {
+  const std::string seq = dir_ / "posed";
+  ASSERT_EQ(Calica("sim --scene city --frames 2 --seed 5 --drift none --quiet --out " + seq).rc, 0);
+  const std::string poses = Slurp(fs::path(seq) / "poses.txt");
+  std::ofstream(fs::path(seq) / "poses.txt") << poses.substr(0, poses.find('\n') + 1) << "1 0 0 0 0 1 0 x 0 0 1 0\n";
+  ExpectOneLineError("calibrate --model none --refine --data " + seq + " --out " + (dir_ / "posed.json"),
+                     {seq + "/poses.txt", "line 2", "'x' is not a finite number"});
+  EXPECT_FALSE(fs::exists(dir_ / "posed.json"));
+}
+#endif
+
 // A PNG whose IHDR is followed by an ancillary chunk with a wrong CRC:
 // libpng warns ("tEXt: CRC error") and decodes the image.
 std::string PngWithBadAncillaryCrc(const std::string& good) {

@@ -307,6 +307,77 @@ TEST(Refine, CovarianceMatchesTheSpreadOverSeeds) {
   EXPECT_LT(z_g, 2.5);
 }
 
+TEST(Refine, RepeatedViewsCountOnce) {
+  // Two views, each repeated: the same sweeps and images, so the same
+  // placement errors; the window is worth two frames (EffectiveFrames) and
+  // its sigmas are the pair's, not 1 / sqrt(2) of them.
+  const Calibration truth = Truth();
+  RefineOptions o;
+  o.global_start = false;
+  std::vector<RefineFrame> pair = Window(truth, 10, 2, o);
+  pair[0].world_from_lidar = Rigid3d();
+  pair[1].world_from_lidar = Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(2.0, 0, 0));
+  const std::vector<RefineFrame> repeated = {pair[0], pair[1], pair[0], pair[1]};
+  EXPECT_DOUBLE_EQ(EffectiveFrames(pair, o), 2.0);
+  EXPECT_DOUBLE_EQ(EffectiveFrames(repeated, o), 2.0);
+  // Driving 2 m a frame: the boxes at 6-20 m and up to 50 deg aside move by
+  // degrees, every frame counts.
+  std::vector<RefineFrame> driving = repeated;
+  for (int k = 0; k < 4; ++k) driving[k].world_from_lidar = Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(2.0 * k, 0, 0));
+  EXPECT_DOUBLE_EQ(EffectiveFrames(driving, o), 4.0);
+  // Creeping 1 cm a frame: a small fraction of the 0.4 deg decorrelation angle.
+  std::vector<RefineFrame> creeping = driving;
+  for (int k = 0; k < 4; ++k) creeping[k].world_from_lidar = Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.01 * k, 0, 0));
+  EXPECT_GT(EffectiveFrames(creeping, o), 1.0);
+  EXPECT_LT(EffectiveFrames(creeping, o), 1.5);
+  // A frame without a pose: every frame counts (independent, the default).
+  std::vector<RefineFrame> unposed = repeated;
+  unposed[2].world_from_lidar.reset();
+  EXPECT_DOUBLE_EQ(EffectiveFrames(unposed, o), 4.0);
+
+  const Calibration start = Deviated(truth, {0.3, -0.3, 0.3}, {0.03, 0.03, -0.03}, 8.0, 0.0);
+  const RefineResult r2 = Refine(pair, start, o), r4 = Refine(repeated, start, o), r4u = Refine(unposed, start, o);
+  ASSERT_EQ(r2.status, "converged");
+  EXPECT_DOUBLE_EQ(r4.effective_frames, 2.0);
+  // The residual variance divides by n - 8 over 2 and 4 frames' points:
+  // < 1 % apart at ~1000 points a frame.
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(r4.sigma_rot_deg[i] / r2.sigma_rot_deg[i], 1.0, 0.01) << i;
+    EXPECT_NEAR(r4.sigma_trans_m[i] / r2.sigma_trans_m[i], 1.0, 0.01) << i;
+    EXPECT_NEAR(r4u.sigma_rot_deg[i] / r2.sigma_rot_deg[i], std::sqrt(0.5), 0.01) << i;  // counted as 4 views
+  }
+  EXPECT_NEAR(r4.sigma_g_px / r2.sigma_g_px, 1.0, 0.01);
+  EXPECT_LT(ComputeErrors(r4.theta, r2.theta).rot_geodesic_deg, 1e-3);
+}
+
+TEST(Refine, HoldingGAfterTheSolveEqualsHoldingItFromTheStart) {
+  // g made unobservable (a limit nobody meets): xi, read relative to g, is
+  // held with it, and the extrinsics are solved again from the start
+  // instead of where they had compensated the sliding intrinsics, so the
+  // result is the solve with the intrinsics held from the beginning.
+  const Calibration truth = Truth();
+  RefineOptions o;
+  o.global_start = false;
+  o.max_sigma_g_rel = 1e-9;
+  o.max_sigma_trans_m = 1.0;  // translation kept free in both solves: the comparison is about g and xi
+  const std::vector<RefineFrame> frames = Window(truth, 2, 2, o);
+  const Calibration start = Deviated(truth, {0.4, -0.3, 0.3}, {0.04, -0.03, 0.03}, 0.0, 0.0);
+  const RefineResult r = Refine(frames, start, o);
+  EXPECT_EQ(r.status, "partial");
+  EXPECT_FALSE(r.observable[kRefineG]);
+  EXPECT_FALSE(r.observable[kRefineXi]);
+  EXPECT_EQ(r.theta.f, start.f);
+  EXPECT_EQ(r.theta.xi, start.xi);
+  RefineOptions held = o;
+  held.solve_intrinsics = false;
+  const RefineResult h = Refine(frames, start, held);
+  std::printf("after %.4f deg (cost %.4f), from the start %.4f deg (cost %.4f), apart %.4f deg\n",
+              ComputeErrors(r.theta, truth).rot_axis_mean_deg, r.cost_final_px, ComputeErrors(h.theta, truth).rot_axis_mean_deg,
+              h.cost_final_px, ComputeErrors(r.theta, h.theta).rot_geodesic_deg);
+  EXPECT_LT(ComputeErrors(r.theta, h.theta).rot_geodesic_deg, 0.005);
+  EXPECT_LT(ComputeErrors(r.theta, truth).rot_axis_mean_deg, 0.05);
+}
+
 TEST(Refine, RejectsBadOptionsAndSizes) {
   RefineOptions bad;
   bad.caps_px = {};

@@ -123,6 +123,14 @@ TEST_F(SequenceTest, LayoutReadsBackThroughTheCoreLoaders) {
   EXPECT_EQ(depth.cols, 1242);
   // The scene description is re-runnable.
   EXPECT_NO_THROW(LoadSceneDescription(whole_ + "/scene.yaml"));
+  // Each frame carries its row of poses.txt; the city's ego drives 8 m/s,
+  // 0.8 m between frames (10 Hz).
+  const std::vector<Rigid3d> poses = ReadPoses(whole_ + "/poses.txt");
+  for (int k = 0; k < kFrames; ++k) {
+    ASSERT_TRUE(data.frames[k].world_from_lidar.has_value()) << k;
+    EXPECT_EQ(data.frames[k].world_from_lidar->translation, poses[k].translation) << k;
+  }
+  EXPECT_NEAR((data.frames[1].world_from_lidar->translation - data.frames[0].world_from_lidar->translation).norm(), 0.8, 0.05);
 }
 
 // DESIGN.md "Data layout": cv::imread (and so Python's cv2) reads the depth
