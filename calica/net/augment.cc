@@ -25,6 +25,8 @@ torch::Tensor GaussianBlur(const torch::Tensor& x, double sigma) {
 torch::Tensor ApplyCameraRealism(const torch::Tensor& rgb, const torch::Tensor& valid, const NetCameraRealismConfig& c,
                                  uint64_t key) {
   if (c.blur_px == 0 && c.vignetting == 0 && c.gamma == 0 && c.colour == 0 && c.noise == 0) return rgb;
+  // Its own stream, so that the draws below do not depend on the fraction.
+  if (c.fraction < 1 && !(RandomStream(key, 0, 0, "camera-realism-fraction").Uniform(0, 1) < c.fraction)) return rgb;
   RandomStream rs(key, 0, 0, "camera-realism");
   const double blur = rs.Uniform(0, c.blur_px), vig = rs.Uniform(0, c.vignetting);
   const double gamma = std::exp(rs.Uniform(-c.gamma, c.gamma)), noise = rs.Uniform(0, c.noise);

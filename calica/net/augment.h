@@ -14,7 +14,9 @@
 //              balance, a sensor's colour statistics);
 //   noise      Gaussian per pixel and channel, sigma uniform in [0, noise]
 //              (shot and read noise at the net's resolution);
-// then clamped to [0, 1]. All zero = identity (the shipped model).
+// then clamped to [0, 1]. All zero = identity (the shipped model). Only a
+// share `fraction` of the labels (drawn from the key) get it; the others
+// keep the render as it is, so the net also sees the clean domain.
 #pragma once
 
 #include <cstdint>

@@ -124,6 +124,7 @@ void ReadTrain(Reader& v, NetTrainConfig& x) {
     v.Field("gamma", x.camera_realism.gamma);
     v.Field("colour", x.camera_realism.colour);
     v.Field("noise", x.camera_realism.noise);
+    v.Field("fraction", x.camera_realism.fraction);
   });
   v.Field("schedule", x.schedule);
   v.Field("warmup_steps", x.warmup_steps);
@@ -192,9 +193,10 @@ std::string NetConfig::Check() const {
   {
     const auto& c = t.camera_realism;
     if (!(c.blur_px >= 0 && c.blur_px <= 3) || !(c.vignetting >= 0 && c.vignetting <= 0.9) ||
-        !(c.gamma >= 0 && c.gamma <= 1) || !(c.colour >= 0 && c.colour <= 0.5) || !(c.noise >= 0 && c.noise <= 0.2))
+        !(c.gamma >= 0 && c.gamma <= 1) || !(c.colour >= 0 && c.colour <= 0.5) || !(c.noise >= 0 && c.noise <= 0.2) ||
+        !(c.fraction >= 0 && c.fraction <= 1))
       return "train.camera_realism: blur_px in [0, 3], vignetting in [0, 0.9], gamma in [0, 1], colour in [0, 0.5], noise in "
-             "[0, 0.2]";
+             "[0, 0.2], fraction in [0, 1]";
   }
   if (t.schedule != "cosine" && t.schedule != "step" && t.schedule != "constant")
     return "train.schedule: must be cosine, step or constant";

@@ -137,6 +137,7 @@ struct NetCameraRealismConfig {
   double gamma = 0.0;       // max |ln gamma|, [0, 1]
   double colour = 0.0;      // max per-channel gain change, [0, 0.5]
   double noise = 0.0;       // max noise sigma [grey, 0..1], [0, 0.2]
+  double fraction = 1.0;    // share of the labels that get it, [0, 1] (the rest: the render as is)
 };
 
 struct NetTrainConfig {

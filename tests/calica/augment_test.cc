@@ -36,6 +36,30 @@ TEST(CameraRealism, OffIsTheIdentityAndDrawsFollowTheKey) {
   EXPECT_FALSE(torch::equal(ApplyCameraRealism(img, valid, c, 3), ApplyCameraRealism(img, valid, c, 4)));
 }
 
+// fraction: that share of the keys is augmented, the rest is the render as
+// is; an augmented key gets the same image as with fraction 1 (the draws
+// do not depend on it). 400 keys at 0.5: 200 +- 10 (binomial sigma) within
+// 4 sigma.
+TEST(CameraRealism, FractionPicksTheAugmentedLabels) {
+  const torch::Tensor img = Normalise(RandomImage(12, 20, 2)), valid = torch::ones({1, 12, 20});
+  NetCameraRealismConfig all;
+  all.gamma = 0.5;
+  all.colour = 0.2;
+  NetCameraRealismConfig half = all, none = all;
+  half.fraction = 0.5;
+  none.fraction = 0.0;
+  int augmented = 0;
+  for (uint64_t key = 0; key < 400; ++key) {
+    const torch::Tensor h = ApplyCameraRealism(img, valid, half, key);
+    EXPECT_TRUE(torch::equal(ApplyCameraRealism(img, valid, none, key), img));
+    if (torch::equal(h, img)) continue;
+    ++augmented;
+    EXPECT_TRUE(torch::equal(h, ApplyCameraRealism(img, valid, all, key))) << key;
+  }
+  EXPECT_GE(augmented, 160);
+  EXPECT_LE(augmented, 240);
+}
+
 // The blur is OpenCV's GaussianBlur with the same sigma (its kernel radius
 // ceil(2.5 sigma), replicated borders) to float rounding (1e-5 of grey).
 TEST(CameraRealism, BlurIsOpenCvsGaussian) {
