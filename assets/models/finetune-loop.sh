@@ -13,7 +13,8 @@
 # Environment: DATA (data-ablation/), EVAL (data-eval/), KITTI
 # (../shared/data/kitti), INIT (assets/models/calica-s.safetensors),
 # KITTI_WEIGHT (15), SIGMA_LABELS (512), STEPS (the config's 3000; fewer for a
-# smoke run). An interrupted run resumes from its
+# smoke run), CONFIG (assets/models/calica-s-loop.yaml; calica-s-realism.yaml
+# is ft12's). An interrupted run resumes from its
 # checkpoint when the script is run again.
 set -euo pipefail
 bin=$(realpath "${1:?calica binary}")
@@ -30,7 +31,7 @@ log() { echo "[$(date -u +%H:%M:%S)] $*" | tee -a "$out/finetune.log"; }
 
 [ -d "$data" ] || OUT=$data "$root/assets/models/make-train-data.sh" "$bin" 20 > "$out/data.log" 2>&1
 {
-  sed -e '/^  sources:/d' "$root/assets/models/calica-s-loop.yaml"
+  sed -e '/^  sources:/d' "${CONFIG:-$root/assets/models/calica-s-loop.yaml}"
   echo "  sources:    # every sequence of $data, then KITTI's training frames"
   for s in "$data"/*/calibration_truth.csv; do echo "    - $(dirname "$s")"; done
   echo "    - {path: $kitti/object/training, weight: $weight}"

@@ -416,15 +416,20 @@ double EffectiveFrames(const std::vector<RefineFrame>& frames, const RefineOptio
       effective += 1.0;  // nothing to compare: no shared placement error either
       continue;
     }
+    // A mean over at most ~256 of the frame's points (a fixed stride): enough
+    // for a mean angle, and O(window^2) comparisons stay cheap.
+    const size_t stride = std::max<size_t>(1, points.size() / 256);
     double moved_deg = std::numeric_limits<double>::infinity();
     for (size_t j = 0; j < k; ++j) {
       const Rigid3d j_from_k = frames[j].world_from_lidar->Inverse() * *frames[k].world_from_lidar;
       double sum = 0;
-      for (const LidarEdgePoint& e : points) {
-        const Eigen::Vector3d q = j_from_k * e.point;
-        sum += std::atan2(e.point.cross(q).norm(), e.point.dot(q));
+      size_t n = 0;
+      for (size_t i = 0; i < points.size(); i += stride, ++n) {
+        const Eigen::Vector3d& p = points[i].point;
+        const Eigen::Vector3d q = j_from_k * p;
+        sum += std::atan2(p.cross(q).norm(), p.dot(q));
       }
-      moved_deg = std::min(moved_deg, sum / points.size() * 180.0 / M_PI);
+      moved_deg = std::min(moved_deg, sum / n * 180.0 / M_PI);
     }
     effective += std::min(1.0, moved_deg / o.view_decorrelation_deg);
   }

@@ -56,6 +56,16 @@ TEST(NetConfig, ShippedConfigsReadAsWritten) {
   EXPECT_EQ(loop.labels.rig_rot_deg, s.labels.rig_rot_deg);
   EXPECT_EQ(s.labels.loop_fraction, 0.0);
   EXPECT_EQ(s.train.camera_realism.blur_px, 0.0);
+  EXPECT_EQ(loop.train.camera_realism.fraction, 1.0);  // the default: every label
+  // ft12's recipe: calica-s-loop.yaml with stronger realism on half the labels.
+  const NetConfig realism = LoadNetConfig(std::string(CALICA_ASSETS_DIR) + "/models/calica-s-realism.yaml");
+  EXPECT_EQ(realism.train.camera_realism.blur_px, 3.0);
+  EXPECT_EQ(realism.train.camera_realism.noise, 0.13);
+  EXPECT_EQ(realism.train.camera_realism.fraction, 0.5);
+  EXPECT_EQ(realism.labels.loop_fraction, loop.labels.loop_fraction);
+  EXPECT_EQ(realism.train.max_steps, loop.train.max_steps);
+  EXPECT_EQ(realism.train.lr, loop.train.lr);
+  EXPECT_EQ(realism.model.width, s.model.width);
   const NetConfig paper = LoadNetConfig(std::string(CALICA_ASSETS_DIR) + "/models/calica-paper.yaml");
   EXPECT_EQ(paper.model.resnet_depth, 50);
   EXPECT_EQ(paper.train.batch_size, 60);
