@@ -612,39 +612,35 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
       default: return u.sigma[i] <= o.max_sigma_xi;
     }
   };
-  // Every group decided on the full covariance, in the order of RefineGroup.
-  auto decide = [&] {
-    bool changed = false;
-    for (int g = 0; g < kRefineGroups; ++g) {
-      bool free_here = false, ok = true;
-      for (int i = 0; i < 8; ++i) {
-        if (group_of[i] != g || std::find(held.begin(), held.end(), i) != held.end()) continue;
-        free_here = true;
-        ok &= within_limits(i);
-      }
-      // xi is read as the bend of edges far from the centre relative to g's
-      // scale: with g held (unseen) xi is held too.
-      if (g == kRefineXi && free_here && !res.observable[kRefineG] && o.solve_xi) ok = false;
-      res.observable[g] = free_here && ok;
-      if (free_here && !ok) {
-        for (int i = 0; i < 8; ++i)
-          if (group_of[i] == g) x[i] = x_hold[i], held.push_back(i);
-        changed = true;
-      }
+  bool changed = false;
+  for (int g = 0; g < kRefineGroups; ++g) {
+    bool free_here = false, ok = true;
+    for (int i = 0; i < 8; ++i) {
+      if (group_of[i] != g || std::find(held.begin(), held.end(), i) != held.end()) continue;
+      free_here = true;
+      ok &= within_limits(i);
     }
-    return changed;
-  };
-  // The free groups are solved again on the finest level from where they
-  // stopped. Where the intrinsics were held they may sit where they
-  // compensated them (a rotation that made up for a sliding xi: 0.69 deg
-  // off on the checkerboard, docs/refine.md), so they are also solved coarse
-  // to fine from the winning begin with the held groups at `hold`, and the
-  // lower finest-level cost is kept. (The same restart where only
-  // translation is held moved the highway's loop to 0.143 deg / 0.047 m /
-  // overlay 3.41 px from 0.194 / 0.038 / 3.13: not used there.)
-  auto resolve = [&] {
+    // xi is read as the bend of edges far from the centre at g's scale: with
+    // g held (unseen) xi is held too (g is decided first, RefineGroup order).
+    if (g == kRefineXi && free_here && !res.observable[kRefineG] && o.solve_xi) ok = false;
+    res.observable[g] = free_here && ok;
+    if (free_here && !ok) {
+      for (int i = 0; i < 8; ++i)
+        if (group_of[i] == g) x[i] = x_hold[i], held.push_back(i);
+      changed = true;
+    }
+  }
+  if (changed) {
     std::sort(held.begin(), held.end());
     held.erase(std::unique(held.begin(), held.end()), held.end());
+    // The free groups are solved again on the finest level from where they
+    // stopped. Where the intrinsics were held they may sit where they
+    // compensated them (a rotation that made up for a sliding xi: 0.69 deg
+    // off on the checkerboard, docs/refine.md), so they are also solved
+    // coarse to fine from the winning begin with the held groups at `hold`,
+    // and the lower finest-level cost is kept. (The same restart where only
+    // translation is held moved the highway's loop to 0.143 deg / 0.047 m /
+    // overlay 3.41 px from 0.194 / 0.038 / 3.13: not used there.)
     res.iterations += Solve(frames, levels, finest, par, rotated, x, held, o);
     if (o.solve_intrinsics && !res.observable[kRefineG]) {
       double xr[8];
@@ -656,8 +652,7 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
         std::copy(xr, xr + 8, x);
     }
     u = Covariance(frames, levels[finest], finest, par, rotated, x, held, inflation);
-  };
-  if (decide()) resolve();
+  }
   res.covariance = u.covariance;
   for (int i = 0; i < 3; ++i) {
     res.sigma_rot_deg[i] = u.sigma[i] * 180.0 / M_PI;
