@@ -1,6 +1,7 @@
 # calica-s-realism (ft12 of MODEL_CARD.md): calica-s-loop.yaml with four times its
 # camera realism on half the labels (train.camera_realism.fraction), run on the
 # 208 sequences of make-train-data.sh with KITTI at weight 38:
+#   EXTRA_SHORT=120 assets/models/make-train-data.sh build/app/calica 40   # data-train/
 #   DATA=data-train KITTI_WEIGHT=38 CONFIG=assets/models/calica-s-realism.yaml \
 #     assets/models/finetune-loop.sh build/app/calica OUT
 # What follows is calica-s-loop.yaml's description.
