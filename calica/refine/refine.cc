@@ -406,9 +406,8 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
 }  // namespace
 
 double EffectiveFrames(const std::vector<RefineFrame>& frames, const RefineOptions& o) {
-  const double n = static_cast<double>(frames.size());
   for (const RefineFrame& f : frames)
-    if (!f.world_from_lidar) return n;
+    if (!f.world_from_lidar) return static_cast<double>(frames.size());
   double effective = frames.empty() ? 0.0 : 1.0;
   for (size_t k = 1; k < frames.size(); ++k) {
     const std::vector<LidarEdgePoint>& points = frames[k].edge_points;

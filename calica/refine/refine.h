@@ -70,11 +70,12 @@
 // A parameter group (rotation, translation, g, xi) whose marginal sigma
 // exceeds its limit, or whose part of the Hessian is rank-deficient, is
 // reported unobservable and held at Refine's `hold` while the rest is solved
-// again (from where it stopped and, coarse to fine, from the start with the
-// held groups at `hold`: the lower cost wins, so that nothing stays where it
-// compensated a held group). xi is held with g (it is the bend of the
-// edges far from the centre at g's scale). Lateral translation (the camera's x) must also pass its limit on
-// the vertical edges alone (the Hessian of the within-row points,
+// again: from where it stopped and, where the intrinsics were held, also
+// coarse to fine from the start with the held groups at `hold` (the lower
+// cost wins, so that rotation does not stay where it compensated a sliding
+// xi). xi is held with g (it is the bend of the edges far from the centre
+// at g's scale). Lateral translation (the camera's x) must also pass its
+// limit on the vertical edges alone (the Hessian of the within-row points,
 // RefineResult::sigma_trans_vertical_m): a vertical edge's image column
 // moves by f / Z px per metre of t_x and its point is placed to half an
 // azimuth step (0.09 deg), while a horizontal edge sees t_x only through

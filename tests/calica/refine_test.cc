@@ -352,9 +352,10 @@ TEST(Refine, RepeatedViewsCountOnce) {
 
 TEST(Refine, HoldingGAfterTheSolveEqualsHoldingItFromTheStart) {
   // g made unobservable (a limit nobody meets): xi, read relative to g, is
-  // held with it, and the extrinsics are solved again from the start
-  // instead of where they had compensated the sliding intrinsics, so the
-  // result is the solve with the intrinsics held from the beginning.
+  // held with it, and the result is the solve with the intrinsics held from
+  // the beginning. (On this scene the finest level alone would also get
+  // back there; the restart from the start is what the checkerboard needs,
+  // docs/refine.md "Repeated views".)
   const Calibration truth = Truth();
   RefineOptions o;
   o.global_start = false;
