@@ -1,3 +1,5 @@
+#include <malloc.h>
+
 #include <cstdio>
 #include <exception>
 
@@ -16,10 +18,24 @@ void AddVerboseFlag(CLI::App& app, bool* verbose) {
   for (CLI::App* sub : app.get_subcommands({})) sub->add_flag("--verbose", *verbose, help);
 }
 
+// glibc's allocator policy for this process. Images, distance maps and
+// tensors of 0.2-30 MB are allocated and freed many times a frame (the
+// refinement's frame preparation makes ~40 maps of 1.9 MB for a 1242 x 375
+// image). With glibc's defaults many of them are mmapped or trimmed back to
+// the kernel on free, and every reuse page-faults the whole buffer afresh.
+// Serving blocks up to 32 MB from the heap and keeping up to 128 MB of free
+// heap cut the preparation's time by 2-3x on the 2-core development machine
+// (docs/refine.md, "Speed"). The cost: up to 128 MB more resident memory.
+void TuneAllocator() {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 128 << 20);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   using namespace calica;
+  TuneAllocator();
   app::InitThirdPartyLogging(argv[0]);
   CLI::App app{"calica: Lidar-camera self-calibration with simulation in the loop (CaLiCaNet)", "calica"};
   app.set_version_flag("--version", std::string(kCalicaVersion));

@@ -29,7 +29,7 @@ using refine_internal::NidDescent;
 
 namespace {
 
-using Grid = ceres::Grid2D<float, 1>;
+using Grid = ceres::Grid2D<uint16_t, 1>;  // RefineFrame::distance; values in steps
 using Interpolator = ceres::BiCubicInterpolator<Grid>;
 
 // Index of t_x in the parameter vector x = (omega[3], t[3], g, xi).
@@ -41,10 +41,12 @@ double Scalar(const J& x) {
   return x.a;
 }
 
-// Per-frame interpolators of one level, one per orientation bin.
+// Per-frame interpolators of one level, one per orientation bin; an
+// interpolated value times step_px is the distance [px].
 struct Level {
   std::vector<std::array<std::unique_ptr<Grid>, kRefineOrientationBins>> grids;
   std::vector<std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>> interps;
+  double step_px = 1;
 };
 
 Level MakeLevel(const std::vector<RefineFrame>& frames, int level) {
@@ -54,10 +56,11 @@ Level MakeLevel(const std::vector<RefineFrame>& frames, int level) {
   for (size_t fi = 0; fi < frames.size(); ++fi) {
     const RefineFrame& f = frames[fi];
     for (int b = 0; b < kRefineOrientationBins; ++b) {
-      l.grids[fi][b] = std::make_unique<Grid>(reinterpret_cast<const float*>(f.distance[level][b].data), 0, f.height, 0, f.width);
+      l.grids[fi][b] = std::make_unique<Grid>(f.distance[level][b].ptr<uint16_t>(), 0, f.height, 0, f.width);
       l.interps[fi][b] = std::make_unique<Interpolator>(*l.grids[fi][b]);
     }
   }
+  l.step_px = frames.empty() ? 1.0 : frames[0].distance_step_px[level];
   return l;
 }
 
@@ -83,10 +86,10 @@ std::vector<int> BinsAt(const RefineFrame& frame, const Calibration& theta) {
 // bin at its projection (see the header). Points are pre-rotated by the
 // start rotation.
 struct FrameResidual {
-  FrameResidual(const std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>* interps,
+  FrameResidual(const std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>* interps, double step_px,
                 const std::vector<Eigen::Vector3d>* rotated, std::vector<int> bins, const Calibration* base,
                 const std::array<double, kRefineOrientationBins>* outside)
-      : interps_(interps), rotated_(rotated), bins_(std::move(bins)), base_(base), outside_(outside) {}
+      : interps_(interps), step_px_(step_px), rotated_(rotated), bins_(std::move(bins)), base_(base), outside_(outside) {}
 
   template <typename T>
   bool operator()(const T* x, T* residuals) const {
@@ -116,11 +119,13 @@ struct FrameResidual {
         continue;
       }
       (*interps_)[bin]->Evaluate(uv[1], uv[0], &residuals[i]);
+      residuals[i] *= step_px_;
     }
     return true;
   }
 
   const std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>* interps_;
+  double step_px_;
   const std::vector<Eigen::Vector3d>* rotated_;
   std::vector<int> bins_;
   const Calibration* base_;
@@ -166,6 +171,7 @@ double SumSquares(const std::vector<RefineFrame>& frames, const Level& level, in
       double r = outside[std::max(bin, 0)];
       if (bin >= 0 && uv.x() >= 0 && uv.x() <= theta.width - 1 && uv.y() >= 0 && uv.y() <= theta.height - 1) {
         level.interps[fi][bin]->Evaluate(uv.y(), uv.x(), &r);
+        r *= level.step_px;
         ++n_in;
       }
       sum += r * r;
@@ -280,7 +286,7 @@ int Solve(const std::vector<RefineFrame>& frames, const std::vector<Level>& leve
     for (size_t fi = 0; fi < frames.size(); ++fi) {
       if (rotated[fi].empty()) continue;
       auto* cost = new ceres::AutoDiffCostFunction<FrameResidual, ceres::DYNAMIC, 8>(
-          new FrameResidual(&levels[li].interps[fi], &rotated[fi], BinsAt(frames[fi], at), &par.base,
+          new FrameResidual(&levels[li].interps[fi], levels[li].step_px, &rotated[fi], BinsAt(frames[fi], at), &par.base,
                             &frames[fi].outside_px[li]),
           static_cast<int>(rotated[fi].size()));
       problem.AddResidualBlock(cost, nullptr, x);
@@ -379,7 +385,7 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
     if (rotated[fi].empty()) continue;
     const int n = static_cast<int>(rotated[fi].size());
     ceres::AutoDiffCostFunction<FrameResidual, ceres::DYNAMIC, 8> cost(
-        new FrameResidual(&finest.interps[fi], &rotated[fi], BinsAt(frames[fi], at), &par.base, &frames[fi].outside_px[li]),
+        new FrameResidual(&finest.interps[fi], finest.step_px, &rotated[fi], BinsAt(frames[fi], at), &par.base, &frames[fi].outside_px[li]),
         n);
     std::vector<double> r(n);
     Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> j(n, 8);
@@ -460,7 +466,8 @@ double ReverseEdgeScore(const std::vector<RefineFrame>& frames, const Calibratio
 double RefineCost(const std::vector<RefineFrame>& frames, const Calibration& theta, int level) {
   if (frames.empty()) throw std::invalid_argument("RefineCost: no frame");
   for (const auto& f : frames)
-    if (level < 0 || level >= static_cast<int>(f.distance.size())) throw std::invalid_argument("RefineCost: no such level");
+    if (level < 0 || level >= static_cast<int>(f.distance.size()) || level >= static_cast<int>(f.distance_step_px.size()))
+      throw std::invalid_argument("RefineCost: no such level");
   size_t n = 0;
   for (const auto& f : frames) n += f.edge_points.size();
   if (n == 0) return std::numeric_limits<double>::infinity();
@@ -514,7 +521,8 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
   for (const auto& f : frames_in) {
     if (f.width != start.width || f.height != start.height)
       throw std::invalid_argument("Refine: a frame's image size is not the start theta's");
-    if (f.caps_px != frames_in[0].caps_px || f.distance.size() != f.caps_px.size() || f.outside_px.size() != f.caps_px.size())
+    if (f.caps_px != frames_in[0].caps_px || f.distance.size() != f.caps_px.size() || f.outside_px.size() != f.caps_px.size() ||
+        f.distance_step_px.size() != f.caps_px.size())
       throw std::invalid_argument("Refine: frames made with different caps");
   }
   if (hold.width != start.width || hold.height != start.height)

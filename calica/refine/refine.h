@@ -178,9 +178,12 @@ struct LidarEdgePoint {
 struct RefineFrame {
   int width = 0, height = 0;
   std::vector<double> caps_px;
-  // [level][bin]: CV_32F distance maps truncated at the level's cap, and the
-  // residual of a point outside the image (the map's RMS over all pixels).
+  // [level][bin]: the normalised distance maps truncated at the level's cap,
+  // stored CV_16U in steps of distance_step_px[level] (value [px] = stored *
+  // step; RefineDistanceStep), and the residual of a point outside the image
+  // (the map's RMS over all pixels).
   std::vector<std::array<cv::Mat, kRefineOrientationBins>> distance;
+  std::vector<double> distance_step_px;
   std::vector<std::array<double, kRefineOrientationBins>> outside_px;
   std::vector<LidarEdgePoint> edge_points;
   int image_edge_pixels = 0;
@@ -194,6 +197,14 @@ struct RefineFrame {
   // caller where known; it only sizes the covariance (effective_frames).
   std::optional<Rigid3d> world_from_lidar;
 };
+
+// The storage step [px] of a level's maps: a normalised map lies in
+// [0, 5 cap] (its normalising factor is <= 5), and 16 bits span that range in
+// steps of 5 cap / 65535 (0.0015 px at cap 20, 0.0003 px at cap 4: far below
+// the sub-pixel edges' ~0.1 px). Half the memory of float maps: a frame's 12
+// maps are written once and read at random by every solve, and their first
+// touch was half the preparation's time (docs/refine.md, "Speed").
+double RefineDistanceStep(double cap_px);
 
 // image: 8-bit, 1 or 3 channels (BGR). Throws ConfigError for bad options and
 // std::invalid_argument for an empty or non-8-bit image.

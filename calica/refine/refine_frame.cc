@@ -217,26 +217,33 @@ cv::Mat OrientedEdgeDistance(const std::vector<EdgeLine>& lines, cv::Size size, 
 
 // The residual map of one bin and cap from the bin's distance map D (any
 // cap >= `cap`): min(D, cap) normalised by its local level, D * (global RMS /
-// local RMS), the local RMS over a (4 cap + 1)^2 box, the factor clamped to
-// [1/5, 5]. *global_rms: the truncated map's RMS over all pixels.
+// local RMS), the local RMS over a (4 cap + 1)^2 box, the factor at most 5;
+// CV_16U in steps of RefineDistanceStep(cap). *global_rms: the truncated
+// map's RMS over all pixels.
 cv::Mat NormalisedMap(const cv::Mat& distance, double cap, double* global_rms) {
   cv::Mat d, local;
   cv::min(distance, cap, d);
   cv::multiply(d, d, local);
   const double rms = std::sqrt(cv::mean(local)[0]);
   *global_rms = rms;
-  if (!(rms > 0)) return d;  // an edge at every pixel: nothing to normalise
+  const float per_step = static_cast<float>(1.0 / RefineDistanceStep(cap));
+  cv::Mat out(d.size(), CV_16U);
+  if (!(rms > 0)) {  // an edge at every pixel: nothing to normalise
+    d.convertTo(out, CV_16U, per_step);
+    return out;
+  }
   const int k = 2 * static_cast<int>(std::lround(2 * cap)) + 1;
   cv::boxFilter(local, local, CV_32F, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
   cv::max(local, rms * rms / 25.0, local);
   cv::sqrt(local, local);
-  const float r = static_cast<float>(rms);
+  const float r = static_cast<float>(rms) * per_step;
   for (int v = 0; v < d.rows; ++v) {
-    float* dv = d.ptr<float>(v);
+    const float* dv = d.ptr<float>(v);
     const float* lv = local.ptr<float>(v);
-    for (int u = 0; u < d.cols; ++u) dv[u] *= r / lv[u];
+    uint16_t* ov = out.ptr<uint16_t>(v);
+    for (int u = 0; u < d.cols; ++u) ov[u] = cv::saturate_cast<uint16_t>(dv[u] * (r / lv[u]));
   }
-  return d;
+  return out;
 }
 
 // The frame's Lidar side: edge points (strided to max_points_per_frame) and
@@ -260,6 +267,8 @@ void LidarSide(const LidarCloud& cloud_in_lidar, const RefineOptions& options, R
       frame->intensity_points.emplace_back(p.x, p.y, p.z, p.reflectance);
 }
 }  // namespace
+
+double RefineDistanceStep(double cap_px) { return 5.0 * cap_px / 65535.0; }
 
 RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lidar, const RefineOptions& options) {
   if (std::string e = options.Check(); !e.empty()) throw ConfigError(e);
@@ -290,6 +299,7 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
   const size_t n_levels = options.caps_px.size();
   frame.distance.resize(n_levels);
   frame.outside_px.resize(n_levels);
+  for (double cap : options.caps_px) frame.distance_step_px.push_back(RefineDistanceStep(cap));
   const double max_cap = *std::max_element(options.caps_px.begin(), options.caps_px.end());
   // The bins are independent: up to `threads` of them at once (each thread
   // writes only its bin's maps).

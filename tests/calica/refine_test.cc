@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "core/units.h"
@@ -210,6 +211,42 @@ TEST(Refine, FramePreparationIsTheSameOnAnyNumberOfThreads) {
     }
   EXPECT_EQ(a.edge_points.size(), b.edge_points.size());
   EXPECT_EQ(a.intensity_points.size(), b.intensity_points.size());
+}
+
+TEST(Refine, DistanceMapsMeasureTheDistanceToAStepEdge) {
+  // Vertical stripes 8 px wide (grey 60 and 190): a step edge between every
+  // two stripes, at u = 8 k - 0.5, half-way between two pixel centres. The
+  // across-x bin's coarsest map (cap 20 px, no distance reaches it) must read
+  // the distance D to the nearest step times the map's normalising factor,
+  // both computed here from the analytic D: the RMS of D over the image over
+  // its RMS over the 81 px box around the pixel (interior pixels only, so the
+  // box lies inside the image). Tolerance 0.05 px: the sub-pixel placement
+  // of a Canny edge on a blurred, symmetric step is exact to well under that;
+  // the 16-bit storage step is 0.0015 px.
+  const int width = 400, height = 120;
+  cv::Mat image(height, width, CV_8UC1);
+  for (int u = 0; u < width; ++u) image.col(u).setTo((u / 8) % 2 ? 190 : 60);
+  std::vector<double> truth(width);
+  for (int u = 0; u < width; ++u) {
+    truth[u] = 1e9;
+    for (int k = 1; 8 * k < width; ++k) truth[u] = std::min(truth[u], std::abs(u - (8 * k - 0.5)));
+  }
+  double sum2 = 0;
+  for (double t : truth) sum2 += t * t;
+  const double global_rms = std::sqrt(sum2 / width);
+  const RefineFrame f = MakeRefineFrame(image, LidarCloud(), RefineOptions());
+  ASSERT_EQ(f.caps_px.front(), 20.0);
+  ASSERT_EQ(f.distance_step_px.size(), f.caps_px.size());
+  EXPECT_DOUBLE_EQ(f.distance_step_px[0], RefineDistanceStep(20.0));
+  const cv::Mat& d = f.distance[0][0];
+  ASSERT_EQ(d.type(), CV_16UC1);
+  for (int u = 100; u < 300; ++u) {
+    double box2 = 0;
+    for (int w = u - 40; w <= u + 40; ++w) box2 += truth[w] * truth[w];
+    const double expected = truth[u] * global_rms / std::sqrt(box2 / 81);
+    for (int v = 50; v < 70; ++v)
+      ASSERT_NEAR(d.at<uint16_t>(v, u) * f.distance_step_px[0], expected, 0.05) << "u " << u << " v " << v;
+  }
 }
 
 TEST(Refine, IntensityNidIsLowestAtTheTruth) {
