@@ -24,8 +24,10 @@ void AddVerboseFlag(CLI::App& app, bool* verbose) {
 // image). With glibc's defaults many of them are mmapped or trimmed back to
 // the kernel on free, and every reuse page-faults the whole buffer afresh.
 // Serving blocks up to 32 MB from the heap and keeping up to 128 MB of free
-// heap cut the preparation's time by 2-3x on the 2-core development machine
-// (docs/refine.md, "Speed"). The cost: up to 128 MB more resident memory.
+// heap, on the 2-core development machine (docs/refine.md, "Speed"): frame
+// preparation 103 -> 32 ms where each frame is freed before the next, the
+// loop's net input 214 -> 50 ms a frame. The cost: up to 128 MB more
+// resident memory.
 void TuneAllocator() {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 128 << 20);

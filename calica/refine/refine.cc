@@ -42,11 +42,12 @@ double Scalar(const J& x) {
 }
 
 // Per-frame interpolators of one level, one per orientation bin; an
-// interpolated value times step_px is the distance [px].
+// interpolated value times the frame's step_px is the distance [px]
+// (RefineDistanceStep of the frame's cap at this level).
 struct Level {
   std::vector<std::array<std::unique_ptr<Grid>, kRefineOrientationBins>> grids;
   std::vector<std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>> interps;
-  double step_px = 1;
+  std::vector<double> step_px;
 };
 
 Level MakeLevel(const std::vector<RefineFrame>& frames, int level) {
@@ -55,12 +56,12 @@ Level MakeLevel(const std::vector<RefineFrame>& frames, int level) {
   l.interps.resize(frames.size());
   for (size_t fi = 0; fi < frames.size(); ++fi) {
     const RefineFrame& f = frames[fi];
+    l.step_px.push_back(RefineDistanceStep(f.caps_px[level]));
     for (int b = 0; b < kRefineOrientationBins; ++b) {
       l.grids[fi][b] = std::make_unique<Grid>(f.distance[level][b].ptr<uint16_t>(), 0, f.height, 0, f.width);
       l.interps[fi][b] = std::make_unique<Interpolator>(*l.grids[fi][b]);
     }
   }
-  l.step_px = frames.empty() ? 1.0 : frames[0].distance_step_px[level];
   return l;
 }
 
@@ -171,7 +172,7 @@ double SumSquares(const std::vector<RefineFrame>& frames, const Level& level, in
       double r = outside[std::max(bin, 0)];
       if (bin >= 0 && uv.x() >= 0 && uv.x() <= theta.width - 1 && uv.y() >= 0 && uv.y() <= theta.height - 1) {
         level.interps[fi][bin]->Evaluate(uv.y(), uv.x(), &r);
-        r *= level.step_px;
+        r *= level.step_px[fi];
         ++n_in;
       }
       sum += r * r;
@@ -286,7 +287,7 @@ int Solve(const std::vector<RefineFrame>& frames, const std::vector<Level>& leve
     for (size_t fi = 0; fi < frames.size(); ++fi) {
       if (rotated[fi].empty()) continue;
       auto* cost = new ceres::AutoDiffCostFunction<FrameResidual, ceres::DYNAMIC, 8>(
-          new FrameResidual(&levels[li].interps[fi], levels[li].step_px, &rotated[fi], BinsAt(frames[fi], at), &par.base,
+          new FrameResidual(&levels[li].interps[fi], levels[li].step_px[fi], &rotated[fi], BinsAt(frames[fi], at), &par.base,
                             &frames[fi].outside_px[li]),
           static_cast<int>(rotated[fi].size()));
       problem.AddResidualBlock(cost, nullptr, x);
@@ -385,7 +386,7 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
     if (rotated[fi].empty()) continue;
     const int n = static_cast<int>(rotated[fi].size());
     ceres::AutoDiffCostFunction<FrameResidual, ceres::DYNAMIC, 8> cost(
-        new FrameResidual(&finest.interps[fi], finest.step_px, &rotated[fi], BinsAt(frames[fi], at), &par.base, &frames[fi].outside_px[li]),
+        new FrameResidual(&finest.interps[fi], finest.step_px[fi], &rotated[fi], BinsAt(frames[fi], at), &par.base, &frames[fi].outside_px[li]),
         n);
     std::vector<double> r(n);
     Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> j(n, 8);
@@ -466,7 +467,7 @@ double ReverseEdgeScore(const std::vector<RefineFrame>& frames, const Calibratio
 double RefineCost(const std::vector<RefineFrame>& frames, const Calibration& theta, int level) {
   if (frames.empty()) throw std::invalid_argument("RefineCost: no frame");
   for (const auto& f : frames)
-    if (level < 0 || level >= static_cast<int>(f.distance.size()) || level >= static_cast<int>(f.distance_step_px.size()))
+    if (level < 0 || level >= static_cast<int>(f.distance.size()) || level >= static_cast<int>(f.caps_px.size()))
       throw std::invalid_argument("RefineCost: no such level");
   size_t n = 0;
   for (const auto& f : frames) n += f.edge_points.size();
@@ -521,8 +522,7 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
   for (const auto& f : frames_in) {
     if (f.width != start.width || f.height != start.height)
       throw std::invalid_argument("Refine: a frame's image size is not the start theta's");
-    if (f.caps_px != frames_in[0].caps_px || f.distance.size() != f.caps_px.size() || f.outside_px.size() != f.caps_px.size() ||
-        f.distance_step_px.size() != f.caps_px.size())
+    if (f.caps_px != frames_in[0].caps_px || f.distance.size() != f.caps_px.size() || f.outside_px.size() != f.caps_px.size())
       throw std::invalid_argument("Refine: frames made with different caps");
   }
   if (hold.width != start.width || hold.height != start.height)

@@ -179,11 +179,10 @@ struct RefineFrame {
   int width = 0, height = 0;
   std::vector<double> caps_px;
   // [level][bin]: the normalised distance maps truncated at the level's cap,
-  // stored CV_16U in steps of distance_step_px[level] (value [px] = stored *
-  // step; RefineDistanceStep), and the residual of a point outside the image
-  // (the map's RMS over all pixels).
+  // stored CV_16U in steps of RefineDistanceStep(caps_px[level]) (value [px]
+  // = stored * step), and the residual of a point outside the image (the
+  // map's RMS over all pixels).
   std::vector<std::array<cv::Mat, kRefineOrientationBins>> distance;
-  std::vector<double> distance_step_px;
   std::vector<std::array<double, kRefineOrientationBins>> outside_px;
   std::vector<LidarEdgePoint> edge_points;
   int image_edge_pixels = 0;

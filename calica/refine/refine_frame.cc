@@ -299,7 +299,6 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
   const size_t n_levels = options.caps_px.size();
   frame.distance.resize(n_levels);
   frame.outside_px.resize(n_levels);
-  for (double cap : options.caps_px) frame.distance_step_px.push_back(RefineDistanceStep(cap));
   const double max_cap = *std::max_element(options.caps_px.begin(), options.caps_px.end());
   // The bins are independent: up to `threads` of them at once (each thread
   // writes only its bin's maps).

@@ -236,8 +236,8 @@ TEST(Refine, DistanceMapsMeasureTheDistanceToAStepEdge) {
   const double global_rms = std::sqrt(sum2 / width);
   const RefineFrame f = MakeRefineFrame(image, LidarCloud(), RefineOptions());
   ASSERT_EQ(f.caps_px.front(), 20.0);
-  ASSERT_EQ(f.distance_step_px.size(), f.caps_px.size());
-  EXPECT_DOUBLE_EQ(f.distance_step_px[0], RefineDistanceStep(20.0));
+  const double step = RefineDistanceStep(f.caps_px.front());
+  EXPECT_DOUBLE_EQ(step, 100.0 / 65535.0);  // 5 cap / 65535
   const cv::Mat& d = f.distance[0][0];
   ASSERT_EQ(d.type(), CV_16UC1);
   for (int u = 100; u < 300; ++u) {
@@ -245,7 +245,7 @@ TEST(Refine, DistanceMapsMeasureTheDistanceToAStepEdge) {
     for (int w = u - 40; w <= u + 40; ++w) box2 += truth[w] * truth[w];
     const double expected = truth[u] * global_rms / std::sqrt(box2 / 81);
     for (int v = 50; v < 70; ++v)
-      ASSERT_NEAR(d.at<uint16_t>(v, u) * f.distance_step_px[0], expected, 0.05) << "u " << u << " v " << v;
+      ASSERT_NEAR(d.at<uint16_t>(v, u) * step, expected, 0.05) << "u " << u << " v " << v;
   }
 }
 
