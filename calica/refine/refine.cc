@@ -540,6 +540,7 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
     }
     frames.push_back(std::move(seen));
   }
+  if (o.place_frames > 0) PlaceEdgePointsWithWindow(&frames, o);
   const int n_levels = static_cast<int>(frames[0].caps_px.size());
   const int finest = n_levels - 1;
   std::vector<Level> levels;

@@ -27,7 +27,9 @@
 //      wall rings continue that line; an occluded background does not).
 //   Each edge point sits at the near return's range, in the direction midway
 //   between the near and the far return: the silhouette lies somewhere
-//   between the two beams, its expected place half-way. The far beam's
+//   between the two beams, its expected place half-way (in a window with
+//   poses, Refine moves each across-row point to where the other frames'
+//   returns put it: PlaceEdgePointsWithWindow). The far beam's
 //   direction is kept: projected beside the point it gives the direction
 //   across the silhouette in the image, i.e. the image gradient's expected
 //   orientation, which picks the point's bin (at the start of each level).
@@ -91,6 +93,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <string>
@@ -112,6 +115,13 @@ struct RefineOptions {
   int max_gap_bins = 2;              // along a row: look this far for the neighbouring return
   double max_row_gap_deg = 1.2;      // across rows: vertically adjacent cells at most this far apart
   int max_points_per_frame = 4000;   // edge points kept per frame (a fixed stride through them)
+  // Refine places each across-row edge point with up to this many other
+  // frames of the window, the nearest in window order, where every frame has
+  // a pose (PlaceEdgePointsWithWindow); 0: midway. Its cost is linear in it
+  // (~0.9 ms per frame and other frame, 2 threads, HDL-64E sweeps); four
+  // halve the placement error on an analytic scene. For the local solve (the loop's); `calica calibrate`
+  // sets 0 with the global start.
+  int place_frames = 4;
   // Global start: grid scans of (g, xi) and (pitch, yaw) on the coarsest
   // level; local solves from the start and from the scan's best distinct
   // minima, the lowest finest-level cost kept. The label ranges' xi alone
@@ -172,6 +182,7 @@ constexpr int kRefineOrientationBins = 4;
 struct LidarEdgePoint {
   Eigen::Vector3d point, across;
   bool across_rows = false;
+  double far_range_m = 0;  // range of the far return
 };
 
 // One frame's alignment data, made once and reused by every solve.
@@ -192,8 +203,13 @@ struct RefineFrame {
   // reflectance), <= RefineOptions::max_intensity_points (a fixed stride).
   cv::Mat grey;
   std::vector<Eigen::Vector4f> intensity_points;
+  // Every return of the sweep in front of the Lidar (x > 0.5 m) [m], for
+  // placing the window's other frames' edge points (PlaceEdgePointsWithWindow);
+  // shared by the copies Refine makes.
+  std::shared_ptr<const std::vector<Eigen::Vector3f>> returns;
   // The rig's pose at the frame (poses.txt's world_from_lidar), set by the
-  // caller where known; it only sizes the covariance (effective_frames).
+  // caller where known; it sizes the covariance (effective_frames) and takes
+  // the other frames' returns into this one (PlaceEdgePointsWithWindow).
   std::optional<Rigid3d> world_from_lidar;
 };
 
@@ -208,6 +224,27 @@ double RefineDistanceStep(double cap_px);
 // image: 8-bit, 1 or 3 channels (BGR). Throws ConfigError for bad options and
 // std::invalid_argument for an empty or non-8-bit image.
 RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lidar, const RefineOptions& options);
+
+// An across-row edge point's silhouette lies somewhere in the 0.4 deg gap
+// between its near and its far beam; midway is its expected place when the
+// frame is all there is. The options' place_frames nearest frames of the
+// window, their returns taken into the frame by the poses, sample the gap at
+// other elevations:
+//  - a return nearer than the middle of the jump lies on the near object,
+//    and every point of an object projects inside its silhouette from any
+//    viewpoint, so the nearest such return to the far beam, at s_max (the
+//    gap's fraction from the near beam), bounds the silhouette S from below;
+//  - far-side returns bound nothing (from another viewpoint the background
+//    shows past the near object), but they are samples too: returns fall in
+//    the gap at a rate lambda = their count n, and none of the near ones fell
+//    in (s_max, S), so S - s_max is exponential with rate lambda, truncated
+//    to 1 - s_max.
+// The point moves, at its near range, to s_max plus that distribution's mean
+// (s_max = 0 where no near return fell in the gap); no return in the gap
+// leaves it midway. Along-row points keep their place (their gap is one
+// azimuth step, 0.2 deg, and re-placing them made translation worse:
+// docs/refine.md). A no-op unless every frame has a pose and its returns.
+void PlaceEdgePointsWithWindow(std::vector<RefineFrame>* frames, const RefineOptions& options);
 
 // The edge points of a sweep alone (see the header comment).
 std::vector<LidarEdgePoint> LidarEdgePoints(const LidarCloud& cloud_in_lidar, const RefineOptions& options);

@@ -8,6 +8,7 @@
 #include <exception>
 #include <future>
 #include <limits>
+#include <memory>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <string>
@@ -58,7 +59,7 @@ std::vector<LidarEdgePoint> LidarEdgePoints(const LidarCloud& cloud, const Refin
   auto unit = [&](int i) -> Eigen::Vector3d { return cloud[i].position() / range[i]; };
   auto jump_of = [&](int near) { return std::max(o.min_jump_m, o.rel_jump * range[near]); };
   auto emit = [&](int near, int far, bool across_rows) {
-    out.push_back({range[near] * (unit(near) + unit(far)).normalized(), range[near] * unit(far), across_rows});
+    out.push_back({range[near] * (unit(near) + unit(far)).normalized(), range[near] * unit(far), across_rows, range[far]});
   };
   // Along rows: the nearest neighbouring return on each side decides.
   for (int row = row_min; row <= row_max; ++row) {
@@ -104,6 +105,134 @@ std::vector<LidarEdgePoint> LidarEdgePoints(const LidarCloud& cloud, const Refin
     }
   }
   return out;
+}
+
+namespace {
+
+// atan2 to within 1.7e-6 rad (a minimax polynomial of atan on [0, 1] and the
+// octant symmetries): only the column of a candidate return, whose gap test
+// is exact, so that the window's returns cost no libm atan2 each.
+double FastAtan2(double y, double x) {
+  const double ax = std::abs(x), ay = std::abs(y);
+  if (ax == 0 && ay == 0) return 0;
+  const bool steep = ay > ax;
+  const double z = steep ? ax / ay : ay / ax, z2 = z * z;
+  double a = z * (0.99997726 + z2 * (-0.33262347 + z2 * (0.19354346 + z2 * (-0.11643287 + z2 * (0.05265332 + z2 * -0.01172120)))));
+  if (steep) a = M_PI / 2 - a;
+  if (x < 0) a = M_PI - a;
+  return y < 0 ? -a : a;
+}
+
+}  // namespace
+
+void PlaceEdgePointsWithWindow(std::vector<RefineFrame>* frames, const RefineOptions& o) {
+  if (frames->size() < 2 || o.place_frames <= 0) return;
+  for (const RefineFrame& f : *frames)
+    if (!f.world_from_lidar || !f.returns) return;
+  const int n_az = static_cast<int>(std::ceil(360.0 / o.azimuth_bin_deg));
+  auto column_of = [&](double y, double x) {
+    const double az = FastAtan2(y, x) * 180.0 / M_PI + 180.0;
+    return std::clamp(static_cast<int>(az / o.azimuth_bin_deg), 0, n_az - 1);
+  };
+  auto column = [&](const Eigen::Vector3d& d) { return column_of(d.y(), d.x()); };
+  auto wrap = [&](int c) { return (c % n_az + n_az) % n_az; };
+  // A return beside the gap by up to half an azimuth cell samples the same edge.
+  const double half_width = 0.5 * o.azimuth_bin_deg * M_PI / 180.0;
+  // Frame k reads the other frames' returns and poses and writes only its own
+  // edge points, so frames are placed in parallel.
+  auto place = [&](size_t k) {
+    RefineFrame& fk = (*frames)[k];
+    // The columns that hold an across-row gap, and the other frames' returns
+    // in them, in frame k's Lidar frame.
+    std::vector<uint8_t> wanted(n_az, 0);
+    bool any = false;
+    for (const LidarEdgePoint& e : fk.edge_points) {
+      if (!e.across_rows) continue;
+      any = true;
+      for (const Eigen::Vector3d& d : {e.point, e.across})
+        for (int dc = -1; dc <= 1; ++dc) wanted[wrap(column(d) + dc)] = 1;
+    }
+    if (!any) return;
+    std::vector<std::vector<Eigen::Vector3f>> by_column(n_az);
+    // The place_frames frames nearest to k in window order (the window's ends
+    // take theirs from one side).
+    const int n_frames = static_cast<int>(frames->size()), others = std::min(o.place_frames, n_frames - 1);
+    const int first = std::clamp(static_cast<int>(k) - others / 2, 0, n_frames - 1 - others);
+    for (int j = first; j <= first + others; ++j) {
+      if (j == static_cast<int>(k)) continue;
+      const Rigid3d k_from_j = fk.world_from_lidar->Inverse() * *(*frames)[j].world_from_lidar;
+      const Eigen::Matrix3f r = k_from_j.rotation.toRotationMatrix().cast<float>();
+      const Eigen::Vector3f t = k_from_j.translation.cast<float>();
+      for (const Eigen::Vector3f& p : *(*frames)[j].returns) {
+        const Eigen::Vector3f q = r * p + t;
+        if (!(q.x() > 0.5f)) continue;
+        const int c = column_of(q.y(), q.x());
+        if (wanted[c]) by_column[c].push_back(q);
+      }
+    }
+    for (LidarEdgePoint& e : fk.edge_points) {
+      if (!e.across_rows) continue;
+      const double r_near = e.point.norm();
+      if (!(r_near > 0) || !(e.far_range_m > r_near)) continue;
+      // The near beam is the mirror image of the far one about the midway direction.
+      const Eigen::Vector3d m = e.point / r_near, u_far = e.across.normalized();
+      const Eigen::Vector3d u_near = (2 * m.dot(u_far) * m - u_far).normalized();
+      const Eigen::Vector3d axis = u_near.cross(u_far);
+      const double gap = std::atan2(axis.norm(), u_near.dot(u_far));
+      if (!(gap > 1e-9)) continue;
+      const Eigen::Vector3d w = axis.normalized();  // normal of the gap's great circle
+      const Eigen::Vector3d v = w.cross(u_near);    // along the gap, unit
+      const double r_mid = 0.5 * (r_near + e.far_range_m);
+      double s_max = 0;
+      int n = 0;
+      const int c0 = column(u_near), c1 = column(u_far);
+      const int lo = std::min(c0, c1), hi = std::max(c0, c1);
+      auto scan = [&](int c) {
+        for (const Eigen::Vector3f& qf : by_column[wrap(c)]) {
+          const Eigen::Vector3d q = qf.cast<double>();
+          const double r = q.norm();
+          const Eigen::Vector3d d = q / r;
+          if (std::abs(d.dot(w)) > half_width) continue;
+          const double s = std::atan2(d.dot(v), d.dot(u_near)) / gap;
+          if (!(s > 0 && s < 1)) continue;
+          ++n;
+          if (r < r_mid) s_max = std::max(s_max, s);
+        }
+      };
+      if (hi - lo > n_az / 2) {  // the gap straddles the column seam
+        for (int c : {hi - 1, hi, hi + 1, lo - 1, lo, lo + 1}) scan(c);
+      } else {
+        for (int c = lo - 1; c <= hi + 1; ++c) scan(c);
+      }
+      if (n == 0) continue;
+      const double rest = 1 - s_max, rate_rest = n * rest;
+      // (the mean of the truncated exponential; rest / 2 in the limit of a short rest)
+      const double mean_beyond = rate_rest < 1e-6 ? 0.5 * rest : 1.0 / n - rest / std::expm1(rate_rest);
+      const double a = std::clamp(s_max + mean_beyond, 0.0, 1.0) * gap;
+      e.point = r_near * (std::cos(a) * u_near + std::sin(a) * v);
+    }
+  };
+  const int workers = std::min<int>(o.threads, static_cast<int>(frames->size()));
+  if (workers <= 1) {
+    for (size_t k = 0; k < frames->size(); ++k) place(k);
+    return;
+  }
+  std::vector<std::thread> pool;
+  std::atomic<size_t> next{0};
+  std::vector<std::exception_ptr> failure(frames->size());
+  for (int w = 0; w < workers; ++w)
+    pool.emplace_back([&] {
+      for (size_t k; (k = next++) < frames->size();) {
+        try {
+          place(k);
+        } catch (...) {
+          failure[k] = std::current_exception();
+        }
+      }
+    });
+  for (auto& t : pool) t.join();
+  for (const auto& f : failure)
+    if (f) std::rethrow_exception(f);
 }
 
 // ---------------------------------------------------------------------------
@@ -260,6 +389,11 @@ void LidarSide(const LidarCloud& cloud_in_lidar, const RefineOptions& options, R
   for (size_t i = 0; i < front.size(); i += stride) frame->edge_points.push_back(front[i]);
   size_t n_front = 0;
   for (const LidarPoint& p : cloud_in_lidar) n_front += p.x > 0.5;
+  auto returns = std::make_shared<std::vector<Eigen::Vector3f>>();
+  returns->reserve(n_front);
+  for (const LidarPoint& p : cloud_in_lidar)
+    if (p.x > 0.5) returns->emplace_back(p.x, p.y, p.z);
+  frame->returns = std::move(returns);
   const size_t istride = std::max<size_t>(1, (n_front + options.max_intensity_points - 1) / options.max_intensity_points);
   size_t k = 0;
   for (const LidarPoint& p : cloud_in_lidar)

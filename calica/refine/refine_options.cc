@@ -21,6 +21,7 @@ std::string RefineOptions::Check() const {
   if (!(scan_xi_max >= 0 && scan_xi_max <= 5 && scan_xi_step > 0)) return "refine: need 0 <= scan_xi_max <= 5, scan_xi_step > 0";
   if (!(max_trans_offset_m > 0 && max_trans_offset_m <= 10)) return "refine: max_trans_offset_m must be in (0, 10]";
   if (!(scan_rot_deg >= 0 && scan_rot_deg <= 30 && scan_rot_step_deg > 0)) return "refine: need 0 <= scan_rot_deg <= 30, scan_rot_step_deg > 0";
+  if (place_frames < 0 || place_frames > 100) return "refine: place_frames must be in [0, 100]";
   if (global_candidates < 1 || global_candidates > 20) return "refine: global_candidates must be in [1, 20]";
   if (max_iterations < 1 || max_iterations > 1000) return "refine: max_iterations must be in [1, 1000]";
   if (!(max_alignment_ratio > 0)) return "refine: max_alignment_ratio must be > 0";

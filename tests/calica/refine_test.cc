@@ -80,6 +80,87 @@ TEST(Refine, EdgePointsLieOnTheBoxesNotOnTheGroundOrWall) {
   EXPECT_GT(horizontal, 20);
 }
 
+// Elevation error [deg] of an across-row edge point on a box top against the
+// box's silhouette in the point's vertical plane: the far end of the top
+// (seen from above) or its near end (a top above the Lidar), at the top's
+// height. NaN where the point's near return is not on a box top.
+double TopSilhouetteErrorDeg(const LidarEdgePoint& e, const AnalyticScene& s) {
+  const Eigen::Vector3d& p = e.point;
+  const double az = std::atan2(p.y(), p.x()), rho_p = std::hypot(p.x(), p.y());
+  const Eigen::Vector2d d(std::cos(az), std::sin(az));
+  for (const auto& b : s.boxes) {
+    if (std::abs(p.z() - b.hi.z()) > 0.15) continue;
+    double t0 = 0, t1 = 1e30;  // the horizontal ray through the box's footprint
+    for (int a = 0; a < 2; ++a) {
+      if (std::abs(d[a]) < 1e-12) continue;
+      double ta = b.lo[a] / d[a], tb = b.hi[a] / d[a];
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+    }
+    if (t0 > t1 || rho_p < t0 - 0.3 || rho_p > t1 + 0.3) continue;
+    const double rho = b.hi.z() < 0 ? t1 : t0;
+    return (std::atan2(p.z(), rho_p) - std::atan2(b.hi.z(), rho)) / kDeg;
+  }
+  return std::nan("");
+}
+
+TEST(Refine, TheWindowPlacesAcrossRowPointsOnTheSilhouette) {
+  // A Lidar driving 0.7 m a frame towards boxes: the other frames' rows
+  // cross each box top's 0.4 deg row gap at other elevations.
+  const Calibration truth = Truth();
+  const RefineOptions o;
+  const AnalyticScene base = RandomScene(3);
+  std::vector<AnalyticScene> scenes;
+  std::vector<RefineFrame> frames;
+  for (int k = 0; k < 5; ++k) {
+    const double dx = 0.7 * k;
+    AnalyticScene s = base;  // the world seen from the Lidar at x = dx
+    for (auto& b : s.boxes) b.lo.x() -= dx, b.hi.x() -= dx;
+    s.wall_x -= dx;
+    scenes.push_back(s);
+    frames.push_back(MakeRefineFrame(test_scene::Render(truth, s), test_scene::Scan(s, -15.0, 5.0, 0.4), o));
+    frames.back().world_from_lidar = Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(dx, 0, 0));
+  }
+  std::vector<RefineFrame> placed = frames;
+  PlaceEdgePointsWithWindow(&placed, o);
+  double midway = 0, window = 0;
+  int n = 0;
+  for (size_t k = 0; k < frames.size(); ++k) {
+    ASSERT_EQ(placed[k].edge_points.size(), frames[k].edge_points.size());
+    for (size_t i = 0; i < frames[k].edge_points.size(); ++i) {
+      const LidarEdgePoint &before = frames[k].edge_points[i], &after = placed[k].edge_points[i];
+      EXPECT_NEAR(after.point.norm(), before.point.norm(), 1e-9);  // at the near range
+      if (!before.across_rows) {
+        EXPECT_EQ(after.point, before.point);  // along-row points keep their place
+        continue;
+      }
+      const double e0 = TopSilhouetteErrorDeg(before, scenes[k]), e1 = TopSilhouetteErrorDeg(after, scenes[k]);
+      if (std::isnan(e0) || std::isnan(e1)) continue;
+      midway += std::abs(e0);
+      window += std::abs(e1);
+      ++n;
+    }
+  }
+  ASSERT_GT(n, 100);
+  midway /= n;
+  window /= n;
+  std::printf("box-top points: %d, mean |elevation error| midway %.4f deg, placed with the window %.4f deg\n", n, midway, window);
+  // Midway, the error is uniform over +-0.2 deg (half the 0.4 deg row gap):
+  // a mean of 0.1 deg (measured 0.104). At 6-20 m a box top's elevation moves
+  // by about a row gap per 0.7 m, so each of the four other frames puts about
+  // one return into the gap; measured 0.048 deg, half the midway error.
+  EXPECT_NEAR(midway, 0.1, 0.03);
+  EXPECT_LT(window, 0.6 * midway);
+  // Without a pose on every frame nothing moves.
+  std::vector<RefineFrame> unposed = frames;
+  unposed[1].world_from_lidar.reset();
+  PlaceEdgePointsWithWindow(&unposed, o);
+  for (size_t k = 0; k < frames.size(); ++k)
+    for (size_t i = 0; i < frames[k].edge_points.size(); ++i)
+      EXPECT_EQ(unposed[k].edge_points[i].point, frames[k].edge_points[i].point);
+}
+
 TEST(Refine, RecoversAnInjectedThetaOverAWindow) {
   const Calibration truth = Truth();
   const RefineOptions o;
@@ -351,6 +432,7 @@ TEST(Refine, RepeatedViewsCountOnce) {
   const Calibration truth = Truth();
   RefineOptions o;
   o.global_start = false;
+  o.place_frames = 0;  // the poses below are not the sweeps' (each frame is another scene)
   std::vector<RefineFrame> pair = Window(truth, 10, 2, o);
   pair[0].world_from_lidar = Rigid3d();
   pair[1].world_from_lidar = Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(2.0, 0, 0));
@@ -419,6 +501,9 @@ TEST(Refine, HoldingGAfterTheSolveEqualsHoldingItFromTheStart) {
 TEST(Refine, RejectsBadOptionsAndSizes) {
   RefineOptions bad;
   bad.caps_px = {};
+  EXPECT_THROW(MakeRefineFrame(cv::Mat(10, 10, CV_8UC1), LidarCloud(), bad), ConfigError);
+  bad = RefineOptions();
+  bad.place_frames = -1;
   EXPECT_THROW(MakeRefineFrame(cv::Mat(10, 10, CV_8UC1), LidarCloud(), bad), ConfigError);
   const RefineOptions o;
   EXPECT_THROW(MakeRefineFrame(cv::Mat(), LidarCloud(), o), std::invalid_argument);
