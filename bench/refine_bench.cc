@@ -55,7 +55,6 @@ std::string RunRefineBench(const RefineBenchOptions& o) {
   RefineResult last, last_global;
   RefineOptions local = ro;
   local.global_start = false;
-  ro.place_frames = 0;  // as calibrate's global start runs it; the local solve keeps the default
   for (int rep = 0; rep < o.repetitions; ++rep) {
     std::vector<RefineFrame> frames;
     for (size_t i = 0; i < images.size(); ++i) {

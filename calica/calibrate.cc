@@ -129,11 +129,6 @@ int RunCalibrate(const CalibrateOptions& o) {
   RefineOptions refine_options;
   refine_options.threads = o.threads;
   refine_options.global_start = o.refine_start == "global";
-  // The window's placement of across-row points sharpens the local solve (the
-  // loop's), but with the global scans it made wrong (g, xi) basins align as
-  // well as right ones on held-out windows (docs/refine.md, "Placing
-  // across-row points with the window"): off with the global start.
-  if (refine_options.global_start) refine_options.place_frames = 0;
 
   Json result;
   result["model"] = predictor ? Json{{"path", o.model_path}, {"sha256", predictor->model_sha256()}}

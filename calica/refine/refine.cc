@@ -540,7 +540,11 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
     }
     frames.push_back(std::move(seen));
   }
-  if (o.place_frames > 0) PlaceEdgePointsWithWindow(&frames, o);
+  // The window's placement serves the local solve only: with the global
+  // scans it made wrong (g, xi) basins align as well as right ones on
+  // held-out windows (docs/refine.md, "Placing across-row points with the
+  // window").
+  if (o.place_frames > 0 && !o.global_start) PlaceEdgePointsWithWindow(&frames, o);
   const int n_levels = static_cast<int>(frames[0].caps_px.size());
   const int finest = n_levels - 1;
   std::vector<Level> levels;

@@ -115,12 +115,12 @@ struct RefineOptions {
   int max_gap_bins = 2;              // along a row: look this far for the neighbouring return
   double max_row_gap_deg = 1.2;      // across rows: vertically adjacent cells at most this far apart
   int max_points_per_frame = 4000;   // edge points kept per frame (a fixed stride through them)
-  // Refine places each across-row edge point with up to this many other
-  // frames of the window, the nearest in window order, where every frame has
-  // a pose (PlaceEdgePointsWithWindow); 0: midway. Its cost is linear in it
-  // (~0.9 ms per frame and other frame, 2 threads, HDL-64E sweeps); four
-  // halve the placement error on an analytic scene. For the local solve (the loop's); `calica calibrate`
-  // sets 0 with the global start.
+  // The local solve (global_start false) places each across-row edge point
+  // with up to this many other frames of the window, the nearest in window
+  // order, where every frame has a pose (PlaceEdgePointsWithWindow); 0:
+  // midway. Its cost is linear in it (~0.9 ms per frame and other frame, 2
+  // threads, HDL-64E sweeps); four halve the placement error on an analytic
+  // scene. With the global start every point stays midway (refine.cc).
   int place_frames = 4;
   // Global start: grid scans of (g, xi) and (pitch, yaw) on the coarsest
   // level; local solves from the start and from the scan's best distinct

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cmath>
 #include <exception>
+#include <functional>
 #include <future>
 #include <limits>
 #include <memory>
@@ -123,6 +124,32 @@ double FastAtan2(double y, double x) {
   return y < 0 ? -a : a;
 }
 
+// fn(0) .. fn(n - 1) on up to `workers` threads, each index once; the first
+// exception in index order is rethrown after all have run. fn(i) must touch
+// only what index i owns.
+void ForEachIndex(size_t n, int workers, const std::function<void(size_t)>& fn) {
+  if (workers <= 1 || n <= 1) {
+    for (size_t i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  std::vector<std::thread> pool;
+  std::atomic<size_t> next{0};
+  std::vector<std::exception_ptr> failure(n);
+  for (int w = 0; w < std::min<int>(workers, static_cast<int>(n)); ++w)
+    pool.emplace_back([&] {
+      for (size_t i; (i = next++) < n;) {
+        try {
+          fn(i);
+        } catch (...) {
+          failure[i] = std::current_exception();
+        }
+      }
+    });
+  for (auto& t : pool) t.join();
+  for (const auto& f : failure)
+    if (f) std::rethrow_exception(f);
+}
+
 }  // namespace
 
 void PlaceEdgePointsWithWindow(std::vector<RefineFrame>* frames, const RefineOptions& o) {
@@ -212,27 +239,7 @@ void PlaceEdgePointsWithWindow(std::vector<RefineFrame>* frames, const RefineOpt
       e.point = r_near * (std::cos(a) * u_near + std::sin(a) * v);
     }
   };
-  const int workers = std::min<int>(o.threads, static_cast<int>(frames->size()));
-  if (workers <= 1) {
-    for (size_t k = 0; k < frames->size(); ++k) place(k);
-    return;
-  }
-  std::vector<std::thread> pool;
-  std::atomic<size_t> next{0};
-  std::vector<std::exception_ptr> failure(frames->size());
-  for (int w = 0; w < workers; ++w)
-    pool.emplace_back([&] {
-      for (size_t k; (k = next++) < frames->size();) {
-        try {
-          place(k);
-        } catch (...) {
-          failure[k] = std::current_exception();
-        }
-      }
-    });
-  for (auto& t : pool) t.join();
-  for (const auto& f : failure)
-    if (f) std::rethrow_exception(f);
+  ForEachIndex(frames->size(), o.threads, place);
 }
 
 // ---------------------------------------------------------------------------
@@ -436,32 +443,11 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
   const double max_cap = *std::max_element(options.caps_px.begin(), options.caps_px.end());
   // The bins are independent: up to `threads` of them at once (each thread
   // writes only its bin's maps).
-  auto bin_maps = [&](int b) {
-    const cv::Mat distance = OrientedEdgeDistance(lines, image.size(), b, max_cap);
+  ForEachIndex(kRefineOrientationBins, options.threads, [&](size_t b) {
+    const cv::Mat distance = OrientedEdgeDistance(lines, image.size(), static_cast<int>(b), max_cap);
     for (size_t l = 0; l < n_levels; ++l)
       frame.distance[l][b] = NormalisedMap(distance, options.caps_px[l], &frame.outside_px[l][b]);
-  };
-  const int workers = std::min(options.threads, kRefineOrientationBins);
-  if (workers <= 1) {
-    for (int b = 0; b < kRefineOrientationBins; ++b) bin_maps(b);
-  } else {
-    std::vector<std::thread> pool;
-    std::atomic<int> next{0};
-    std::exception_ptr failure[kRefineOrientationBins];
-    for (int w = 0; w < workers; ++w)
-      pool.emplace_back([&] {
-        for (int b; (b = next++) < kRefineOrientationBins;) {
-          try {
-            bin_maps(b);
-          } catch (...) {
-            failure[b] = std::current_exception();
-          }
-        }
-      });
-    for (auto& t : pool) t.join();
-    for (const auto& f : failure)
-      if (f) std::rethrow_exception(f);
-  }
+  });
   if (lidar_side.valid()) lidar_side.get();
   else LidarSide(cloud_in_lidar, options, &frame);
   return frame;
