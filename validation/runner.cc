@@ -90,7 +90,8 @@ void CheckTracker(const Suite& suite, const Scenario& s) {
 // A refinement as a tracker measurement (tracker.h: z = CorrectionBetween of
 // the belief and the measured theta, R from the sigmas). A group the window
 // did not observe gets a sigma of 1e3 (rad, m, px, -): the tracker's
-// uncertainty gate leaves that group alone.
+// uncertainty gate leaves that group alone. The full covariance goes with
+// it, in the tracker's tangent at the belief.
 Prediction MeasurementFromRefine(const RefineResult& r, const Calibration& belief) {
   constexpr double kUnseen = 1e3;
   Prediction m;
@@ -111,6 +112,9 @@ Prediction MeasurementFromRefine(const RefineResult& r, const Calibration& belie
     const double cov = (1.0 + r.theta.xi) * r.covariance(6, 7) + g * r.covariance(7, 7);
     m.corr_f_xi = std::clamp(cov / (r.sigma_f_px * r.sigma_xi), -0.999, 0.999);
   }
+  // The cross-group correlations (xi with t_z): tracker.h, "Measurement".
+  m.has_covariance = true;
+  m.covariance = TangentCovariance(r, belief);
   return m;
 }
 

@@ -412,6 +412,20 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
 
 }  // namespace
 
+Eigen::Matrix<double, 8, 8> TangentCovariance(const RefineResult& r, const Calibration& reference) {
+  const Rigid3d delta = r.theta.cam_from_lidar * reference.cam_from_lidar.Inverse();
+  const Eigen::Vector3d a = delta.rotation * reference.cam_from_lidar.translation;
+  const double g = r.theta.f / (1.0 + r.theta.xi);
+  Eigen::Matrix<double, 8, 8> j = Eigen::Matrix<double, 8, 8>::Zero();  // rows (df, dxi, w, v), columns x
+  j(0, 6) = 1.0 + r.theta.xi;
+  j(0, 7) = g;
+  j(1, 7) = 1.0;
+  j.block<3, 3>(2, 0).setIdentity();
+  j.block<3, 3>(5, 3).setIdentity();
+  j.block<3, 3>(5, 0) << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;  // [a]x
+  return j * r.covariance * j.transpose();
+}
+
 double EffectiveFrames(const std::vector<RefineFrame>& frames, const RefineOptions& o) {
   for (const RefineFrame& f : frames)
     if (!f.world_from_lidar) return static_cast<double>(frames.size());

@@ -296,6 +296,15 @@ struct RefineResult {
 RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& start, const RefineOptions& options,
                     const Calibration* hold = nullptr);
 
+// r.covariance carried into the tangent of core/theta_tangent.h at
+// `reference` (df, dxi, w, v; px, -, rad, m), the tracker's measurement
+// space: J C J^T with J the first-order Jacobian of
+// ThetaTangent::Between(reference, theta(x)) in x = (omega, t, g, xi) at
+// r.theta. With R_d = R R_ref^T and a = R_d t_ref: dw = domega,
+// dv = dt + [a]x domega, df = (1 + xi) dg + g dxi. Held parameters (zero
+// rows of r.covariance) stay zero.
+Eigen::Matrix<double, 8, 8> TangentCovariance(const RefineResult& r, const Calibration& reference);
+
 // The number of independent views among `frames`, in [1, frames.size()]:
 // 1 + sum over k >= 1 of min(1, a_k / view_decorrelation_deg), a_k the mean
 // angle [deg] by which frame k's edge points (Lidar frame, as seen from the

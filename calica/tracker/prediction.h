@@ -26,6 +26,8 @@
 // are meaningless; predicts_intrinsics / predicts_extrinsics say so.
 #pragma once
 
+#include <Eigen/Core>
+
 #include "core/calibration.h"
 
 namespace calica {
@@ -46,6 +48,17 @@ struct Prediction {
   double sigma_rot_rad = 0;   // RMS geodesic angle
   double sigma_trans_m = 0;   // per axis
 
+  // Optional: the estimate's full covariance over the tangent (df, dxi, w, v)
+  // of core/theta_tangent.h at `predicted` [px, -, rad, m], where the
+  // estimator has one whose groups are correlated (the geometric
+  // refinement: xi with t_z, rotation with translation). The tracker then
+  // takes the correlations from it and the per-axis sigmas from its
+  // diagonal; a coordinate with zero variance (a group the estimator held)
+  // takes the sigmas above. Without it (has_covariance false) the groups
+  // are independent.
+  bool has_covariance = false;
+  Eigen::Matrix<double, 8, 8> covariance = Eigen::Matrix<double, 8, 8>::Zero();
+
   // Depth gates of the model's config (NetGateConfig). With gates.enabled =
   // false nothing is measured (0) and both pass.
   int sift_keypoints = 0;
@@ -53,11 +66,13 @@ struct Prediction {
   bool passed_sift = true, passed_iou = true;
   bool passed_gates() const { return passed_sift && passed_iou; }
 
-  // The caller has evidence independent of this prediction that theta has
-  // stepped (the validator's refinement loop: the net saw a jump and the
-  // refinement started from the net's theta confirmed it). A group that
-  // fails the outlier test is then reset and updated at once instead of
-  // after TrackerOptions::outlier_reset_frames outliers running.
+  // The caller has evidence independent of this prediction that the mount
+  // has stepped (the validator's refinement loop: the net saw a rotation
+  // jump and the refinement started from the net's theta confirmed it). A
+  // rotation or translation group that fails the outlier test is then reset
+  // and updated at once instead of after TrackerOptions::outlier_reset_frames
+  // outliers running. The intrinsics keep their own test: a rotation jump is
+  // no evidence that the lens changed.
   bool confirmed_step = false;
 
   double prep_ms = 0;  // input preparation (SIFT, IoU, depth image)

@@ -50,6 +50,19 @@ Matrix8d MeasurementNoise(const Prediction& p, const TrackerOptions& o) {
   r(0, 1) = r(1, 0) = corr * sf * sxi;
   r.block<3, 3>(2, 2) = sr * sr * Eigen::Matrix3d::Identity();
   r.block<3, 3>(5, 5) = st * st * Eigen::Matrix3d::Identity();
+  if (!p.has_covariance) return r;
+  // R = D C D: C the estimate's correlations, D its per-axis sigmas times
+  // noise_scale, floored; coordinates it has no variance for keep the rows
+  // above, uncorrelated.
+  const Vector8d floor = PerAxis(o.noise_floor_f_px, o.noise_floor_xi, o.noise_floor_rot_deg, o.noise_floor_trans_m);
+  Vector8d d = r.diagonal().cwiseSqrt();
+  const Vector8d var = p.covariance.diagonal();
+  std::vector<int> known;
+  for (int i = 0; i < ThetaTangent::kDim; ++i)
+    if (var[i] > 0 && std::isfinite(var[i])) d[i] = std::max(k * std::sqrt(var[i]), floor[i]), known.push_back(i);
+  for (int i : known) r.row(i).setZero(), r.col(i).setZero();
+  for (int i : known)
+    for (int j : known) r(i, j) = d[i] * d[j] * p.covariance(i, j) / std::sqrt(var[i] * var[j]);
   return r;
 }
 
@@ -172,11 +185,12 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
     return Finish(step, false);
   }
 
-  // Error-state update, group by group (P is block-diagonal).
+  // The groups' tests on their marginals, then one joint update of the
+  // groups that pass.
   const Vector8d z = ThetaTangent::Between(belief_, prediction.predicted).ToVector();
   const Matrix8d r = MeasurementNoise(prediction, o);
-  Vector8d dx = Vector8d::Zero();
-  bool all_updated = true, any_update = false;
+  std::vector<int> used;  // tangent coordinates measured in this update
+  bool all_updated = true;
   for (int g = 0; g < 3; ++g) {
     TrackerGroupStep& gs = *groups[g];
     if (!gs.active) continue;
@@ -199,27 +213,45 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
       std::vector<OutlierMeasurement>& recent = recent_outliers_[g];
       recent.push_back({y, rg});
       const bool full = static_cast<int>(recent.size()) >= o.outlier_reset_frames;
-      if (!prediction.confirmed_step && !(full && Consistent(recent, o.outlier_probability))) {
+      const bool confirmed = prediction.confirmed_step && g != kIntrinsics;  // prediction.h
+      if (!confirmed && !(full && Consistent(recent, o.outlier_probability))) {
         if (full) recent.erase(recent.begin());
         gs.outlier = true;
         reasons.push_back(std::string("outlier: ") + kGroupName[g]);
         all_updated = false;
         continue;
       }
-      // The group really stepped (a shock): forget the old belief's certainty.
-      const Vector8d sr = PerAxis(o.reset_f_px, o.reset_xi, o.reset_rot_deg, o.reset_trans_m);
-      p_.block(at, at, n, n) = sr.segment(at, n).cwiseProduct(sr.segment(at, n)).asDiagonal();
+      // The group really stepped (a shock).
+      ResetGroup(g);
       gs.reset = true;
     }
     recent_outliers_[g].clear();
-    const Eigen::MatrixXd pg = p_.block(at, at, n, n);
-    const Eigen::MatrixXd k = (pg + rg).ldlt().solve(pg).transpose();  // P S^-1 (P, S symmetric)
-    dx.segment(at, n) = k * y;
-    // Joseph form: stays symmetric positive definite with rounding.
-    const Eigen::MatrixXd i_k = Eigen::MatrixXd::Identity(n, n) - k;
-    p_.block(at, at, n, n) = i_k * pg * i_k.transpose() + k * rg * k.transpose();
+    for (int i = 0; i < n; ++i) used.push_back(at + i);
     gs.updated = true;
-    any_update = true;
+  }
+  // A mount that stepped moved as a rigid body: a reset of rotation or
+  // translation also resets the other, whose stale certainty would
+  // otherwise pull the stepped group through the measurement's
+  // rotation-translation correlation.
+  if (groups[kRotation]->reset != groups[kTranslation]->reset)
+    for (int g : {kRotation, kTranslation})
+      if (!groups[g]->reset && groups[g]->active) ResetGroup(g), recent_outliers_[g].clear(), groups[g]->reset = true;
+  const bool any_update = !used.empty();
+  Vector8d dx = Vector8d::Zero();
+  if (any_update) {
+    // H selects the used coordinates: K = P H^T (H P H^T + R_u)^-1, and the
+    // Joseph form (I - K H) P (I - K H)^T + K R_u K^T stays symmetric
+    // positive definite with rounding.
+    const Eigen::Index m = static_cast<Eigen::Index>(used.size());
+    Eigen::MatrixXd h = Eigen::MatrixXd::Zero(m, ThetaTangent::kDim);
+    for (Eigen::Index a = 0; a < m; ++a) h(a, used[static_cast<size_t>(a)]) = 1.0;
+    const Eigen::MatrixXd ru = h * r * h.transpose();
+    const Eigen::MatrixXd ph = p_ * h.transpose();
+    const Eigen::MatrixXd k = (h * ph + ru).ldlt().solve(ph.transpose()).transpose();
+    dx = k * (h * z);
+    const Matrix8d i_kh = Matrix8d::Identity() - k * h;
+    p_ = i_kh * p_ * i_kh.transpose() + k * ru * k.transpose();
+    p_ = 0.5 * (p_ + p_.transpose()).eval();
   }
   if (any_update) {
     belief_ = ApplyCorrection(belief_, ThetaTangent::FromVector(dx).ToCorrection());
@@ -235,6 +267,17 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
   step.rejected_by = Join(reasons);
   if (!any_update && reasons.empty()) step.rejected_by = "no active parameter group";
   return Finish(step, any_update);
+}
+
+// Forgets group g's certainty and its correlations with the other groups:
+// its rows and columns of P become diag(reset_*^2).
+void Tracker::ResetGroup(int g) {
+  const TrackerOptions& o = options_;
+  const int at = kOffset[g], n = kDim[g];
+  const Vector8d sr = PerAxis(o.reset_f_px, o.reset_xi, o.reset_rot_deg, o.reset_trans_m);
+  p_.middleRows(at, n).setZero();
+  p_.middleCols(at, n).setZero();
+  p_.block(at, at, n, n) = sr.segment(at, n).cwiseProduct(sr.segment(at, n)).asDiagonal();
 }
 
 TrackerStep Tracker::Skip(const std::string& reason) {

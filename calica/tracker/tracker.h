@@ -7,8 +7,10 @@
 //      whole;
 //   2. per parameter group (intrinsics f+xi, rotation, translation) applies
 //      the predicted-uncertainty gate (the translation's also fails with the
-//      rotation's: translation_needs_rotation), then an outlier test, then a
-//      Kalman update; a rejected group is left alone, the others still update;
+//      rotation's: translation_needs_rotation), then an outlier test; the
+//      groups that pass enter one Kalman update (a rejected group is not
+//      measured; it moves only through its correlation in P with the
+//      measured ones);
 //   3. flags a miscalibration when the filtered correction relative to the
 //      nominal (initial) theta exceeds thresholds, and says when it has too
 //      little to go on ("starved").
@@ -17,25 +19,37 @@
 // The state is theta_b with covariance P over the 8-vector tangent
 //   x = (df [px], dxi, w [rad, rotation vector], v [m])
 // at theta_b: theta = ApplyCorrection(theta_b, {df, dxi, (Exp(w), v)}), i.e.
-// cam_from_lidar = (Exp(w), v) * cam_from_lidar_b (camera side). The groups
-// are filtered independently (P is block-diagonal: 2x2, 3x3, 3x3).
+// cam_from_lidar = (Exp(w), v) * cam_from_lidar_b (camera side). P is the
+// full 8x8: the groups become correlated through measurements that are
+// (Prediction::has_covariance, the refinement's xi with t_z), so the belief
+// in one group corrects another's measurement along their valley.
 //   Process: random walk, P += diag(process_*^2) every frame (Update or Skip).
 //   Measurement: z = the tangent of CorrectionBetween(theta_b, predicted)
-//     (H = I), so a prediction made from another belief is still used
+//     (of the whole state), so a prediction made from another belief is still used
 //     correctly. Noise R from the predicted sigmas (predictor.h) times
 //     noise_scale, each floored at noise_floor_*: intrinsics a 2x2 with the
 //     predicted f-xi correlation; rotation (sigma_rot_rad / sqrt 3)^2 I per
-//     axis; translation sigma_trans_m^2 I.
-//   Outlier test: innovation y = z, S = P + R, d2 = y^T S^-1 y against the
+//     axis; translation sigma_trans_m^2 I. With Prediction::covariance,
+//     R = D C D instead: C its correlations, D its per-axis sigmas times
+//     noise_scale, each floored.
+//   Outlier test, per group on its marginals: innovation y = z_g,
+//     S = P_gg + R_gg, d2 = y^T S^-1 y against the
 //     chi-square quantile (dof 2 or 3) of outlier_probability. A group with
 //     outlier_reset_frames consecutive outliers that agree with each other
 //     (the chi-square of their deviations from their weighted mean within
 //     the same quantile, dof n (k - 1)) is taken to have really stepped (a
-//     shock): P is reset to diag(reset_*^2) and the frame is used. Outliers
+//     shock): the group's rows and columns of P are reset to diag(reset_*^2)
+//     (no correlation) and the frame is used; a reset of rotation or
+//     translation resets the other too (a mount steps as a rigid body, and
+//     the stale certainty of one would pull the other through the
+//     measurement's correlations). Outliers
 //     that scatter are bad measurements (an overconfident estimator in a
 //     scene it misreads): the oldest is dropped and the wait goes on. A
-//     prediction with confirmed_step (prediction.h) resets at once.
-//   Update: K = P S^-1, theta_b <- theta_b (+) K y, P <- (I - K) P, and P is
+//     prediction with confirmed_step (prediction.h) resets the rotation and
+//     translation at once; the intrinsics keep their own test.
+//   Update: H selects the coordinates of the groups that passed,
+//     K = P H^T (H P H^T + H R H^T)^-1, theta_b <- theta_b (+) K H z,
+//     P <- (I - K H) P (Joseph form), and P is
 //     kept at the new belief (the re-centring Jacobian is I to first order at
 //     the small steps of one frame).
 //
@@ -250,7 +264,7 @@ struct TrackerGroupStep {
   bool updated = false;    // the measurement entered the filter
   bool uncertain = false;  // rejected by the predicted-uncertainty gate
   bool outlier = false;    // failed the chi-square test
-  bool reset = false;      // outlier_reset_frames-th consecutive outlier: P reset, then updated
+  bool reset = false;      // P reset: its outliers agreed, a confirmed step, or the other extrinsic group reset
   double mahalanobis2 = 0.0;  // y^T S^-1 y (0 when not tested)
   double chi2_limit = 0.0;
 };
@@ -306,6 +320,7 @@ class Tracker {
  private:
   void AddProcessNoise();
   bool GroupActive(int group) const;  // 0 intrinsics, 1 rotation, 2 translation
+  void ResetGroup(int group);
   TrackerStep Finish(TrackerStep step, bool any_update);
 
   TrackerOptions options_;

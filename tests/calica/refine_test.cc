@@ -9,6 +9,7 @@
 #include <cmath>
 #include <random>
 
+#include "core/theta_tangent.h"
 #include "core/units.h"
 #include "core/error.h"
 #include "tests/calica/analytic_scene.h"
@@ -496,6 +497,50 @@ TEST(Refine, HoldingGAfterTheSolveEqualsHoldingItFromTheStart) {
               h.cost_final_px, ComputeErrors(r.theta, h.theta).rot_geodesic_deg);
   EXPECT_LT(ComputeErrors(r.theta, h.theta).rot_geodesic_deg, 0.005);
   EXPECT_LT(ComputeErrors(r.theta, truth).rot_axis_mean_deg, 0.05);
+}
+
+// TangentCovariance against central differences of ThetaTangent::Between
+// in the refinement's parameters x = (omega, t, g, xi) (refine.h): the
+// Jacobian is first order, so J C J^T agrees to the differences' O(h^2)
+// and to the rotation vector's second-order terms at a 0.5 deg offset from
+// the reference (|w| / 2 = 0.4 %): 1e-2 of sqrt(C_ii C_kk) bounds both.
+TEST(Refine, TangentCovarianceIsTheParametersCovarianceInTheTrackersTangent) {
+  RefineResult r;
+  r.theta = Truth();
+  Correction c;
+  c.df = 30, c.dxi = -0.05;
+  c.delta = Rigid3d(QuaternionFromRotationVector(Eigen::Vector3d(0.2, -0.4, 0.25) * kDeg), Eigen::Vector3d(0.03, -0.02, 0.05));
+  const Calibration reference = ApplyCorrection(Truth(), c);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n(0, 1);
+  Eigen::Matrix<double, 8, 8> a;
+  for (int i = 0; i < 64; ++i) a.data()[i] = n(rng);
+  const Eigen::Vector4d scale(1e-3, 1e-2, 2.0, 1e-2);  // rad, m, px, -
+  Eigen::Matrix<double, 8, 1> d;
+  d << scale[0], scale[0], scale[0], scale[1], scale[1], scale[1], scale[2], scale[3];
+  r.covariance = d.asDiagonal() * (a * a.transpose()) * d.asDiagonal();
+
+  const double g0 = r.theta.f / (1 + r.theta.xi);
+  auto theta_at = [&](const Eigen::Matrix<double, 8, 1>& x) {
+    Calibration t = r.theta;
+    t.cam_from_lidar = Rigid3d(QuaternionFromRotationVector(x.head<3>()) * r.theta.cam_from_lidar.rotation,
+                               r.theta.cam_from_lidar.translation + x.segment<3>(3));
+    t.xi = r.theta.xi + x[7];
+    t.f = (g0 + x[6]) * (1 + t.xi);
+    return t;
+  };
+  Eigen::Matrix<double, 8, 8> j;
+  for (int i = 0; i < 8; ++i) {
+    Eigen::Matrix<double, 8, 1> h = Eigen::Matrix<double, 8, 1>::Zero();
+    h[i] = 1e-6;
+    j.col(i) = (ThetaTangent::Between(reference, theta_at(h)).ToVector() -
+                ThetaTangent::Between(reference, theta_at(-h)).ToVector()) / 2e-6;
+  }
+  const Eigen::Matrix<double, 8, 8> expected = j * r.covariance * j.transpose();
+  const Eigen::Matrix<double, 8, 8> got = TangentCovariance(r, reference);
+  for (int i = 0; i < 8; ++i)
+    for (int k = 0; k < 8; ++k)
+      EXPECT_NEAR(got(i, k), expected(i, k), 1e-2 * std::sqrt(expected(i, i) * expected(k, k))) << i << "," << k;
 }
 
 TEST(Refine, RejectsBadOptionsAndSizes) {

@@ -14,6 +14,7 @@
 #include "calica/tracker/tracker.h"
 #include "core/error.h"
 #include "core/random.h"
+#include "core/theta_tangent.h"
 #include "core/units.h"
 
 namespace calica {
@@ -272,6 +273,27 @@ TEST(Tracker, ResetsOnlyOnOutliersThatAgree) {
   }
 }
 
+// A confirmed step (Prediction::confirmed_step: a rotation jump seen by two
+// estimators) resets the mount's groups at once, and a reset of rotation
+// also resets translation (a mount steps as a rigid body); an intrinsics
+// measurement that fails its outlier test on that frame is still rejected:
+// a rotation jump is no evidence that the lens changed.
+TEST(Tracker, AConfirmedStepResetsTheMountNotTheLens) {
+  const Calibration nominal = Nominal();
+  const Noise tight{2.0, 0.005, 0.03, 0.01};
+  const Calibration after = ApplyCorrection(nominal, Offset(60.0, 0.08, Eigen::Vector3d(1, 2, -1).normalized() * 1.5, {0, 0, 0}));
+  Tracker tracker(nominal);
+  Synth synth(42, tight);
+  Prediction p = synth.Predict(after, tracker.belief());
+  p.confirmed_step = true;
+  const TrackerStep s = tracker.Update(p);
+  EXPECT_TRUE(s.rotation.reset && s.rotation.updated);
+  EXPECT_TRUE(s.translation.reset && s.translation.updated);
+  EXPECT_TRUE(s.intrinsics.outlier && !s.intrinsics.reset && !s.intrinsics.updated);
+  EXPECT_EQ(tracker.belief().f, nominal.f);
+  EXPECT_LT(ComputeErrors(tracker.belief(), after).rot_geodesic_deg, 0.1);
+}
+
 // Gates: the model's SIFT / IoU verdicts, explicit limits instead of them,
 // and the per-group predicted-uncertainty gate. A gated frame leaves the
 // belief exactly as it was and only adds process noise to P.
@@ -414,6 +436,54 @@ TEST(Tracker, ProjectsNegativeXiAtTheCentreMagnification) {
   ASSERT_TRUE(s.accepted) << s.rejected_by;
   EXPECT_EQ(tracker.belief().xi, 0.0);
   EXPECT_NEAR(tracker.belief().f, pinhole.f, 0.01);
+}
+
+// A measurement with a full covariance whose xi and t_z are correlated (the
+// refinement's valley): the joint update equals the Gaussian product of
+// prior and measurement in information form, (P^-1 + R^-1)^-1 (R^-1 z) with
+// the prior at 0 (the tracker uses K = P S^-1 and the Joseph form: an
+// independent route to the same numbers, so 1e-9 is rounding). With xi
+// known to +-0.001 and xi, t_z correlated at 0.95 in the measurement, its
+// t_z is pulled back along the valley: 0.04 m measured, 0.04 - 0.95 * 2 *
+// 0.02 = 0.002 m expected to first order; without the covariance the
+// translation takes the measured 0.04 m at its own sigma.
+TEST(Tracker, JointUpdateUsesTheMeasurementsCorrelations) {
+  const Calibration nominal = Nominal();
+  TrackerOptions o;
+  o.initial_f_px = 0.5, o.initial_xi = 0.001, o.initial_rot_deg = 0.05, o.initial_trans_m = 1.0;
+  o.process_f_px = 0, o.process_xi = 0, o.process_rot_deg = 0, o.process_trans_m = 0;
+  o.noise_floor_f_px = 0, o.noise_floor_xi = 0, o.noise_floor_rot_deg = 0, o.noise_floor_trans_m = 0;
+  o.outlier_test = false;
+  o.max_sigma_trans_m = 1.0;
+  const double s_xi = 0.02, s_tz = 0.04, rho = 0.95;
+  Eigen::Matrix<double, 8, 8> r = Eigen::Matrix<double, 8, 8>::Zero();
+  r.diagonal() << 1.0, s_xi * s_xi, 1e-6, 1e-6, 1e-6, 1e-4, 1e-4, s_tz * s_tz;
+  r(1, 7) = r(7, 1) = rho * s_xi * s_tz;
+  Prediction p;
+  p.believed = nominal;
+  p.predicted = ApplyCorrection(nominal, Offset(0.0, 0.02, {0, 0, 0}, {0, 0, 0.04}));
+  p.correction = CorrectionBetween(nominal, p.predicted);
+  p.sigma_f_px = 1.0, p.sigma_xi = s_xi, p.sigma_rot_rad = std::sqrt(3e-6), p.sigma_trans_m = s_tz;
+  p.sift_keypoints = 800, p.iou = 0.8;
+
+  Tracker uncorrelated(nominal, o);
+  ASSERT_TRUE(uncorrelated.Update(p).accepted);
+  p.has_covariance = true;
+  p.covariance = r;
+  Tracker joint(nominal, o);
+  ASSERT_TRUE(joint.Update(p).accepted);
+
+  Eigen::Matrix<double, 8, 1> p0;
+  p0 << 0.5, 0.001, 0.05 * kRadPerDeg, 0.05 * kRadPerDeg, 0.05 * kRadPerDeg, 1.0, 1.0, 1.0;
+  const Eigen::Matrix<double, 8, 8> info = Eigen::Matrix<double, 8, 8>(p0.cwiseAbs2().cwiseInverse().asDiagonal()) + r.inverse();
+  const Eigen::Matrix<double, 8, 8> posterior = info.inverse();
+  const Eigen::Matrix<double, 8, 1> expected =
+      posterior * r.inverse() * ThetaTangent::Between(nominal, p.predicted).ToVector();
+  const Eigen::Matrix<double, 8, 1> got = ThetaTangent::Between(nominal, joint.belief()).ToVector();
+  for (int i = 0; i < 8; ++i) EXPECT_NEAR(got[i], expected[i], 1e-9) << i;
+  EXPECT_NEAR((joint.covariance() - posterior).cwiseAbs().maxCoeff(), 0.0, 1e-12);
+  EXPECT_NEAR(got[7], 0.04 - rho * s_tz / s_xi * 0.02, 0.002);
+  EXPECT_NEAR(ThetaTangent::Between(nominal, uncorrelated.belief()).ToVector()[7], 0.04, 0.002);
 }
 
 // Options::Check names the option; the constructor throws ConfigError.
