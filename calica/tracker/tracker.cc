@@ -190,6 +190,9 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
   const Vector8d z = ThetaTangent::Between(belief_, prediction.predicted).ToVector();
   const Matrix8d r = MeasurementNoise(prediction, o);
   std::vector<int> used;  // tangent coordinates measured in this update
+  // Whether rotation and translation are coupled, in P or in R (below).
+  const bool mount_coupled = !p_.block<3, 3>(kOffset[kRotation], kOffset[kTranslation]).isZero(0) ||
+                             !r.block<3, 3>(kOffset[kRotation], kOffset[kTranslation]).isZero(0);
   bool all_updated = true;
   for (int g = 0; g < 3; ++g) {
     TrackerGroupStep& gs = *groups[g];
@@ -229,11 +232,11 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
     for (int i = 0; i < n; ++i) used.push_back(at + i);
     gs.updated = true;
   }
-  // A mount that stepped moved as a rigid body: a reset of rotation or
-  // translation also resets the other, whose stale certainty would
-  // otherwise pull the stepped group through the measurement's
-  // rotation-translation correlation.
-  if (groups[kRotation]->reset != groups[kTranslation]->reset)
+  // Where rotation and translation are coupled, a reset of one also resets
+  // the other (a mount steps as a rigid body): the other's stale certainty
+  // would pull the stepped group through the coupling. Uncoupled, the other
+  // group keeps its certainty, as its own test passed.
+  if (mount_coupled && groups[kRotation]->reset != groups[kTranslation]->reset)
     for (int g : {kRotation, kTranslation})
       if (!groups[g]->reset && groups[g]->active) ResetGroup(g), recent_outliers_[g].clear(), groups[g]->reset = true;
   const bool any_update = !used.empty();

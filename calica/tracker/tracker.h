@@ -39,10 +39,10 @@
 //     (the chi-square of their deviations from their weighted mean within
 //     the same quantile, dof n (k - 1)) is taken to have really stepped (a
 //     shock): the group's rows and columns of P are reset to diag(reset_*^2)
-//     (no correlation) and the frame is used; a reset of rotation or
-//     translation resets the other too (a mount steps as a rigid body, and
-//     the stale certainty of one would pull the other through the
-//     measurement's correlations). Outliers
+//     (no correlation) and the frame is used; where rotation and
+//     translation are coupled (in P or R), a reset of one resets the other
+//     too (a mount steps as a rigid body, and the stale certainty of one
+//     would pull the other through the coupling). Outliers
 //     that scatter are bad measurements (an overconfident estimator in a
 //     scene it misreads): the oldest is dropped and the wait goes on. A
 //     prediction with confirmed_step (prediction.h) resets the rotation and
@@ -264,7 +264,7 @@ struct TrackerGroupStep {
   bool updated = false;    // the measurement entered the filter
   bool uncertain = false;  // rejected by the predicted-uncertainty gate
   bool outlier = false;    // failed the chi-square test
-  bool reset = false;      // P reset: its outliers agreed, a confirmed step, or the other extrinsic group reset
+  bool reset = false;      // P reset: its outliers agreed, a confirmed step, or the coupled other extrinsic group reset
   double mahalanobis2 = 0.0;  // y^T S^-1 y (0 when not tested)
   double chi2_limit = 0.0;
 };

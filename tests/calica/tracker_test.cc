@@ -274,24 +274,35 @@ TEST(Tracker, ResetsOnlyOnOutliersThatAgree) {
 }
 
 // A confirmed step (Prediction::confirmed_step: a rotation jump seen by two
-// estimators) resets the mount's groups at once, and a reset of rotation
-// also resets translation (a mount steps as a rigid body); an intrinsics
-// measurement that fails its outlier test on that frame is still rejected:
-// a rotation jump is no evidence that the lens changed.
+// estimators) resets the mount's groups that fail their outlier test at once;
+// where the measurement couples rotation and translation (a full
+// covariance), a reset of rotation also resets translation (a mount steps as
+// a rigid body), and uncoupled translation keeps its certainty. An
+// intrinsics measurement that fails its outlier test on that frame is still
+// rejected: a rotation jump is no evidence that the lens changed.
 TEST(Tracker, AConfirmedStepResetsTheMountNotTheLens) {
   const Calibration nominal = Nominal();
   const Noise tight{2.0, 0.005, 0.03, 0.01};
   const Calibration after = ApplyCorrection(nominal, Offset(60.0, 0.08, Eigen::Vector3d(1, 2, -1).normalized() * 1.5, {0, 0, 0}));
-  Tracker tracker(nominal);
-  Synth synth(42, tight);
-  Prediction p = synth.Predict(after, tracker.belief());
-  p.confirmed_step = true;
-  const TrackerStep s = tracker.Update(p);
-  EXPECT_TRUE(s.rotation.reset && s.rotation.updated);
-  EXPECT_TRUE(s.translation.reset && s.translation.updated);
-  EXPECT_TRUE(s.intrinsics.outlier && !s.intrinsics.reset && !s.intrinsics.updated);
-  EXPECT_EQ(tracker.belief().f, nominal.f);
-  EXPECT_LT(ComputeErrors(tracker.belief(), after).rot_geodesic_deg, 0.1);
+  for (const bool coupled : {false, true}) {
+    Tracker tracker(nominal);
+    Synth synth(42, tight);
+    Prediction p = synth.Predict(after, tracker.belief());
+    p.confirmed_step = true;
+    if (coupled) {
+      const double sr = tight.rot_deg * kRadPerDeg, st = tight.trans_m;
+      p.has_covariance = true;
+      p.covariance.diagonal() << 4.0, 2.5e-5, sr * sr, sr * sr, sr * sr, st * st, st * st, st * st;
+      p.covariance(3, 5) = p.covariance(5, 3) = -0.8 * sr * st;  // rotation about y with t_x
+    }
+    const TrackerStep s = tracker.Update(p);
+    EXPECT_TRUE(s.rotation.reset && s.rotation.updated) << coupled;
+    EXPECT_EQ(s.translation.reset, coupled);
+    EXPECT_TRUE(s.translation.updated) << coupled;
+    EXPECT_TRUE(s.intrinsics.outlier && !s.intrinsics.reset && !s.intrinsics.updated) << coupled;
+    EXPECT_EQ(tracker.belief().f, nominal.f) << coupled;
+    EXPECT_LT(ComputeErrors(tracker.belief(), after).rot_geodesic_deg, 0.1) << coupled;
+  }
 }
 
 // Gates: the model's SIFT / IoU verdicts, explicit limits instead of them,
