@@ -25,8 +25,8 @@
 // in one group corrects another's measurement along their valley.
 //   Process: random walk, P += diag(process_*^2) every frame (Update or Skip).
 //   Measurement: z = the tangent of CorrectionBetween(theta_b, predicted)
-//     (of the whole state), so a prediction made from another belief is still used
-//     correctly. Noise R from the predicted sigmas (predictor.h) times
+//     (of the whole state), so a prediction made from another belief is
+//     still used correctly. Noise R from the predicted sigmas (predictor.h) times
 //     noise_scale, each floored at noise_floor_*: intrinsics a 2x2 with the
 //     predicted f-xi correlation; rotation (sigma_rot_rad / sqrt 3)^2 I per
 //     axis; translation sigma_trans_m^2 I. With Prediction::covariance,
@@ -45,8 +45,9 @@
 //     would pull the other through the coupling). Outliers
 //     that scatter are bad measurements (an overconfident estimator in a
 //     scene it misreads): the oldest is dropped and the wait goes on. A
-//     prediction with confirmed_step (prediction.h) resets the rotation and
-//     translation at once; the intrinsics keep their own test.
+//     prediction with confirmed_step (prediction.h) resets a failing
+//     rotation or translation group at once; the intrinsics keep their own
+//     test.
 //   Update: H selects the coordinates of the groups that passed,
 //     K = P H^T (H P H^T + H R H^T)^-1, theta_b <- theta_b (+) K H z,
 //     P <- (I - K H) P (Joseph form), and P is
