@@ -240,7 +240,6 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
     for (int g : {kRotation, kTranslation})
       if (!groups[g]->reset && groups[g]->active) ResetGroup(g), recent_outliers_[g].clear(), groups[g]->reset = true;
   const bool any_update = !used.empty();
-  Vector8d dx = Vector8d::Zero();
   if (any_update) {
     // H selects the used coordinates: K = P H^T (H P H^T + R_u)^-1, and the
     // Joseph form (I - K H) P (I - K H)^T + K R_u K^T stays symmetric
@@ -251,12 +250,10 @@ TrackerStep Tracker::Update(const Prediction& prediction) {
     const Eigen::MatrixXd ru = h * r * h.transpose();
     const Eigen::MatrixXd ph = p_ * h.transpose();
     const Eigen::MatrixXd k = (h * ph + ru).ldlt().solve(ph.transpose()).transpose();
-    dx = k * (h * z);
+    const Vector8d dx = k * (h * z);
     const Matrix8d i_kh = Matrix8d::Identity() - k * h;
     p_ = i_kh * p_ * i_kh.transpose() + k * ru * k.transpose();
     p_ = 0.5 * (p_ + p_.transpose()).eval();
-  }
-  if (any_update) {
     belief_ = ApplyCorrection(belief_, ThetaTangent::FromVector(dx).ToCorrection());
     // xi >= 0 is the USM's domain. An update that steps below it is projected
     // onto xi = 0 at its centre magnification f / (1 + xi), the quantity the
