@@ -496,10 +496,12 @@ namespace {
 // The intensity stage (RefineOptions::intensity_stage) on the window
 // (`frames_in`; `frames`: the points the start sees, `fine` their finest
 // level `li`): NID descents from `hold` and from the start's rotation and g,
-// both with xi and t at `hold`'s values. Accepted when the better one lies
-// min_nid_gain below both begins and its edge cost is no higher than the
-// lower of theirs; then r->theta is it, rotation and g observable, no
-// covariance. Sets r->nid_start and r->nid_final when it runs.
+// both with xi and t at `hold`'s values; the one from the start is kept
+// only when its NID lies min_nid_gain below the other's. Accepted when the
+// kept one lies min_nid_gain below both begins and its edge cost is no
+// higher than the lower of theirs; then r->theta is it, rotation and g
+// observable, no covariance. Sets r->nid_start and r->nid_final (the kept
+// descent's NID) when it runs.
 bool IntensityStage(const std::vector<RefineFrame>& frames_in, const std::vector<RefineFrame>& frames, const Level& fine,
                     int li, const Calibration& start, const Calibration& hold, const RefineOptions& o, RefineResult* r) {
   Calibration from_start = hold;
@@ -510,8 +512,13 @@ bool IntensityStage(const std::vector<RefineFrame>& frames_in, const std::vector
   double nid_a = 1, nid_b = 1;
   const Calibration a = NidDescent(frames_in, hold, o, &nid_a);
   const Calibration b = NidDescent(frames_in, from_start, o, &nid_b);
-  const Calibration& c = nid_a <= nid_b ? a : b;
-  r->nid_final = std::min(nid_a, nid_b);
+  // The descent from the start wins only by min_nid_gain over the one from
+  // `hold`: a NID difference below it is no evidence, and on real frames the
+  // start (the net's theta) can be degrees and tens of % of g off with a
+  // NID as low (docs/refine.md, "KITTI: the net's begin").
+  const bool from_start_wins = nid_b < nid_a - o.min_nid_gain;
+  const Calibration& c = from_start_wins ? b : a;
+  r->nid_final = from_start_wins ? nid_b : nid_a;
   auto edge = [&](const Calibration& t) { return SumSquares(frames, fine, li, t, 1, nullptr); };
   if (!(r->nid_final <= r->nid_start - o.min_nid_gain && edge(c) <= std::min(edge(hold), edge(from_start)))) return false;
   r->theta = c;

@@ -154,9 +154,10 @@ struct RefineOptions {
   // coordinate descent of the normalised information distance between the
   // sweep's reflectance and the image grey (IntensityNid) over ln g, pitch,
   // yaw and roll, xi and t held at `hold`'s values, from `hold` and from
-  // the start's rotation and g; accepted when it lowers the NID by at least
-  // min_nid_gain below both and the edge cost does not rise (status
-  // "intensity"; no covariance). On real KITTI frames the edge cost's
+  // the start's rotation and g (the latter kept only when its NID is lower
+  // by min_nid_gain than the former's); accepted when it lowers the NID by
+  // at least min_nid_gain below both begins and the edge cost does not rise
+  // (status "intensity"; no covariance). On real KITTI frames the edge cost's
   // minimum at KITTI's calibration is sharp but < 0.25 deg wide and rugged
   // beyond, so it scores no better than random placement and the edge solve
   // is rejected; the NID's basin is wide (monotone over +-2 deg and +-100 px

@@ -7,8 +7,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <random>
 
+#include "core/dataset.h"
+#include "core/image_io.h"
+#include "core/point_cloud_io.h"
 #include "core/theta_tangent.h"
 #include "core/units.h"
 #include "core/error.h"
@@ -380,6 +384,51 @@ TEST(Refine, TheIntensityStageCorrectsRotationAndGWhereEdgesAreRejected) {
   // Switched off: nothing moves.
   o.intensity_stage = false;
   EXPECT_EQ(Refine(frames, start, o).status, "unaligned");
+}
+
+// A USM theta from a pinhole KITTI one's numbers (quaternion w, x, y, z).
+Calibration KittiTheta(double f, double xi, const Eigen::Quaterniond& q, const Eigen::Vector3d& t) {
+  Calibration c;
+  c.model = CameraModelId::kUsm;
+  c.width = 1242, c.height = 375, c.cx = 609.5593, c.cy = 172.854;
+  c.f = f, c.xi = xi;
+  c.cam_from_lidar = Rigid3d(q.normalized(), t);
+  return c;
+}
+
+TEST(Refine, OnARealFrameTheIntensityStageKeepsTheBelievedRegionAgainstAFarStart) {
+  // KITTI object/training/000001 (a tuning frame, SPLITS.md), as the KITTI
+  // loop protocol runs it: believed = KITTI's calibration plus a deviation
+  // within a quarter of the label ranges, the start the shipped net's theta
+  // there, 3.9 deg and +39 % in f from the believed one. On this single real
+  // frame the edges do not align and the NID is nearly flat: the descent from
+  // the net's theta ended 0.0001 below the one from the believed theta, at g
+  // +41 %, and was taken (field RMS 2.4 -> 196 px). A begin that does not
+  // beat the other by min_nid_gain is no evidence: the result must stay
+  // within the descent's reach of the believed theta (per axis 0.5 + 0.17 +
+  // 0.06 deg, in ln g 0.1 + 0.033 + 0.011), or be the believed theta itself.
+  const std::string root = std::string(CALICA_KITTI_ROOT) + "/object/training";
+  if (!std::filesystem::exists(root)) GTEST_SKIP() << "no KITTI samples at " << root;
+  const Dataset ds = OpenDataset(root);
+  const DatasetFrame* frame = nullptr;
+  for (const DatasetFrame& f : ds.frames)
+    if (f.id == "000001") frame = &f;
+  ASSERT_NE(frame, nullptr);
+  const Calibration believed = KittiTheta(735.7047, 0.021198, Eigen::Quaterniond(0.505110, 0.496863, -0.500811, 0.497171),
+                                          Eigen::Vector3d(0.062249, -0.093527, -0.251717));
+  const Calibration net = KittiTheta(1002.8138, 0.0, Eigen::Quaterniond(0.508082, 0.521074, -0.495594, 0.474049),
+                                     Eigen::Vector3d(0.174952, -0.037226, -0.231205));
+  RefineOptions o;
+  o.threads = 2;
+  const RefineResult r = Refine({MakeRefineFrame(ReadImageBgr8(frame->image_path), ReadVelodyneBin(frame->cloud_path), o)}, net, o,
+                                &believed);
+  const double rot_deg = RotationAngle(CorrectionBetween(believed, r.theta).delta.rotation) / kDeg;
+  const double ln_g = std::log(r.theta.f / (1 + r.theta.xi) / (believed.f / (1 + believed.xi)));
+  std::printf("status %s, nid %.4f -> %.4f, %.2f deg and ln g %+.3f from the believed theta\n", r.status.c_str(), r.nid_start,
+              r.nid_final, rot_deg, ln_g);
+  EXPECT_TRUE(r.status == "intensity" || r.status == "unaligned") << r.status;
+  EXPECT_LT(rot_deg, 1.3);
+  EXPECT_LT(std::abs(ln_g), 0.15);
 }
 
 TEST(Refine, CovarianceMatchesTheSpreadOverSeeds) {
