@@ -400,10 +400,10 @@ TEST(Refine, OnARealFrameTheIntensityStageKeepsTheBelievedRegionAgainstAFarStart
   // KITTI object/training/000001 (a tuning frame, SPLITS.md), as the KITTI
   // loop protocol runs it: believed = KITTI's calibration plus a deviation
   // within a quarter of the label ranges, the start the shipped net's theta
-  // there, 3.9 deg and +39 % in f from the believed one. On this single real
+  // there, 3.9 deg and +39 % in g from the believed one. On this single real
   // frame the edges do not align and the NID is nearly flat: the descent from
   // the net's theta ended 0.0001 below the one from the believed theta, at g
-  // +41 %, and was taken (field RMS 2.4 -> 196 px). A begin that does not
+  // +51 %, and was taken (field RMS 2.4 -> 196 px). A begin that does not
   // beat the other by min_nid_gain is no evidence: the result must stay
   // within the descent's reach of the believed theta (per axis 0.5 + 0.17 +
   // 0.06 deg, in ln g 0.1 + 0.033 + 0.011), or be the believed theta itself.
