@@ -106,13 +106,8 @@ Prediction MeasurementFromRefine(const RefineResult& r, const Calibration& belie
   m.sigma_f_px = intrinsics ? r.sigma_f_px : kUnseen;
   m.sigma_xi = intrinsics ? r.sigma_xi : kUnseen;
   m.sigma_ln_g = r.observable[kRefineG] ? r.sigma_g_px / (r.theta.f / (1.0 + r.theta.xi)) : kUnseen;
-  if (intrinsics && r.sigma_f_px > 0 && r.sigma_xi > 0) {
-    // cov(f, xi) with f = g (1 + xi): (1 + xi) cov(g, xi) + g var(xi).
-    const double g = r.theta.f / (1.0 + r.theta.xi);
-    const double cov = (1.0 + r.theta.xi) * r.covariance(6, 7) + g * r.covariance(7, 7);
-    m.corr_f_xi = std::clamp(cov / (r.sigma_f_px * r.sigma_xi), -0.999, 0.999);
-  }
-  // The cross-group correlations (xi with t_z): tracker.h, "Measurement".
+  // The correlations, f with xi and across groups (xi with t_z), come with
+  // the full covariance (tracker.h, "Measurement"); corr_f_xi stays unused.
   m.has_covariance = true;
   m.covariance = TangentCovariance(r, belief);
   return m;

@@ -386,14 +386,11 @@ TEST(Refine, TheIntensityStageCorrectsRotationAndGWhereEdgesAreRejected) {
   EXPECT_EQ(Refine(frames, start, o).status, "unaligned");
 }
 
-// A USM theta from a pinhole KITTI one's numbers (quaternion w, x, y, z).
-Calibration KittiTheta(double f, double xi, const Eigen::Quaterniond& q, const Eigen::Vector3d& t) {
-  Calibration c;
-  c.model = CameraModelId::kUsm;
-  c.width = 1242, c.height = 375, c.cx = 609.5593, c.cy = 172.854;
-  c.f = f, c.xi = xi;
-  c.cam_from_lidar = Rigid3d(q.normalized(), t);
-  return c;
+// `base` (image size, principal point) with f, xi and cam_from_lidar (q: w, x, y, z).
+Calibration WithTheta(Calibration base, double f, double xi, const Eigen::Quaterniond& q, const Eigen::Vector3d& t) {
+  base.f = f, base.xi = xi;
+  base.cam_from_lidar = Rigid3d(q.normalized(), t);
+  return base;
 }
 
 TEST(Refine, OnARealFrameTheIntensityStageKeepsTheBelievedRegionAgainstAFarStart) {
@@ -414,10 +411,12 @@ TEST(Refine, OnARealFrameTheIntensityStageKeepsTheBelievedRegionAgainstAFarStart
   for (const DatasetFrame& f : ds.frames)
     if (f.id == "000001") frame = &f;
   ASSERT_NE(frame, nullptr);
-  const Calibration believed = KittiTheta(735.7047, 0.021198, Eigen::Quaterniond(0.505110, 0.496863, -0.500811, 0.497171),
-                                          Eigen::Vector3d(0.062249, -0.093527, -0.251717));
-  const Calibration net = KittiTheta(1002.8138, 0.0, Eigen::Quaterniond(0.508082, 0.521074, -0.495594, 0.474049),
-                                     Eigen::Vector3d(0.174952, -0.037226, -0.231205));
+  ASSERT_TRUE(frame->truth.has_value());  // KITTI's calibration, as USM with xi = 0
+  const Calibration& kitti = *frame->truth;
+  const Calibration believed = WithTheta(kitti, 735.7047, 0.021198, Eigen::Quaterniond(0.505110, 0.496863, -0.500811, 0.497171),
+                                         Eigen::Vector3d(0.062249, -0.093527, -0.251717));
+  const Calibration net = WithTheta(kitti, 1002.8138, 0.0, Eigen::Quaterniond(0.508082, 0.521074, -0.495594, 0.474049),
+                                    Eigen::Vector3d(0.174952, -0.037226, -0.231205));
   RefineOptions o;
   o.threads = 2;
   const RefineResult r = Refine({MakeRefineFrame(ReadImageBgr8(frame->image_path), ReadVelodyneBin(frame->cloud_path), o)}, net, o,
