@@ -101,7 +101,7 @@ Settling Settle(const Frames& f) {
 
 bool Exceeds(const FlagDeviation& d, const FlagThresholds& t, double fraction) {
   if (d.rot_deg > fraction * t.rot_deg || d.trans_m > fraction * t.trans_m) return true;
-  return t.intrinsics && (d.f_px > fraction * t.f_px || d.xi > fraction * t.xi);
+  return t.intrinsics && d.field_px > fraction * t.field_px;
 }
 
 // Detection: from the first frame whose true deviation needs a flag to the
@@ -202,8 +202,7 @@ constexpr auto kTransNorm = &CalibrationErrors::trans_norm_m;
 
 FlagThresholds FlagThresholds::FromTracker(const TrackerOptions& o, bool model_predicts_intrinsics) {
   FlagThresholds t;
-  t.f_px = o.flag_f_px;
-  t.xi = o.flag_xi;
+  t.field_px = o.flag_field_px;
   t.rot_deg = o.flag_rot_deg;
   t.trans_m = o.flag_trans_m;
   t.intrinsics = o.track_intrinsics && model_predicts_intrinsics;

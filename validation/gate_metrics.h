@@ -29,14 +29,15 @@ namespace calica {
 
 // The tracker's flag thresholds (what "needs a flag" means for the truth).
 struct FlagThresholds {
-  double f_px = 10, xi = 0.05, rot_deg = 0.25, trans_m = 0.10;
-  bool intrinsics = true;  // f, xi count
+  double field_px = 5.0, rot_deg = 0.25, trans_m = 0.10;
+  bool intrinsics = true;  // the intrinsics' field counts
   static FlagThresholds FromTracker(const TrackerOptions& options, bool model_predicts_intrinsics);
 };
 
-// |theta - nominal| in the flag's terms: |df|, |dxi|, geodesic angle [deg], |t| [m].
+// |theta - nominal| in the flag's terms (tracker.h, "Miscalibration flag"):
+// field RMS of the intrinsics [px], geodesic angle [deg], |t| [m].
 struct FlagDeviation {
-  double f_px = 0, xi = 0, rot_deg = 0, trans_m = 0;
+  double field_px = 0, rot_deg = 0, trans_m = 0;
 };
 
 // The checkerboard baseline's reprojection RMSEs (DESIGN.md "Reprojection

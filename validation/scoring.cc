@@ -11,10 +11,12 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
-// |theta - nominal| in the flag's terms: |df|, |dxi|, geodesic angle, |t|.
+// |theta - nominal| in the flag's terms: field RMS [px], geodesic angle, |t|.
 FlagDeviation DeviationFrom(const Calibration& theta, const Calibration& nominal) {
   const Correction c = CorrectionBetween(nominal, theta);
-  return {std::abs(c.df), std::abs(c.dxi), RotationAngle(c.delta.rotation) * kDegPerRad, c.delta.translation.norm()};
+  double field_px = 0, overlay_unused = 0;
+  ImageSpaceErrors(theta, nominal, &field_px, &overlay_unused);
+  return {field_px, RotationAngle(c.delta.rotation) * kDegPerRad, c.delta.translation.norm()};
 }
 
 // Scored frames: after the warm-up, outside [shock, shock + window).

@@ -300,6 +300,8 @@ TrackerStep Tracker::Finish(TrackerStep step, bool any_update) {
   step.from_nominal = CorrectionBetween(nominal_, belief_);
   step.f_from_nominal_px = std::abs(step.from_nominal.df);
   step.xi_from_nominal = std::abs(step.from_nominal.dxi);
+  double overlay_unused = 0;
+  ImageSpaceErrors(belief_, nominal_, &step.field_from_nominal_px, &overlay_unused);
   step.rot_from_nominal_deg = RotationAngle(step.from_nominal.delta.rotation) / kRadPerDeg;
   step.trans_from_nominal_m = step.from_nominal.delta.translation.norm();
   const Vector8d sd = p_.diagonal().cwiseSqrt();
@@ -310,7 +312,7 @@ TrackerStep Tracker::Finish(TrackerStep step, bool any_update) {
 
   const bool intrinsics = GroupActive(kIntrinsics);
   step.over_threshold = step.rot_from_nominal_deg > o.flag_rot_deg || step.trans_from_nominal_m > o.flag_trans_m ||
-                        (intrinsics && (step.f_from_nominal_px > o.flag_f_px || step.xi_from_nominal > o.flag_xi));
+                        (intrinsics && step.field_from_nominal_px > o.flag_field_px);
   over_threshold_run_ = step.over_threshold ? over_threshold_run_ + 1 : 0;
   step.miscalibrated = over_threshold_run_ >= o.flag_persistence_frames;
 

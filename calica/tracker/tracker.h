@@ -56,17 +56,22 @@
 //
 // Miscalibration flag. The filtered correction from nominal,
 // CorrectionBetween(nominal, belief), is over threshold when its geodesic
-// rotation > flag_rot_deg, |translation| > flag_trans_m, |df| > flag_f_px or
-// |dxi| > flag_xi; `miscalibrated` when that held for flag_persistence_frames
-// consecutive frames (the delay is part of the detection delay scored).
+// rotation > flag_rot_deg, |translation| > flag_trans_m, or the belief's
+// intrinsics move the image by more than flag_field_px against nominal's
+// (field RMS, core/calibration.h ImageSpaceErrors: every pixel of a grid
+// unprojected with nominal's f and xi and projected with the belief's);
+// `miscalibrated` when that held for flag_persistence_frames consecutive
+// frames (the delay is part of the detection delay scored).
 // Rotation / translation (0.25 deg, 0.10 m): the usual literature values.
-// Focal and xi thresholds, chosen for comparable image impact on a KITTI-like
-// camera (f = 721 px, 1242 x 375, mean image radius ~330 px, corner at
-// tan(angle) = 0.9): 0.25 deg moves every point by ~3.1 px; df = 10 px (1.4 %)
-// moves a point at the mean radius by ~4.6 px (8.6 px at the corner);
-// dxi = 0.05 at a held centre magnification g = f / (1 + xi) (the ridge along
-// which the net's f and xi errors lie) moves the corner by ~11 px and the
-// mean radius by ~1.7 px. Both are ~10 % of the label ranges (100 px, 0.48).
+// Intrinsics in image space, because f and xi trade off along the ridge of
+// a held centre magnification g = f / (1 + xi), where every estimator's
+// errors lie: on the simulated rig (f 1068 px, xi 0.48, 1242 x 375) df = -13
+// px with dxi = -0.019 moves the pixels by 1.1 px RMS, df = 10 px alone by
+// 3.6 px, dxi = 0.05 alone by 14.6 px. A threshold on |df| (10 px before
+// 2026-12-25) flagged the first as a miscalibration: every false alarm on
+// held-out static and highway sequences was one (docs/refine.md). 5 px is
+// what df = 10 px alone makes on a KITTI-like pinhole camera (f 721 px,
+// 1242 x 375: 5.3 px), the image impact the |df| threshold was chosen for.
 //
 // Too little to go on ("starved"): starved_frames consecutive frames in which
 // no group was updated, or a state 1-sigma above starved_* (per axis for
@@ -170,8 +175,7 @@ struct TrackerOptions {
   double reset_trans_m = 0.1;
 
   // --- Miscalibration flag (see the header comment for the choice).
-  double flag_f_px = 10.0;
-  double flag_xi = 0.05;
+  double flag_field_px = 5.0;  // field RMS of the intrinsics against nominal's [px]
   double flag_rot_deg = 0.25;  // geodesic
   double flag_trans_m = 0.10;  // norm
   int flag_persistence_frames = 3;  // >= 1
@@ -246,8 +250,7 @@ void VisitTrackerOptions(V& v, Options& o) {
   v.Real("reset_xi", o.reset_xi, D::kPositive);
   v.Real("reset_rot_deg", o.reset_rot_deg, D::kPositiveDeg);
   v.Real("reset_trans_m", o.reset_trans_m, D::kPositive);
-  v.Real("flag_f_px", o.flag_f_px, D::kPositive);
-  v.Real("flag_xi", o.flag_xi, D::kPositive);
+  v.Real("flag_field_px", o.flag_field_px, D::kPositive);
   v.Real("flag_rot_deg", o.flag_rot_deg, D::kPositiveDeg);
   v.Real("flag_trans_m", o.flag_trans_m, D::kPositive);
   v.Count("flag_persistence_frames", o.flag_persistence_frames, 1);
@@ -281,6 +284,7 @@ struct TrackerStep {
   Calibration belief;         // filtered theta after this frame
   Correction from_nominal;    // CorrectionBetween(nominal, belief)
   double f_from_nominal_px = 0, xi_from_nominal = 0;    // |df|, |dxi|
+  double field_from_nominal_px = 0;                     // field RMS of the belief's intrinsics against nominal's
   double rot_from_nominal_deg = 0;                      // geodesic
   double trans_from_nominal_m = 0;                      // norm
   // State 1-sigma after this frame (largest axis for rotation, translation).

@@ -167,18 +167,47 @@ TEST(Tracker, NoFalseAlarmsWithoutDrift) {
     Tracker tracker(nominal);
     Synth synth(seed);
     int alarms = 0, resets = 0, starved = 0;
-    double worst_rot = 0;
+    double worst_rot = 0, worst_field = 0;
     for (int i = 0; i < 200; ++i) {
       const TrackerStep s = tracker.Update(synth.Predict(nominal, tracker.belief()));
       alarms += s.miscalibrated;
       resets += s.intrinsics.reset + s.rotation.reset + s.translation.reset;
       starved += s.starved;
       worst_rot = std::max(worst_rot, s.rot_from_nominal_deg);
+      worst_field = std::max(worst_field, s.field_from_nominal_px);
     }
-    std::printf("seed %d: worst rotation from nominal %.3f deg\n", static_cast<int>(seed), worst_rot);
+    std::printf("seed %d: worst rotation from nominal %.3f deg, worst field %.2f px\n", static_cast<int>(seed), worst_rot,
+                worst_field);
     EXPECT_EQ(alarms, 0) << "seed " << seed;
     EXPECT_EQ(resets, 0) << "seed " << seed;
     EXPECT_EQ(starved, 0) << "seed " << seed;
+  }
+}
+
+// The intrinsics' flag is in image space (tracker.h, "Miscalibration flag"):
+// a lens that settles 0.03 off in xi with f along the ridge of a held
+// centre magnification (df = g dxi = -21.6 px, twice the |df| threshold of
+// before) moves the pixels by < 2 px and is not a miscalibration; df =
+// +20 px alone moves them by > 5 px and is. Near-noiseless measurements
+// (f 2 px, xi 0.003, per frame) so that the belief sits on the truth.
+TEST(Tracker, FlagsTheIntrinsicsByWhereThePixelsLand) {
+  const Calibration nominal = Nominal();
+  const double g = nominal.f / (1 + nominal.xi);
+  const Calibration ridge = ApplyCorrection(nominal, Offset(-0.03 * g, -0.03, {0, 0, 0}, {0, 0, 0}));
+  const Calibration off = ApplyCorrection(nominal, Offset(20.0, 0.0, {0, 0, 0}, {0, 0, 0}));
+  const double ridge_px = ComputeErrors(ridge, nominal).field_rms_px, off_px = ComputeErrors(off, nominal).field_rms_px;
+  std::printf("field against nominal: ridge %.2f px (df %.1f px), f alone %.2f px\n", ridge_px, -0.03 * g, off_px);
+  ASSERT_LT(ridge_px, 2.0);
+  ASSERT_GT(off_px, 6.0);
+  Noise quiet;
+  quiet.f_px = 2.0, quiet.xi = 0.003, quiet.rot_deg = 0.05, quiet.trans_m = 0.01;
+  for (const auto& [truth, flagged] : {std::pair{ridge, false}, std::pair{off, true}}) {
+    Tracker tracker(nominal);
+    Synth synth(7, quiet);
+    TrackerStep s;
+    for (int i = 0; i < 100; ++i) s = tracker.Update(synth.Predict(truth, tracker.belief()));
+    EXPECT_LT(ComputeErrors(s.belief, truth).f_err_px, 3.0);
+    EXPECT_EQ(s.miscalibrated, flagged) << "field from nominal " << s.field_from_nominal_px << " px";
   }
 }
 
