@@ -92,7 +92,7 @@ void CheckTracker(const Suite& suite, const Scenario& s) {
 // did not observe gets a sigma of 1e3 (rad, m, px, -): the tracker's
 // uncertainty gate leaves that group alone. The full covariance goes with
 // it, in the tracker's tangent at the belief.
-Prediction MeasurementFromRefine(const RefineResult& r, const Calibration& belief) {
+Prediction MeasurementFromRefine(const RefineResult& r, const Calibration& belief, double reuse) {
   constexpr double kUnseen = 1e3;
   Prediction m;
   m.believed = belief;
@@ -109,7 +109,7 @@ Prediction MeasurementFromRefine(const RefineResult& r, const Calibration& belie
   // The correlations, f with xi and across groups (xi with t_z), come with
   // the full covariance (tracker.h, "Measurement"); corr_f_xi stays unused.
   m.has_covariance = true;
-  m.covariance = TangentCovariance(r, belief);
+  m.covariance = reuse * TangentCovariance(r, belief);
   return m;
 }
 
@@ -138,7 +138,12 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   std::optional<BoardBaseline> board = BoardBaseline::For(d);
 
   CheckTracker(suite, s);
-  Tracker tracker(nominal, s.tracker);
+  // Overlapping refinement windows (below) share their data: a reset on
+  // agreeing outliers needs as many windows' worth of frames as without.
+  TrackerOptions tracker_options = s.tracker;
+  if (s.refine.enabled && s.refine.every < s.refine.window)
+    tracker_options.outlier_reset_frames *= (s.refine.window + s.refine.every - 1) / s.refine.every;
+  Tracker tracker(nominal, tracker_options);
   std::vector<FrameRecord> records;
   double sim_ms = 0, prep_ms = 0, net_ms = 0;
   cv::Mat last_bgr;
@@ -152,6 +157,13 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   // The intensity stage has no covariance for the tracker's update.
   refine_options.intensity_stage = false;
   refine_options.threads = o.threads;
+  // Frames kept: the solve's window and, before it, those that place its
+  // across-row points (Refine's `earlier`).
+  const int kept_frames = std::max(s.refine.window, refine_options.place_frames + 1);
+  // Windows that overlap (every < window) hand the filter each frame's data
+  // window / every times; their covariance is inflated by that factor so
+  // that each frame counts once.
+  const double reuse = std::max(1.0, static_cast<double>(s.refine.window) / s.refine.every);
   std::deque<RefineFrame> window;
   bool refinement_holds = false;  // the last refinement was used
   int refines = 0, refines_used = 0;
@@ -177,22 +189,24 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
       const auto tr = Clock::now();
       window.push_back(MakeRefineFrame(bgr, cloud, refine_options));
       window.back().world_from_lidar = scene.trajectory.At(i * scene.frame_period_s);  // as poses.txt
-      if (static_cast<int>(window.size()) > s.refine.window) window.pop_front();
-      if (static_cast<int>(window.size()) == s.refine.window && (i + 1) % s.refine.every == 0) {
-        const std::vector<RefineFrame> frames(window.begin(), window.end());
-        RefineResult r = Refine(frames, input_belief, refine_options, &input_belief);
+      if (static_cast<int>(window.size()) > kept_frames) window.pop_front();
+      if (static_cast<int>(window.size()) >= s.refine.window && (i + 1) % s.refine.every == 0) {
+        // The last `window` frames are solved; those before them only help place their points.
+        const auto split = window.end() - s.refine.window;
+        const std::vector<RefineFrame> frames(split, window.end()), earlier(window.begin(), split);
+        RefineResult r = Refine(frames, input_belief, refine_options, &input_belief, &earlier);
         // A jump the net sees, on a frame whose rotation it can read (its
         // sigma within the tracker's gate).
         const bool net_jump = p.sigma_rot_rad <= s.tracker.max_sigma_rot_deg * kRadPerDeg &&
                               RotationAngle(CorrectionBetween(input_belief, p.predicted).delta.rotation) > kJumpRad;
         if (net_jump) {
-          const RefineResult from_net = Refine(frames, p.predicted, refine_options, &input_belief);
+          const RefineResult from_net = Refine(frames, p.predicted, refine_options, &input_belief, &earlier);
           if (RefineUsable(from_net) && (!RefineUsable(r) || from_net.cost_final_px < r.cost_final_px)) r = from_net;
         }
         ++refines;
         refinement_holds = RefineUsable(r);
         if (refinement_holds) {
-          Prediction m = MeasurementFromRefine(r, input_belief);
+          Prediction m = MeasurementFromRefine(r, input_belief, reuse);
           m.prep_ms = p.prep_ms, m.net_ms = p.net_ms;
           m.sift_keypoints = p.sift_keypoints, m.iou = p.iou;
           // A jump both estimators see: the net's and the refinement's.

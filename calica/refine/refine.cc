@@ -530,7 +530,7 @@ bool IntensityStage(const std::vector<RefineFrame>& frames_in, const std::vector
 }  // namespace
 
 RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration& start, const RefineOptions& o,
-                    const Calibration* hold_in) {
+                    const Calibration* hold_in, const std::vector<RefineFrame>* earlier) {
   const auto t0 = std::chrono::steady_clock::now();
   const Calibration& hold = hold_in ? *hold_in : start;
   if (std::string e = o.Check(); !e.empty()) throw ConfigError(e);
@@ -565,7 +565,18 @@ RefineResult Refine(const std::vector<RefineFrame>& frames_in, const Calibration
   // scans it made wrong (g, xi) basins align as well as right ones on
   // held-out windows (docs/refine.md, "Placing across-row points with the
   // window").
-  if (o.place_frames > 0 && !o.global_start) PlaceEdgePointsWithWindow(&frames, o);
+  if (o.place_frames > 0 && !o.global_start) {
+    if (earlier && !earlier->empty()) {
+      // The earlier frames lend their returns; only the window's points move.
+      const size_t n_earlier = std::min(earlier->size(), static_cast<size_t>(o.place_frames));
+      std::vector<RefineFrame> context(earlier->end() - static_cast<std::ptrdiff_t>(n_earlier), earlier->end());
+      context.insert(context.end(), frames.begin(), frames.end());
+      PlaceEdgePointsWithWindow(&context, o, n_earlier);
+      frames.assign(context.end() - static_cast<std::ptrdiff_t>(frames.size()), context.end());
+    } else {
+      PlaceEdgePointsWithWindow(&frames, o);
+    }
+  }
   const int n_levels = static_cast<int>(frames[0].caps_px.size());
   const int finest = n_levels - 1;
   std::vector<Level> levels;

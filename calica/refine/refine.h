@@ -245,7 +245,9 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
 // leaves it midway. Along-row points keep their place (their gap is one
 // azimuth step, 0.2 deg, and re-placing them made translation worse:
 // docs/refine.md). A no-op unless every frame has a pose and its returns.
-void PlaceEdgePointsWithWindow(std::vector<RefineFrame>* frames, const RefineOptions& options);
+// Frames before `first_placed` only lend their returns (earlier frames of the
+// rig, kept for the placement of a shorter window's points).
+void PlaceEdgePointsWithWindow(std::vector<RefineFrame>* frames, const RefineOptions& options, size_t first_placed = 0);
 
 // The edge points of a sweep alone (see the header comment).
 std::vector<LidarEdgePoint> LidarEdgePoints(const LidarCloud& cloud_in_lidar, const RefineOptions& options);
@@ -291,11 +293,15 @@ struct RefineResult {
 // Groups the window does not observe are not updated: they take `hold`'s
 // values (the believed theta, when the start is a net's guess; nullptr: the
 // start's), and so does the whole theta when nothing is observable.
-// The start's image size must be the frames'. Throws std::invalid_argument
-// for no frame or mismatched sizes, ConfigError for bad options or a start
-// or hold theta of a camera model other than USM.
+// The start's image size must be the frames'. `earlier`: frames of the same
+// rig before the window, in order, that take part in the placement of the
+// window's across-row points (PlaceEdgePointsWithWindow, local solve only)
+// and in nothing else; a one-frame window in the loop is placed as well as
+// a five-frame one. Throws std::invalid_argument for no frame or mismatched
+// sizes, ConfigError for bad options or a start or hold theta of a camera
+// model other than USM.
 RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& start, const RefineOptions& options,
-                    const Calibration* hold = nullptr);
+                    const Calibration* hold = nullptr, const std::vector<RefineFrame>* earlier = nullptr);
 
 // r.covariance carried into the tangent of core/theta_tangent.h at
 // `reference` (df, dxi, w, v; px, -, rad, m), the tracker's measurement

@@ -152,8 +152,8 @@ void ForEachIndex(size_t n, int workers, const std::function<void(size_t)>& fn) 
 
 }  // namespace
 
-void PlaceEdgePointsWithWindow(std::vector<RefineFrame>* frames, const RefineOptions& o) {
-  if (frames->size() < 2 || o.place_frames <= 0) return;
+void PlaceEdgePointsWithWindow(std::vector<RefineFrame>* frames, const RefineOptions& o, size_t first_placed) {
+  if (frames->size() < 2 || o.place_frames <= 0 || first_placed >= frames->size()) return;
   for (const RefineFrame& f : *frames)
     if (!f.world_from_lidar || !f.returns) return;
   const int n_az = static_cast<int>(std::ceil(360.0 / o.azimuth_bin_deg));
@@ -239,7 +239,7 @@ void PlaceEdgePointsWithWindow(std::vector<RefineFrame>* frames, const RefineOpt
       e.point = r_near * (std::cos(a) * u_near + std::sin(a) * v);
     }
   };
-  ForEachIndex(frames->size(), o.threads, place);
+  ForEachIndex(frames->size() - first_placed, o.threads, [&](size_t i) { place(first_placed + i); });
 }
 
 // ---------------------------------------------------------------------------

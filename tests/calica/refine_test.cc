@@ -164,6 +164,14 @@ TEST(Refine, TheWindowPlacesAcrossRowPointsOnTheSilhouette) {
   for (size_t k = 0; k < frames.size(); ++k)
     for (size_t i = 0; i < frames[k].edge_points.size(); ++i)
       EXPECT_EQ(unposed[k].edge_points[i].point, frames[k].edge_points[i].point);
+  // Frames before first_placed only lend their returns (the loop's earlier
+  // frames before a one-frame window): the last frame, placed with the four
+  // before it, moves exactly as in the whole window's call; the four do not.
+  std::vector<RefineFrame> last_only = frames;
+  PlaceEdgePointsWithWindow(&last_only, o, 4);
+  for (size_t k = 0; k < frames.size(); ++k)
+    for (size_t i = 0; i < frames[k].edge_points.size(); ++i)
+      EXPECT_EQ(last_only[k].edge_points[i].point, (k == 4 ? placed : frames)[k].edge_points[i].point);
 }
 
 TEST(Refine, RecoversAnInjectedThetaOverAWindow) {
