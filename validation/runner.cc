@@ -91,7 +91,8 @@ void CheckTracker(const Suite& suite, const Scenario& s) {
 // the belief and the measured theta, R from the sigmas). A group the window
 // did not observe gets a sigma of 1e3 (rad, m, px, -): the tracker's
 // uncertainty gate leaves that group alone. The full covariance goes with
-// it, in the tracker's tangent at the belief.
+// it, in the tracker's tangent at the belief, times `reuse` (>= 1: how many
+// solves each frame's data enter, suite.h RefineLoop).
 Prediction MeasurementFromRefine(const RefineResult& r, const Calibration& belief, double reuse) {
   constexpr double kUnseen = 1e3;
   Prediction m;

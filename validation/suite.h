@@ -93,6 +93,11 @@ const char* ScenarioKindName(ScenarioKind kind);  // "sim", "kitti"
 // net re-acquires); it is also a second start when it is > 0.3 deg from the
 // belief, and a jump that both the net and the refinement see resets the
 // tracker at once (Prediction::confirmed_step). Suite key `refine`.
+// The loop keeps RefineOptions::place_frames frames before a shorter window
+// to place its across-row points (Refine's `earlier`). Windows that overlap
+// (every < window) count each frame once: their covariance is multiplied by
+// window / every, and the tracker's outlier reset waits for that many times
+// outlier_reset_frames windows (docs/refine.md, "Refining every frame").
 struct RefineLoop {
   bool enabled = false;
   int window = 5;
