@@ -315,6 +315,43 @@ scenarios:
   EXPECT_LT(shock[7]["errors"]["believed"]["rot_deg"].get<double>(), 0.3);
 }
 
+// Short and overlapping windows (suite.h RefineLoop): the loop keeps the
+// frames that place a window's points beyond the window itself, so a window
+// of 1 refined every frame solves on every frame from the first, and a window
+// of 3 every frame from the third; every solve on a static scene from the
+// oracle's start is used, so no frame waits "between refinements".
+TEST_F(Validate, RefineLoopSolvesShortAndOverlappingWindows) {
+  const fs::path suite = dir_ / "cadence.yaml";
+  std::ofstream(suite) << R"(name: refine-cadence
+seed: 3
+defaults:
+  camera_scale: 0.5
+  frames: 6
+  scoring: {warmup_frames: 2, shock_settle_frames: 4, settle_hold_frames: 2, starved_window: 4}
+scenarios:
+  - name: single
+    scene: city
+    drift: none
+    refine: {enabled: true, window: 1, every: 1}
+  - name: overlap
+    scene: city
+    drift: none
+    refine: {enabled: true, window: 3, every: 1}
+)";
+  const fs::path out = dir_ / "cadence-out";
+  const Result r = RunCalica("validate --suite " + suite.string() + " --predictor oracle --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const nlohmann::json report = ReadReport(out);
+  const nlohmann::json& single = report["scenarios"][0];
+  const nlohmann::json& overlap = report["scenarios"][1];
+  EXPECT_EQ(single["refine"]["solves"], 6) << single["refine"];
+  EXPECT_EQ(overlap["refine"]["solves"], 4) << overlap["refine"];
+  EXPECT_EQ(single["refine"]["used"], single["refine"]["solves"]);
+  EXPECT_EQ(overlap["refine"]["used"], overlap["refine"]["solves"]);
+  for (const nlohmann::json* s : {&single, &overlap})
+    for (const auto& f : (*s)["per_frame"]) EXPECT_NE(f["rejected_by"], "between refinements") << f["frame"];
+}
+
 TEST_F(Validate, ShardsMergeToTheUnshardedReport) {
   const fs::path whole = dir_ / "whole", merged = dir_ / "merged";
   const std::string args = "validate --suite " + suite_ + " --predictor none ";
