@@ -67,11 +67,11 @@
 // a held centre magnification g = f / (1 + xi), where every estimator's
 // errors lie: on the simulated rig (f 1068 px, xi 0.48, 1242 x 375) df = -13
 // px with dxi = -0.019 moves the pixels by 1.1 px RMS, df = 10 px alone by
-// 3.6 px, dxi = 0.05 alone by 14.6 px. A threshold on |df| (10 px before
-// 2026-12-25) flagged the first as a miscalibration: every false alarm on
-// held-out static and highway sequences was one (docs/refine.md). 5 px is
-// what df = 10 px alone makes on a KITTI-like pinhole camera (f 721 px,
-// 1242 x 375: 5.3 px), the image impact the |df| threshold was chosen for.
+// 3.6 px, dxi = 0.05 alone by 14.6 px. A threshold of 10 px on |df| flags
+// the first as a miscalibration; on held-out static and highway sequences
+// such pairs were its only false alarms (docs/refine.md). 5 px is what
+// df = 10 px alone makes on a KITTI-like pinhole camera (f 721 px,
+// 1242 x 375: 5.3 px).
 //
 // Too little to go on ("starved"): starved_frames consecutive frames in which
 // no group was updated, or a state 1-sigma above starved_* (per axis for
