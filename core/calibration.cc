@@ -116,6 +116,7 @@ void ImageSpaceErrors(const Calibration& predicted, const Calibration& truth, do
         field_ss += (*p - uv).squaredNorm();
         ++field_n;
       }
+      if (!overlay_rms_px) continue;
       for (double range_m : {10.0, 30.0}) {
         if (const auto p = predicted.ProjectLidarPoint(lidar_from_cam * (range_m * *ray))) {
           overlay_ss += (*p - uv).squaredNorm();
@@ -126,7 +127,7 @@ void ImageSpaceErrors(const Calibration& predicted, const Calibration& truth, do
   }
   const double diagonal = std::hypot(double(truth.width), double(truth.height));
   *field_rms_px = field_n ? std::sqrt(field_ss / field_n) : diagonal;
-  *overlay_rms_px = overlay_n ? std::sqrt(overlay_ss / overlay_n) : diagonal;
+  if (overlay_rms_px) *overlay_rms_px = overlay_n ? std::sqrt(overlay_ss / overlay_n) : diagonal;
 }
 
 Correction SampleDeviationFrom(const DeviationRanges& r, double xi0, uint64_t key) {

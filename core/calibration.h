@@ -116,7 +116,8 @@ struct CalibrationErrors {
 };
 
 CalibrationErrors ComputeErrors(const Calibration& predicted, const Calibration& truth);
-// The image-space part of ComputeErrors alone.
+// The image-space part of ComputeErrors alone; overlay_rms_px may be
+// nullptr (the field alone: the tracker's flag, the scoring's).
 void ImageSpaceErrors(const Calibration& predicted, const Calibration& truth, double* field_rms_px,
                       double* overlay_rms_px);
 

@@ -139,11 +139,13 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   std::optional<BoardBaseline> board = BoardBaseline::For(d);
 
   CheckTracker(suite, s);
-  // Overlapping refinement windows (below) share their data: a reset on
-  // agreeing outliers needs as many windows' worth of frames as without.
+  // Windows that overlap (every < window) hand the filter each frame's data
+  // window / every times: their covariance is inflated by that factor so
+  // that each frame counts once, and a reset on agreeing outliers waits for
+  // as many windows' worth of frames as without overlap.
+  const double reuse = s.refine.enabled ? std::max(1.0, static_cast<double>(s.refine.window) / s.refine.every) : 1.0;
   TrackerOptions tracker_options = s.tracker;
-  if (s.refine.enabled && s.refine.every < s.refine.window)
-    tracker_options.outlier_reset_frames *= (s.refine.window + s.refine.every - 1) / s.refine.every;
+  tracker_options.outlier_reset_frames *= static_cast<int>(std::ceil(reuse));
   Tracker tracker(nominal, tracker_options);
   std::vector<FrameRecord> records;
   double sim_ms = 0, prep_ms = 0, net_ms = 0;
@@ -161,10 +163,6 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   // Frames kept: the solve's window and, before it, those that place its
   // across-row points (Refine's `earlier`).
   const int kept_frames = std::max(s.refine.window, refine_options.place_frames + 1);
-  // Windows that overlap (every < window) hand the filter each frame's data
-  // window / every times; their covariance is inflated by that factor so
-  // that each frame counts once.
-  const double reuse = std::max(1.0, static_cast<double>(s.refine.window) / s.refine.every);
   std::deque<RefineFrame> window;
   bool refinement_holds = false;  // the last refinement was used
   int refines = 0, refines_used = 0;

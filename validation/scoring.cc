@@ -14,8 +14,8 @@ using Json = nlohmann::ordered_json;
 // |theta - nominal| in the flag's terms: field RMS [px], geodesic angle, |t|.
 FlagDeviation DeviationFrom(const Calibration& theta, const Calibration& nominal) {
   const Correction c = CorrectionBetween(nominal, theta);
-  double field_px = 0, overlay_unused = 0;
-  ImageSpaceErrors(theta, nominal, &field_px, &overlay_unused);
+  double field_px = 0;
+  ImageSpaceErrors(theta, nominal, &field_px, nullptr);
   return {field_px, RotationAngle(c.delta.rotation) * kDegPerRad, c.delta.translation.norm()};
 }
 

@@ -298,10 +298,7 @@ TrackerStep Tracker::Finish(TrackerStep step, bool any_update) {
 
   step.belief = belief_;
   step.from_nominal = CorrectionBetween(nominal_, belief_);
-  step.f_from_nominal_px = std::abs(step.from_nominal.df);
-  step.xi_from_nominal = std::abs(step.from_nominal.dxi);
-  double overlay_unused = 0;
-  ImageSpaceErrors(belief_, nominal_, &step.field_from_nominal_px, &overlay_unused);
+  ImageSpaceErrors(belief_, nominal_, &step.field_from_nominal_px, nullptr);
   step.rot_from_nominal_deg = RotationAngle(step.from_nominal.delta.rotation) / kRadPerDeg;
   step.trans_from_nominal_m = step.from_nominal.delta.translation.norm();
   const Vector8d sd = p_.diagonal().cwiseSqrt();

@@ -283,8 +283,7 @@ struct TrackerStep {
 
   Calibration belief;         // filtered theta after this frame
   Correction from_nominal;    // CorrectionBetween(nominal, belief)
-  double f_from_nominal_px = 0, xi_from_nominal = 0;    // |df|, |dxi|
-  double field_from_nominal_px = 0;                     // field RMS of the belief's intrinsics against nominal's
+  double field_from_nominal_px = 0;                     // field RMS of the belief's intrinsics against nominal's [px]
   double rot_from_nominal_deg = 0;                      // geodesic
   double trans_from_nominal_m = 0;                      // norm
   // State 1-sigma after this frame (largest axis for rotation, translation).

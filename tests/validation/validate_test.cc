@@ -104,6 +104,14 @@ class Validate : public ::testing::Test {
     s << in.rdbuf();
     return nlohmann::json::parse(s.str());
   }
+  // `yaml` written to NAME.yaml and validated with the oracle predictor
+  // (exact plus noise) into NAME-out.
+  Result RunOracleSuite(const std::string& name, const std::string& yaml) const {
+    const fs::path suite = dir_ / (name + ".yaml");
+    std::ofstream(suite) << yaml;
+    return RunCalica("validate --suite " + suite.string() + " --predictor oracle --out " +
+                     (dir_ / (name + "-out")).string());
+  }
   // The report without its timings (the only part allowed to differ).
   static nlohmann::json WithoutTimings(nlohmann::json j) {
     j.erase("timing");
@@ -279,8 +287,7 @@ TEST_F(Validate, KittiLoopProtocolScoresAgainstTheBelievedTheta) {
 //    is the first outlier of the three a reset waits for, and the belief
 //    would still be 1.5 deg off.
 TEST_F(Validate, RefineLoopMeasuresWithTheRefinementAndConfirmsAJump) {
-  const fs::path suite = dir_ / "refine.yaml";
-  std::ofstream(suite) << R"(name: refine-loop
+  const Result r = RunOracleSuite("refine", R"(name: refine-loop
 seed: 3
 defaults:
   camera_scale: 0.5
@@ -295,11 +302,9 @@ scenarios:
     scene: city
     frames: 8
     drift: {components: [{profile: shock, frame: 4, rot_deg: 1.5, trans_m: 0.0, f_px: 0.0}]}
-)";
-  const fs::path out = dir_ / "refine-out";
-  const Result r = RunCalica("validate --suite " + suite.string() + " --predictor oracle --out " + out.string());
+)");
   ASSERT_EQ(r.code, 0) << r.output;
-  const nlohmann::json report = ReadReport(out);
+  const nlohmann::json report = ReadReport(dir_ / "refine-out");
   const nlohmann::json& still = report["scenarios"][0];
   ASSERT_EQ(still["refine"]["used"], 2) << still["refine"];
   const nlohmann::json& frames = still["per_frame"];
@@ -321,8 +326,7 @@ scenarios:
 // of 3 every frame from the third; every solve on a static scene from the
 // oracle's start is used, so no frame waits "between refinements".
 TEST_F(Validate, RefineLoopSolvesShortAndOverlappingWindows) {
-  const fs::path suite = dir_ / "cadence.yaml";
-  std::ofstream(suite) << R"(name: refine-cadence
+  const Result r = RunOracleSuite("cadence", R"(name: refine-cadence
 seed: 3
 defaults:
   camera_scale: 0.5
@@ -337,11 +341,9 @@ scenarios:
     scene: city
     drift: none
     refine: {enabled: true, window: 3, every: 1}
-)";
-  const fs::path out = dir_ / "cadence-out";
-  const Result r = RunCalica("validate --suite " + suite.string() + " --predictor oracle --out " + out.string());
+)");
   ASSERT_EQ(r.code, 0) << r.output;
-  const nlohmann::json report = ReadReport(out);
+  const nlohmann::json report = ReadReport(dir_ / "cadence-out");
   const nlohmann::json& single = report["scenarios"][0];
   const nlohmann::json& overlap = report["scenarios"][1];
   EXPECT_EQ(single["refine"]["solves"], 6) << single["refine"];
