@@ -38,6 +38,9 @@ struct FrameRecord {
   Prediction prediction;
   // sim: the tracker's outcome; kitti: untracked (step.belief = the believed theta).
   TrackerStep step;
+  // sim: the tracker was given a measurement (Update), not only process noise
+  // (Skip: with refinement in the loop, the frames between refinements).
+  bool measured = true;
 
   // Scene probes (validation/scene_probes.h); < 0: not measured.
   double wall_fraction = -1;  // share of valid pixels on the painted wall (tunnel-wall)

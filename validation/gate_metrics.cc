@@ -44,13 +44,16 @@ Value OverNoCorrection(const Frames& f, double CalibrationErrors::*member) {
   return b > 0 ? Json(a / b) : Json(nullptr);
 }
 
-// Tracking RMS of a belief error over the scored frames: sqrt(mean of squares).
-Value TrackedRms(const Frames& f, double CalibrationErrors::*member, bool kitti_null) {
+// Tracking RMS of an error over the scored frames, sqrt(mean of squares), of
+// the belief or (`of` = &ScoredFrames::cadence_floor) of the cadence floor.
+Value TrackedRms(const Frames& f, double CalibrationErrors::*member, bool kitti_null,
+                 std::vector<CalibrationErrors> ScoredFrames::*of = &ScoredFrames::belief) {
   if (!f.tracked) return kitti_null ? Value(Json(nullptr)) : std::nullopt;
+  const std::vector<CalibrationErrors>& errors = f.*of;
   double sum = 0;
   int n = 0;
   for (int i = 0; i < f.size(); ++i)
-    if (f.scored[i]) sum += f.belief[i].*member * (f.belief[i].*member), ++n;
+    if (f.scored[i]) sum += errors[i].*member * (errors[i].*member), ++n;
   return NumberOrNull(n > 0, n ? std::sqrt(sum / n) : 0.0);
 }
 
@@ -259,6 +262,15 @@ const std::vector<ReportMetric>& ReportMetrics() {
        [](const Frames& f) { return TrackedRms(f, &E::field_rms_px, false); }},
       {"tracking.overlay_rms_px", "px", 0.5, "RMS over scored frames of the belief's overlay RMS",
        [](const Frames& f) { return TrackedRms(f, &E::overlay_rms_px, false); }},
+      // The floor: a belief equal to the truth of the last measured frame. No
+      // tracker that learns only from its measurements can be expected below
+      // it where the drift between measurements is unpredictable (a random walk).
+      {"tracking.rot_rmse_floor_deg", "deg", kReported, "RMS geodesic rotation error of a perfect measurement at the loop's cadence",
+       [](const Frames& f) { return TrackedRms(f, kRotGeo, true, &ScoredFrames::cadence_floor); }},
+      {"tracking.trans_rmse_floor_m", "m", kReported, "RMS translation error of a perfect measurement at the loop's cadence",
+       [](const Frames& f) { return TrackedRms(f, kTransNorm, true, &ScoredFrames::cadence_floor); }},
+      {"tracking.field_rms_floor_px", "px", kReported, "RMS field RMS of a perfect measurement at the loop's cadence",
+       [](const Frames& f) { return TrackedRms(f, &E::field_rms_px, false, &ScoredFrames::cadence_floor); }},
       {"tracking.final_rot_err_deg", "deg", 0.05, "rotation error of the belief at the last frame",
        [](const Frames& f) { return FinalError(f, kRotGeo); }},
       {"tracking.final_trans_err_m", "m", 0.01, "translation error of the belief at the last frame",

@@ -55,6 +55,11 @@ struct ScoredFrames {
   const std::vector<FrameRecord>* records = nullptr;
   bool tracked = true;  // sim: a tracker ran; kitti: independent samples
   std::vector<CalibrationErrors> belief;                     // believed() against the truth
+  // sim: the truth of the last measured frame (FrameRecord::measured) up to
+  // this one, held, against this frame's truth: what a perfect measurement at
+  // the loop's cadence leaves while the truth drifts between measurements
+  // (zero before the first measured frame and on measured frames).
+  std::vector<CalibrationErrors> cadence_floor;
   std::vector<std::optional<CalibrationErrors>> single_pass;  // predicted() against the truth, where it counts
   std::vector<FlagDeviation> truth_deviation;                // truth against nominal
   std::vector<bool> scored;

@@ -221,6 +221,7 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
       refine_ms += MsSince(tr);
     }
     record.step = measured ? tracker.Update(p) : tracker.Skip("between refinements");
+    record.measured = measured;
     record.has_prediction = true;
     record.prediction = std::move(p);
     probes.Measure(image, &record);

@@ -61,6 +61,11 @@ SequenceScore ScoreSequence(const std::vector<FrameRecord>& records, const Calib
   SequenceScore score;
   ScoredFrames f = ScoreFrames(records, /*gated=*/true, &score.frames);
   for (const FrameRecord& r : records) f.truth_deviation.push_back(DeviationFrom(r.truth, nominal));
+  const FrameRecord* last_measured = nullptr;
+  for (const FrameRecord& r : records) {
+    if (r.measured || !last_measured) last_measured = &r;
+    f.cadence_floor.push_back(ComputeErrors(last_measured->truth, r.truth));
+  }
   f.scored = ScoredMask(f.size(), shock_frames, o);
   f.shocks = shock_frames;
   f.flags = flags;

@@ -184,6 +184,51 @@ TEST(Tracker, NoFalseAlarmsWithoutDrift) {
   }
 }
 
+// A random-walk drift measured only every 5th frame (the loop's refinement
+// cadence) leaves an error no estimator fed by those measurements can
+// remove: the walk's steps since the last measurement. With the walk of
+// `calica validate`'s residential-drift (0.025 deg, 0.002 m, 1.3 px, 0.0013
+// per axis and frame; the filter's process noise matching) and near-exact
+// measurements, the floor is sqrt(3 q^2 (5 - 1) / 2) = 0.061 deg RMS
+// geodesic in expectation (the path's own floor scatters by ~ +-10 % over
+// 200 scored frames, hence 20 % on 0.061). The tracker must reach the floor
+// of its path within 15 % (its lag after a measurement and the 0.005 deg
+// measurement noise add < 5 % in theory) and cannot be far below it: the
+// measurement noise may cancel part of a walk's step on a sample path, by
+// at most its own ~0.009 deg geodesic, about 3 % of the floor in RMS.
+TEST(Tracker, FollowsARandomWalkToTheCadenceFloor) {
+  const Calibration nominal = Nominal();
+  TrackerOptions o;
+  o.process_f_px = 1.3, o.process_xi = 0.0013, o.process_rot_deg = 0.025, o.process_trans_m = 0.002;
+  o.noise_floor_f_px = 0, o.noise_floor_xi = 0, o.noise_floor_rot_deg = 0, o.noise_floor_trans_m = 0;
+  Noise exact;
+  exact.f_px = 0.5, exact.xi = 0.0005, exact.rot_deg = 0.005, exact.trans_m = 0.0005;
+  constexpr int kEvery = 5, kFrames = 250, kWarmup = 50;
+  for (uint64_t seed : {21, 22, 23}) {
+    Tracker tracker(nominal, o);
+    Synth synth(seed, exact);
+    RandomStream walk(seed, 0, 0, "random walk");
+    Calibration truth = nominal, last_measured = nominal;
+    std::vector<double> tracked, floor;
+    for (int i = 0; i < kFrames; ++i) {
+      const Eigen::Vector3d r(walk.Normal(), walk.Normal(), walk.Normal()), t(walk.Normal(), walk.Normal(), walk.Normal());
+      truth = ApplyCorrection(truth, Offset(o.process_f_px * walk.Normal(), o.process_xi * walk.Normal(),
+                                            o.process_rot_deg * r, o.process_trans_m * t));
+      const bool measured = i % kEvery == 0;
+      const TrackerStep s = measured ? tracker.Update(synth.Predict(truth, tracker.belief())) : tracker.Skip("between");
+      if (measured) last_measured = truth;
+      if (i < kWarmup) continue;
+      tracked.push_back(ComputeErrors(s.belief, truth).rot_geodesic_deg);
+      floor.push_back(ComputeErrors(last_measured, truth).rot_geodesic_deg);
+    }
+    std::printf("seed %d: tracked rotation RMS %.4f deg, cadence floor %.4f deg (ratio %.2f)\n", static_cast<int>(seed),
+                Rms(tracked), Rms(floor), Rms(tracked) / Rms(floor));
+    EXPECT_GE(Rms(tracked), 0.97 * Rms(floor)) << "seed " << seed;
+    EXPECT_LE(Rms(tracked), 1.15 * Rms(floor)) << "seed " << seed;
+    EXPECT_NEAR(Rms(floor), 0.061, 0.2 * 0.061) << "seed " << seed;
+  }
+}
+
 // The intrinsics' flag is in image space (tracker.h, "Miscalibration flag"):
 // a lens that settles 0.03 off in xi with f along the ridge of a held
 // centre magnification (df = g dxi = -21.6 px, twice the |df| threshold of

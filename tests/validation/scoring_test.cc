@@ -76,6 +76,28 @@ TEST(Scoring, RmseSkipsWarmupAndTheShockWindow) {
   EXPECT_NEAR(s.robustness["max_rot_err_deg"].get<double>(), 0.2, 1e-9);
 }
 
+TEST(Scoring, CadenceFloorHoldsTheTruthOfTheLastMeasuredFrame) {
+  // The truth turns 0.1 deg per frame; frames 0, 3, 6, 9 are measured. The
+  // floor holds the truth of the last measured frame: errors 0, 0.1, 0.2 deg
+  // repeating. Scored after the warm-up of 2: frames 2..11, errors
+  // 0.2, 0, 0.1, 0.2, 0, 0.1, 0.2, 0, 0.1, 0.2 deg.
+  std::vector<double> truth;
+  for (int i = 0; i < 12; ++i) truth.push_back(0.1 * i);
+  auto records = Sequence(truth, std::vector<double>(12, 0.05), 0.4);
+  for (size_t i = 0; i < records.size(); ++i) records[i].measured = i % 3 == 0;
+  const SequenceScore s = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
+  const double expect = std::sqrt((4 * 0.04 + 3 * 0.01) / 10);
+  EXPECT_NEAR(s.tracking["rot_rmse_floor_deg"].get<double>(), expect, 1e-9);
+  EXPECT_NEAR(s.tracking["trans_rmse_floor_m"].get<double>(), 0.0, 1e-12);
+  EXPECT_NEAR(s.tracking["field_rms_floor_px"].get<double>(), 0.0, 1e-9);
+  // The belief itself (0.05 deg off everywhere) is scored apart from it.
+  EXPECT_NEAR(s.tracking["rot_rmse_deg"].get<double>(), 0.05, 1e-9);
+  // Every frame measured: no floor.
+  for (auto& r : records) r.measured = true;
+  EXPECT_NEAR(ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options()).tracking["rot_rmse_floor_deg"].get<double>(),
+              0.0, 1e-9);
+}
+
 TEST(Scoring, SettleFramesCountFromTheShockUntilErrorsStayUnder) {
   const std::vector<double> truth(14, 1.5);
   // Under 0.3 at 8, back over at 9, then under from 10 on for 3+ frames:
