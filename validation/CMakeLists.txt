@@ -36,7 +36,7 @@ target_sources(calica_validation PRIVATE suite.cc frame_record.cc gate_metrics.c
 target_link_libraries(calica_validation PUBLIC calica_scenes calica_tracker PRIVATE yaml-cpp)
 # The simulation-in-the-loop runner needs the predictor and tracker (calica_net).
 if(CALICA_BUILD_NET)
-  target_sources(calica_validation PRIVATE runner.cc stand_in_predictors.cc scene_probes.cc)
+  target_sources(calica_validation PRIVATE runner.cc refine_measurement.cc stand_in_predictors.cc scene_probes.cc)
   target_link_libraries(calica_validation PUBLIC calica_net PRIVATE calica_sim calica_refine fmt::fmt)
   target_compile_definitions(calica_validation PRIVATE CALICA_KITTI_DEFAULT_ROOT="${CALICA_KITTI_ROOT}")
 endif()

@@ -37,6 +37,7 @@
 #include "validation/board_baseline.h"
 #include "validation/frame_record.h"
 #include "validation/overlay.h"
+#include "validation/refine_measurement.h"
 #include "validation/scene_probes.h"
 #include "validation/scoring.h"
 
@@ -87,35 +88,6 @@ void CheckTracker(const Suite& suite, const Scenario& s) {
     throw ConfigError(suite.path + ":" + std::to_string(s.line) + ": scenario " + s.name + ": " + e);
 }
 
-// A refinement as a tracker measurement (tracker.h: z = CorrectionBetween of
-// the belief and the measured theta, R from the sigmas). A group the window
-// did not observe gets a sigma of 1e3 (rad, m, px, -): the tracker's
-// uncertainty gate leaves that group alone. The full covariance goes with
-// it, in the tracker's tangent at the belief, times `reuse` (>= 1: how many
-// solves each frame's data enter, suite.h RefineLoop).
-Prediction MeasurementFromRefine(const RefineResult& r, const Calibration& belief, double reuse) {
-  constexpr double kUnseen = 1e3;
-  Prediction m;
-  m.believed = belief;
-  m.predicted = r.theta;
-  m.correction = CorrectionBetween(belief, r.theta);
-  const Eigen::Vector3d s_rot(r.sigma_rot_deg[0], r.sigma_rot_deg[1], r.sigma_rot_deg[2]);
-  const Eigen::Vector3d s_t(r.sigma_trans_m[0], r.sigma_trans_m[1], r.sigma_trans_m[2]);
-  m.sigma_rot_rad = r.observable[kRefineRotation] ? s_rot.norm() * M_PI / 180.0 : kUnseen;  // RMS geodesic angle
-  m.sigma_trans_m = r.observable[kRefineTranslation] ? s_t.maxCoeff() : kUnseen;
-  const bool intrinsics = r.observable[kRefineG] && r.observable[kRefineXi];
-  m.sigma_f_px = intrinsics ? r.sigma_f_px : kUnseen;
-  m.sigma_xi = intrinsics ? r.sigma_xi : kUnseen;
-  m.sigma_ln_g = r.observable[kRefineG] ? r.sigma_g_px / (r.theta.f / (1.0 + r.theta.xi)) : kUnseen;
-  // The correlations, f with xi and across groups (xi with t_z), come with
-  // the full covariance (tracker.h, "Measurement"); corr_f_xi stays unused.
-  m.has_covariance = true;
-  m.covariance = reuse * TangentCovariance(r, belief);
-  return m;
-}
-
-// A refinement the loop uses as a measurement.
-bool RefineUsable(const RefineResult& r) { return r.status == "converged" || r.status == "partial"; }
 // A net prediction this far from the belief [rad] is a jump: the window is
 // also refined from the net's theta.
 constexpr double kJumpRad = 0.3 * M_PI / 180.0;
@@ -139,11 +111,10 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   std::optional<BoardBaseline> board = BoardBaseline::For(d);
 
   CheckTracker(suite, s);
-  // Windows that overlap (every < window) hand the filter each frame's data
-  // window / every times: their covariance is inflated by that factor so
-  // that each frame counts once, and a reset on agreeing outliers waits for
-  // as many windows' worth of frames as without overlap.
-  const double reuse = s.refine.enabled ? std::max(1.0, static_cast<double>(s.refine.window) / s.refine.every) : 1.0;
+  // Overlapping windows hand the filter each frame's data `reuse` times
+  // (RefineReuse): a reset on agreeing outliers waits for as many windows'
+  // worth of frames as without overlap.
+  const double reuse = RefineReuse(s.refine);
   TrackerOptions tracker_options = s.tracker;
   tracker_options.outlier_reset_frames *= static_cast<int>(std::ceil(reuse));
   Tracker tracker(nominal, tracker_options);

@@ -19,6 +19,7 @@ if(CALICA_BUILD_NET)
   calica_add_test(validation validate validate_test.cc LIBS nlohmann_json::nlohmann_json LABELS badinput)
   target_compile_definitions(test_validation_validate PRIVATE CALICA_EXE="$<TARGET_FILE:calica>")
   add_dependencies(test_validation_validate calica)
+  calica_add_test(validation refine_measurement refine_measurement_test.cc LIBS calica_validation calica_refine calica_tracker)
 endif()
 # Camera models other than the USM through `calica sim` and the baseline.
 calica_add_test(validation checkerboard_models checkerboard_models_test.cc
