@@ -207,7 +207,9 @@ int RunCalibrate(const CalibrateOptions& o) {
       for (const Work& wk : work) starts.push_back(wk.has_net ? wk.p.predicted : wk.believed);
       const auto t1 = std::chrono::steady_clock::now();
       // Groups the window does not see keep the believed theta (not updated).
-      refined = Refine(refine_frames, MeanTheta(starts), refine_options, &work.front().believed);
+      const Calibration start = MeanTheta(starts);
+      refined = work.front().has_net ? RefineFromPrediction(refine_frames, start, refine_options, work.front().believed)
+                                     : Refine(refine_frames, start, refine_options, &work.front().believed);
       refine_ms += MsSince(t1);
     }
     for (size_t k = w0; k < w1; ++k) {

@@ -325,7 +325,7 @@ Json RunKittiScenario(const Scenario& s, const FramePredictor& predictor, const 
       prep_ms += record.prediction.prep_ms, net_ms += record.prediction.net_ms;
       if (s.refine.enabled) {
         const auto t0 = Clock::now();
-        const RefineResult r = Refine(refine_frame, record.prediction.predicted, refine_options, &believed);
+        const RefineResult r = RefineFromPrediction(refine_frame, record.prediction.predicted, refine_options, believed);
         refine_ms += MsSince(t0);
         ++refine_status[r.status];
         record.net = record.prediction.predicted;

@@ -412,6 +412,22 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
 
 }  // namespace
 
+RefineResult RefineFromPrediction(const std::vector<RefineFrame>& frames, const Calibration& predicted,
+                                  const RefineOptions& o, const Calibration& believed, const std::vector<RefineFrame>* earlier) {
+  RefineResult first = Refine(frames, predicted, o, &believed, earlier);
+  Calibration alt = predicted;
+  alt.cam_from_lidar.translation = believed.cam_from_lidar.translation;
+  if (first.status == "converged" || (alt.cam_from_lidar.translation - predicted.cam_from_lidar.translation).norm() <= 0.02)
+    return first;
+  RefineResult second = Refine(frames, alt, o, &believed, earlier);
+  const auto aligned = [](const RefineResult& r) { return r.status == "converged" || r.status == "partial"; };
+  const double ms = first.ms + second.ms;
+  RefineResult& kept =
+      aligned(second) && (!aligned(first) || second.alignment_ratio < first.alignment_ratio) ? second : first;
+  kept.ms = ms;
+  return kept;
+}
+
 Eigen::Matrix<double, 8, 8> TangentCovariance(const RefineResult& r, const Calibration& reference) {
   const Rigid3d delta = r.theta.cam_from_lidar * reference.cam_from_lidar.Inverse();
   const Eigen::Vector3d a = delta.rotation * reference.cam_from_lidar.translation;

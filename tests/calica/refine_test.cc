@@ -194,6 +194,36 @@ TEST(Refine, RecoversAnInjectedThetaOverAWindow) {
               r.iterations, r.ms);
 }
 
+// A prediction whose rotation and intrinsics are right but whose
+// translation is 0.5 m off, while the believed translation is right: the
+// solve from the prediction does not converge (a group is held: "partial",
+// ratio 0.54); RefineFromPrediction's second start, the prediction with the
+// believed translation, converges at a lower ratio (0.50) and is kept.
+TEST(Refine, APredictionsTranslationIsRetriedWithTheBelievedOne) {
+  const Calibration truth = Truth();
+  RefineOptions o;
+  o.global_start = false;  // the local solve alone: the retry does not depend on the start's scans
+  const std::vector<RefineFrame> frames = Window(truth, 1, 4, o);
+  const Calibration predicted = Deviated(truth, {0, 0, 0}, {0.5, -0.4, 0.5}, 0.0, 0.0);
+  const Calibration believed = Deviated(truth, {1.0, -0.8, 0.6}, {0, 0, 0}, 30.0, 0.1);
+  const RefineResult direct = Refine(frames, predicted, o, &believed);
+  const RefineResult r = RefineFromPrediction(frames, predicted, o, believed);
+  const CalibrationErrors e_direct = ComputeErrors(direct.theta, truth), e = ComputeErrors(r.theta, truth);
+  std::printf("from the prediction: %s (ratio %.3f), %.3f deg, %.3f m; with the believed translation: %s (ratio %.3f), %.4f deg, %.4f m\n",
+              direct.status.c_str(), direct.alignment_ratio, e_direct.rot_geodesic_deg, e_direct.trans_norm_m, r.status.c_str(),
+              r.alignment_ratio, e.rot_geodesic_deg, e.trans_norm_m);
+  ASSERT_NE(direct.status, "converged");
+  EXPECT_EQ(r.status, "converged");
+  EXPECT_LT(e.rot_geodesic_deg, 0.1);
+  EXPECT_LT(e.trans_norm_m, 0.03);
+  EXPECT_GT(r.ms, direct.ms * 0.5);  // both solves counted
+  // A prediction that converges is the plain solve's.
+  const RefineResult plain = Refine(frames, truth, o, &believed), kept = RefineFromPrediction(frames, truth, o, believed);
+  ASSERT_EQ(plain.status, "converged");
+  EXPECT_EQ(kept.theta.cam_from_lidar.translation, plain.theta.cam_from_lidar.translation);
+  EXPECT_EQ(kept.theta.f, plain.theta.f);
+}
+
 TEST(Refine, ATexturelessSceneIsReportedUnobservable) {
   // The Lidar sees the boxes, the image nothing: a uniform grey picture.
   const Calibration truth = Truth();
