@@ -10,8 +10,6 @@ double RefineReuse(const RefineLoop& loop) {
   return std::max(1.0, static_cast<double>(loop.window) / loop.every);
 }
 
-bool RefineUsable(const RefineResult& r) { return r.status == "converged" || r.status == "partial"; }
-
 Prediction MeasurementFromRefine(const RefineResult& r, const Calibration& belief, double reuse) {
   constexpr double kUnseen = 1e3;
   Prediction m;

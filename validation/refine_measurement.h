@@ -3,8 +3,8 @@
 // frame's data enter it.
 #pragma once
 
-#include "calica/net/predictor.h"
 #include "calica/refine/refine.h"
+#include "calica/tracker/prediction.h"
 #include "core/calibration.h"
 #include "validation/suite.h"
 
@@ -16,9 +16,6 @@ namespace calica {
 // once, and the tracker's outlier reset waits ceil(reuse) times as many
 // windows.
 double RefineReuse(const RefineLoop& loop);
-
-// The loop uses a refinement as a measurement: converged or partial.
-bool RefineUsable(const RefineResult& r);
 
 // A refinement as a tracker measurement (tracker.h: z = CorrectionBetween
 // of the belief and the measured theta, R from the sigmas). A group the

@@ -171,10 +171,10 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
                               RotationAngle(CorrectionBetween(input_belief, p.predicted).delta.rotation) > kJumpRad;
         if (net_jump) {
           const RefineResult from_net = Refine(frames, p.predicted, refine_options, &input_belief, &earlier);
-          if (RefineUsable(from_net) && (!RefineUsable(r) || from_net.cost_final_px < r.cost_final_px)) r = from_net;
+          if (RefineAligned(from_net) && (!RefineAligned(r) || from_net.cost_final_px < r.cost_final_px)) r = from_net;
         }
         ++refines;
-        refinement_holds = RefineUsable(r);
+        refinement_holds = RefineAligned(r);
         if (refinement_holds) {
           Prediction m = MeasurementFromRefine(r, input_belief, reuse);
           m.prep_ms = p.prep_ms, m.net_ms = p.net_ms;

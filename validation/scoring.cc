@@ -63,8 +63,8 @@ SequenceScore ScoreSequence(const std::vector<FrameRecord>& records, const Calib
   for (const FrameRecord& r : records) f.truth_deviation.push_back(DeviationFrom(r.truth, nominal));
   const FrameRecord* last_measured = nullptr;
   for (const FrameRecord& r : records) {
-    if (r.measured || !last_measured) last_measured = &r;
-    f.cadence_floor.push_back(ComputeErrors(last_measured->truth, r.truth));
+    if (r.measured) last_measured = &r;
+    f.cadence_floor.push_back(last_measured ? ComputeErrors(last_measured->truth, r.truth) : CalibrationErrors{});
   }
   f.scored = ScoredMask(f.size(), shock_frames, o);
   f.shocks = shock_frames;

@@ -412,18 +412,20 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
 
 }  // namespace
 
+bool RefineAligned(const RefineResult& r) { return r.status == "converged" || r.status == "partial"; }
+
 RefineResult RefineFromPrediction(const std::vector<RefineFrame>& frames, const Calibration& predicted,
                                   const RefineOptions& o, const Calibration& believed, const std::vector<RefineFrame>* earlier) {
   RefineResult first = Refine(frames, predicted, o, &believed, earlier);
   Calibration alt = predicted;
   alt.cam_from_lidar.translation = believed.cam_from_lidar.translation;
-  if (first.status == "converged" || (alt.cam_from_lidar.translation - predicted.cam_from_lidar.translation).norm() <= 0.02)
+  if (first.status == "converged" ||
+      (alt.cam_from_lidar.translation - predicted.cam_from_lidar.translation).norm() <= kRefineRetryTranslationM)
     return first;
   RefineResult second = Refine(frames, alt, o, &believed, earlier);
-  const auto aligned = [](const RefineResult& r) { return r.status == "converged" || r.status == "partial"; };
   const double ms = first.ms + second.ms;
   RefineResult& kept =
-      aligned(second) && (!aligned(first) || second.alignment_ratio < first.alignment_ratio) ? second : first;
+      RefineAligned(second) && (!RefineAligned(first) || second.alignment_ratio < first.alignment_ratio) ? second : first;
   kept.ms = ms;
   return kept;
 }

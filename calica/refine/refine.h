@@ -303,14 +303,17 @@ struct RefineResult {
 RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& start, const RefineOptions& options,
                     const Calibration* hold = nullptr, const std::vector<RefineFrame>* earlier = nullptr);
 
-// Refine from a net's prediction, `believed` held where unobserved. The
-// net's translation is its weakest part (on the held-out first windows
-// 0.25-0.34 m off where the believed one was 0.12 m; docs/refine.md, "Why
-// the global start misses the first windows"), so where the solve from the
-// prediction does not converge and the two translations differ by more
-// than 2 cm, the prediction with the believed translation is refined too,
-// and kept where it aligns (converged or partial) and the first does not,
-// or aligns better (a lower alignment ratio). ms is the two solves' sum.
+// A result the window aligned: "converged" or "partial".
+bool RefineAligned(const RefineResult& r);
+
+// Refine from a net's prediction, `believed` held where unobserved. Where
+// the solve from the prediction does not converge and the two translations
+// differ by more than kRefineRetryTranslationM, the prediction with the
+// believed translation (the net's weakest output: docs/refine.md, "Why the
+// global start misses the first windows") is refined too, and kept where it
+// aligns and the first does not, or at a lower alignment ratio. ms is the
+// two solves' sum.
+constexpr double kRefineRetryTranslationM = 0.02;
 RefineResult RefineFromPrediction(const std::vector<RefineFrame>& frames, const Calibration& predicted,
                                   const RefineOptions& options, const Calibration& believed,
                                   const std::vector<RefineFrame>* earlier = nullptr);

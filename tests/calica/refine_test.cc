@@ -216,7 +216,13 @@ TEST(Refine, APredictionsTranslationIsRetriedWithTheBelievedOne) {
   EXPECT_EQ(r.status, "converged");
   EXPECT_LT(e.rot_geodesic_deg, 0.1);
   EXPECT_LT(e.trans_norm_m, 0.03);
-  EXPECT_GT(r.ms, direct.ms * 0.5);  // both solves counted
+  // The kept result is the second start's solve itself.
+  Calibration alt = predicted;
+  alt.cam_from_lidar.translation = believed.cam_from_lidar.translation;
+  const RefineResult second = Refine(frames, alt, o, &believed);
+  EXPECT_EQ(r.theta.cam_from_lidar.translation, second.theta.cam_from_lidar.translation);
+  EXPECT_EQ(r.theta.f, second.theta.f);
+  EXPECT_EQ(r.theta.xi, second.theta.xi);
   // A prediction that converges is the plain solve's.
   const RefineResult plain = Refine(frames, truth, o, &believed), kept = RefineFromPrediction(frames, truth, o, believed);
   ASSERT_EQ(plain.status, "converged");

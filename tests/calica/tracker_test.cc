@@ -193,9 +193,9 @@ TEST(Tracker, NoFalseAlarmsWithoutDrift) {
 // geodesic in expectation (the path's own floor scatters by ~ +-10 % over
 // 200 scored frames, hence 20 % on 0.061). The tracker must reach the floor
 // of its path within 15 % (its lag after a measurement and the 0.005 deg
-// measurement noise add < 5 % in theory) and cannot be far below it: the
-// measurement noise may cancel part of a walk's step on a sample path, by
-// at most its own ~0.009 deg geodesic, about 3 % of the floor in RMS.
+// measurement noise add < 5 % in theory). It is not below the floor in
+// expectation; on one path the measurement noise (0.009 deg geodesic,
+// independent of the walk) may lower the sample RMS a little, hence 0.97.
 TEST(Tracker, FollowsARandomWalkToTheCadenceFloor) {
   const Calibration nominal = Nominal();
   TrackerOptions o;
@@ -211,9 +211,10 @@ TEST(Tracker, FollowsARandomWalkToTheCadenceFloor) {
     Calibration truth = nominal, last_measured = nominal;
     std::vector<double> tracked, floor;
     for (int i = 0; i < kFrames; ++i) {
-      const Eigen::Vector3d r(walk.Normal(), walk.Normal(), walk.Normal()), t(walk.Normal(), walk.Normal(), walk.Normal());
-      truth = ApplyCorrection(truth, Offset(o.process_f_px * walk.Normal(), o.process_xi * walk.Normal(),
-                                            o.process_rot_deg * r, o.process_trans_m * t));
+      double n[8];  // drawn in order (argument evaluation order is unspecified)
+      for (double& v : n) v = walk.Normal();
+      const Eigen::Vector3d r(n[0], n[1], n[2]), t(n[3], n[4], n[5]);
+      truth = ApplyCorrection(truth, Offset(o.process_f_px * n[6], o.process_xi * n[7], o.process_rot_deg * r, o.process_trans_m * t));
       const bool measured = i % kEvery == 0;
       const TrackerStep s = measured ? tracker.Update(synth.Predict(truth, tracker.belief())) : tracker.Skip("between");
       if (measured) last_measured = truth;

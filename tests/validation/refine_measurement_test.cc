@@ -27,12 +27,16 @@ Calibration Belief() {
 
 // A converged refinement 0.1 deg / 2 cm / 3 px / 0.01 off the belief, with a
 // covariance (x = omega, t, g, xi) that correlates xi with t_z at -0.8.
-RefineResult Converged(const Calibration& belief) {
-  RefineResult r;
+Correction Offset() {
   Correction c;
   c.df = 3.0, c.dxi = 0.01;
   c.delta = Rigid3d(QuaternionFromRotationVector(Eigen::Vector3d(0.1, -0.05, 0.08) * kRadPerDeg), Eigen::Vector3d(0.02, -0.01, 0.015));
-  r.theta = ApplyCorrection(belief, c);
+  return c;
+}
+
+RefineResult Converged(const Calibration& belief) {
+  RefineResult r;
+  r.theta = ApplyCorrection(belief, Offset());
   r.status = "converged";
   for (bool& o : r.observable) o = true;
   const double s_rot = 0.02 * kRadPerDeg, s_t = 0.01, s_g = 0.5, s_xi = 0.01;
@@ -66,8 +70,12 @@ TEST(RefineMeasurement, CarriesTheCovarianceTimesReuseAndLeavesUnseenGroups) {
   const Prediction m = MeasurementFromRefine(r, belief, 2.5);
   EXPECT_TRUE(m.has_covariance);
   EXPECT_NEAR((m.covariance - 2.5 * TangentCovariance(r, belief)).cwiseAbs().maxCoeff(), 0.0, 1e-18);
-  const ThetaTangent z = ThetaTangent::Between(belief, m.predicted);
-  EXPECT_NEAR((z.ToVector() - ThetaTangent::Between(belief, r.theta).ToVector()).norm(), 0.0, 1e-12);
+  // The measurement is the correction from the belief to the refined theta.
+  const Correction c = Offset();
+  EXPECT_NEAR(m.correction.df, c.df, 1e-9);
+  EXPECT_NEAR(m.correction.dxi, c.dxi, 1e-12);
+  EXPECT_NEAR((m.correction.delta.translation - c.delta.translation).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(m.correction.delta.rotation.angularDistance(c.delta.rotation), 0.0, 1e-12);
   EXPECT_LT(m.sigma_trans_m, 1.0);
   r.observable[kRefineTranslation] = false;
   r.observable[kRefineXi] = false;
@@ -94,8 +102,8 @@ TEST(RefineMeasurement, OverlappingWindowsCountEachFrameOnce) {
   const Eigen::Matrix<double, 8, 1> a = ThetaTangent::Between(belief, once.belief()).ToVector();
   const Eigen::Matrix<double, 8, 1> b = ThetaTangent::Between(belief, five.belief()).ToVector();
   // Linear Gaussian updates: equal up to the relinearisation at each belief
-  // (a 0.1 deg, 2 cm step: second order, < 1 % of the step).
-  for (int i = 0; i < 8; ++i) EXPECT_NEAR(b[i], a[i], 0.01 * a.cwiseAbs().maxCoeff() + 1e-12) << i;
+  // (a 0.1 deg, 2 cm step: second order, < 1 % of each component).
+  for (int i = 0; i < 8; ++i) EXPECT_NEAR(b[i], a[i], 0.01 * std::abs(a[i]) + 1e-12) << i;
   const Eigen::MatrixXd pa = once.covariance(), pb = five.covariance();
   for (int i = 0; i < 8; ++i) EXPECT_NEAR(std::sqrt(pb(i, i)), std::sqrt(pa(i, i)), 0.01 * std::sqrt(pa(i, i))) << i;
   // Without the factor the five would claim sqrt(5) times less uncertainty.

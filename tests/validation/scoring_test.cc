@@ -77,25 +77,43 @@ TEST(Scoring, RmseSkipsWarmupAndTheShockWindow) {
 }
 
 TEST(Scoring, CadenceFloorHoldsTheTruthOfTheLastMeasuredFrame) {
-  // The truth turns 0.1 deg per frame; frames 0, 3, 6, 9 are measured. The
-  // floor holds the truth of the last measured frame: errors 0, 0.1, 0.2 deg
-  // repeating. Scored after the warm-up of 2: frames 2..11, errors
-  // 0.2, 0, 0.1, 0.2, 0, 0.1, 0.2, 0, 0.1, 0.2 deg.
+  // The truth turns 0.1 deg, moves 1 cm along x and lengthens f by 2 px per
+  // frame; frames 0, 3, 6, 9 are measured. The floor holds the truth of the
+  // last measured frame: 0, 1, 2 frames' worth of drift, repeating. Scored
+  // after the warm-up of 2: frames 2..11, 2, 0, 1, 2, 0, 1, 2, 0, 1, 2 steps.
   std::vector<double> truth;
   for (int i = 0; i < 12; ++i) truth.push_back(0.1 * i);
   auto records = Sequence(truth, std::vector<double>(12, 0.05), 0.4);
-  for (size_t i = 0; i < records.size(); ++i) records[i].measured = i % 3 == 0;
+  for (size_t i = 0; i < records.size(); ++i) {
+    records[i].truth.cam_from_lidar.translation.x() += 0.01 * i;
+    records[i].truth.f += 2.0 * i;
+    records[i].step.belief = records[i].truth;
+    records[i].measured = i % 3 == 0;
+  }
   const SequenceScore s = ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options());
-  const double expect = std::sqrt((4 * 0.04 + 3 * 0.01) / 10);
-  EXPECT_NEAR(s.tracking["rot_rmse_floor_deg"].get<double>(), expect, 1e-9);
-  EXPECT_NEAR(s.tracking["trans_rmse_floor_m"].get<double>(), 0.0, 1e-12);
-  EXPECT_NEAR(s.tracking["field_rms_floor_px"].get<double>(), 0.0, 1e-9);
-  // The belief itself (0.05 deg off everywhere) is scored apart from it.
-  EXPECT_NEAR(s.tracking["rot_rmse_deg"].get<double>(), 0.05, 1e-9);
-  // Every frame measured: no floor.
+  const double steps2 = (4 * 4 + 3 * 1) / 10.0;  // mean squared number of steps held
+  EXPECT_NEAR(s.tracking["rot_rmse_floor_deg"].get<double>(), 0.1 * std::sqrt(steps2), 1e-9);
+  // Translation and field, frame by frame from the held truths (the
+  // translation error also turns the lever arm by the held rotation: within
+  // 1e-5 m of 1 cm per step).
+  double trans2 = 0, field2 = 0;
+  for (int i = 2; i < 12; ++i) {
+    const CalibrationErrors e = ComputeErrors(records[i - i % 3].truth, records[i].truth);
+    trans2 += e.trans_norm_m * e.trans_norm_m / 10, field2 += e.field_rms_px * e.field_rms_px / 10;
+  }
+  EXPECT_NEAR(std::sqrt(trans2), 0.01 * std::sqrt(steps2), 1e-5);
+  EXPECT_NEAR(s.tracking["trans_rmse_floor_m"].get<double>(), std::sqrt(trans2), 1e-12);
+  EXPECT_GT(field2, 0.1);
+  EXPECT_NEAR(s.tracking["field_rms_floor_px"].get<double>(), std::sqrt(field2), 1e-9);
+  // The belief itself (on the truth here) is scored apart from it.
+  EXPECT_NEAR(s.tracking["rot_rmse_deg"].get<double>(), 0.0, 1e-9);
+  // Every frame measured: no floor. Before the first measured frame: none claimed.
   for (auto& r : records) r.measured = true;
   EXPECT_NEAR(ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options()).tracking["rot_rmse_floor_deg"].get<double>(),
               0.0, 1e-9);
+  for (auto& r : records) r.measured = false;
+  EXPECT_NEAR(ScoreSequence(records, Calibration{}, {}, FlagThresholds{}, Options()).tracking["trans_rmse_floor_m"].get<double>(),
+              0.0, 1e-12);
 }
 
 TEST(Scoring, SettleFramesCountFromTheShockUntilErrorsStayUnder) {
