@@ -171,7 +171,7 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
                               RotationAngle(CorrectionBetween(input_belief, p.predicted).delta.rotation) > kJumpRad;
         if (net_jump) {
           const RefineResult from_net = Refine(frames, p.predicted, refine_options, &input_belief, &earlier);
-          if (RefineAligned(from_net) && (!RefineAligned(r) || from_net.cost_final_px < r.cost_final_px)) r = from_net;
+          if (AlignsBetter(from_net, r)) r = from_net;
         }
         ++refines;
         refinement_holds = RefineAligned(r);

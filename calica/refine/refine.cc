@@ -414,6 +414,10 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
 
 bool RefineAligned(const RefineResult& r) { return r.status == "converged" || r.status == "partial"; }
 
+bool AlignsBetter(const RefineResult& b, const RefineResult& a) {
+  return RefineAligned(b) && (!RefineAligned(a) || b.cost_final_px < a.cost_final_px);
+}
+
 RefineResult RefineFromPrediction(const std::vector<RefineFrame>& frames, const Calibration& predicted,
                                   const RefineOptions& o, const Calibration& believed, const std::vector<RefineFrame>* earlier) {
   RefineResult first = Refine(frames, predicted, o, &believed, earlier);
@@ -424,8 +428,7 @@ RefineResult RefineFromPrediction(const std::vector<RefineFrame>& frames, const 
     return first;
   RefineResult second = Refine(frames, alt, o, &believed, earlier);
   const double ms = first.ms + second.ms;
-  RefineResult& kept =
-      RefineAligned(second) && (!RefineAligned(first) || second.alignment_ratio < first.alignment_ratio) ? second : first;
+  RefineResult& kept = AlignsBetter(second, first) ? second : first;
   kept.ms = ms;
   return kept;
 }

@@ -305,14 +305,16 @@ RefineResult Refine(const std::vector<RefineFrame>& frames, const Calibration& s
 
 // A result the window aligned: "converged" or "partial".
 bool RefineAligned(const RefineResult& r);
+// Of two solves of the same frames from different starts, `b` is the better
+// one: it aligned and `a` did not, or both did and b's final cost is lower.
+bool AlignsBetter(const RefineResult& b, const RefineResult& a);
 
 // Refine from a net's prediction, `believed` held where unobserved. Where
 // the solve from the prediction does not converge and the two translations
 // differ by more than kRefineRetryTranslationM, the prediction with the
 // believed translation (the net's weakest output: docs/refine.md, "Why the
 // global start misses the first windows") is refined too, and kept where it
-// aligns and the first does not, or at a lower alignment ratio. ms is the
-// two solves' sum.
+// aligns better (AlignsBetter). ms is the two solves' sum.
 constexpr double kRefineRetryTranslationM = 0.02;
 RefineResult RefineFromPrediction(const std::vector<RefineFrame>& frames, const Calibration& predicted,
                                   const RefineOptions& options, const Calibration& believed,

@@ -9,21 +9,14 @@
 #include "calica/tracker/tracker.h"
 #include "core/theta_tangent.h"
 #include "core/units.h"
+#include "tests/calica/analytic_scene.h"
 #include "validation/refine_measurement.h"
 
 namespace calica {
 namespace {
 
-Calibration Belief() {
-  Calibration t;
-  t.f = 900, t.xi = 0.3;
-  Eigen::Matrix<double, 3, 4> m;
-  m << 0, -1, 0, -0.004,  //
-      0, 0, -1, -0.076,   //
-      1, 0, 0, -0.272;
-  t.cam_from_lidar = Rigid3d::FromMatrix(m);
-  return t;
-}
+// The analytic scenes' rig with a KITTI-like lever arm.
+Calibration Belief() { return test_scene::TestRig(Eigen::Vector3d(-0.004, -0.076, -0.272)); }
 
 // A converged refinement 0.1 deg / 2 cm / 3 px / 0.01 off the belief, with a
 // covariance (x = omega, t, g, xi) that correlates xi with t_z at -0.8.
