@@ -125,7 +125,8 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
   bool predicts_intrinsics = true;
   // Refinement in the loop (suite.h RefineLoop): a local solve from the
   // belief (no global start: the belief is close), and, after a jump the
-  // net sees (> 0.3 deg from the belief), a second one from the net's theta.
+  // net sees (> 0.3 deg from the belief), two more: from the net's theta and
+  // from its rotation alone; AlignsBetter keeps one.
   RefineOptions refine_options;
   refine_options.global_start = false;
   // The intensity stage has no covariance for the tracker's update.
@@ -172,6 +173,14 @@ Json RunSimScenario(const Suite& suite, const Scenario& s, const FramePredictor&
         if (net_jump) {
           const RefineResult from_net = Refine(frames, p.predicted, refine_options, &input_belief, &earlier);
           if (AlignsBetter(from_net, r)) r = from_net;
+          // And from the net's rotation with the belief's translation and
+          // intrinsics, the net's weakest outputs (as in RefineFromPrediction):
+          // with the equalised edges both other starts ended 0.35 deg off
+          // after city-shock's step (docs/refine.md, "Equalised edges").
+          Calibration turned = input_belief;
+          turned.cam_from_lidar.rotation = p.predicted.cam_from_lidar.rotation;
+          const RefineResult from_turned = Refine(frames, turned, refine_options, &input_belief, &earlier);
+          if (AlignsBetter(from_turned, r)) r = from_turned;
         }
         ++refines;
         refinement_holds = RefineAligned(r);

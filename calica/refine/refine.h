@@ -6,7 +6,7 @@
 //
 //   Image side, per frame, pyramid level l and edge orientation bin b
 //   (directional chamfer matching, as Liu et al., CVPR 2010): Canny edges of
-//   the grey image, each moved to its sub-pixel place and sorted by the
+//   the grey image after a local contrast equalisation (CLAHE), each moved to its sub-pixel place and sorted by the
 //   orientation of its gradient (mod 180 deg) into 4 overlapping 67.5 deg
 //   bins; per bin the Euclidean distance to the nearest edge of that bin,
 //   truncated at caps_px[l], sampled bicubically (ceres::BiCubicInterpolator)
@@ -108,6 +108,17 @@ namespace calica {
 struct RefineOptions {
   // Image side.
   double canny_low = 40.0, canny_high = 120.0;  // cv::Canny thresholds, 8-bit grey after a 3x3 Gaussian
+  // Local contrast equalisation of the grey before the edges (cv::CLAHE:
+  // clip limit, tiles per image side; clip 0: off). Under directional light
+  // a global Canny threshold keeps the silhouettes of sunlit faces and drops
+  // faint ones in the shade, unevenly between the two sides of a street, and
+  // the edges left pull the rotation about the optical axis: from the truth
+  // on nine rendered sequences its mean error is +0.036 deg without and
+  // +0.017 deg with the equalisation; with the sun moved across the street
+  // the error changed sign, under flat light it vanished (docs/refine.md,
+  // "The lighting behind the roll bias").
+  double clahe_clip_limit = 2.0;
+  int clahe_tiles = 8;
   std::vector<double> caps_px = {20.0, 8.0, 4.0};  // distance caps, coarse to fine
   // Lidar side.
   double min_jump_m = 0.5, rel_jump = 0.05;

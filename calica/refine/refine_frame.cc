@@ -424,7 +424,13 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
   if (image.channels() == 3) cv::cvtColor(image, frame.grey, cv::COLOR_BGR2GRAY);
   else frame.grey = image;  // shared, read only
   cv::Mat grey, edges;  // grey: blurred, for the edges
-  cv::GaussianBlur(frame.grey, grey, cv::Size(3, 3), 0);
+  if (options.clahe_clip_limit > 0) {
+    cv::Mat equalised;
+    cv::createCLAHE(options.clahe_clip_limit, cv::Size(options.clahe_tiles, options.clahe_tiles))->apply(frame.grey, equalised);
+    cv::GaussianBlur(equalised, grey, cv::Size(3, 3), 0);
+  } else {
+    cv::GaussianBlur(frame.grey, grey, cv::Size(3, 3), 0);
+  }
   cv::Canny(grey, edges, options.canny_low, options.canny_high);
   frame.width = image.cols;
   frame.height = image.rows;

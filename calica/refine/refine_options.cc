@@ -8,6 +8,8 @@ namespace calica {
 
 std::string RefineOptions::Check() const {
   if (!(canny_low > 0 && canny_high >= canny_low)) return "refine: need 0 < canny_low <= canny_high";
+  if (!(clahe_clip_limit >= 0 && clahe_clip_limit <= 40)) return "refine: clahe_clip_limit must be in [0, 40] (0: off)";
+  if (clahe_tiles < 1 || clahe_tiles > 64) return "refine: clahe_tiles must be in [1, 64]";
   if (caps_px.empty()) return "refine: caps_px must list at least one cap";
   for (double c : caps_px)
     if (!(c >= 1 && c <= 200)) return "refine: each of caps_px must be in [1, 200] px";

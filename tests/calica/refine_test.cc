@@ -379,6 +379,44 @@ TEST(Refine, DistanceMapsMeasureTheDistanceToAStepEdge) {
   }
 }
 
+TEST(Refine, AFaintSilhouetteInTheShadeKeepsItsEdge) {
+  // A sunlit half (grey 200, a step to 140 at u = 100) and a shaded half
+  // (grey 24 with the sensor's noise, 2 levels RMS, and a step of kFaint
+  // levels at u = 325, inside a CLAHE tile; the halves meet at u = 200).
+  // Canny's hysteresis needs a response of 120 somewhere along an edge, which
+  // the faint step (about 4 kFaint) does not reach: without the equalisation
+  // it makes no edge and the across-x map reads the distance to the next one
+  // (>= 100 px: capped). The default CLAHE (clip 2, 8 x 8 tiles) stretches
+  // the shade's narrow histogram about 2.5-fold, and the step becomes an edge
+  // (map < 1 px at its pixel, 0.5 px from the edge), while the sunlit step
+  // stays one.
+  constexpr int kFaint = 16;
+  const int width = 400, height = 120;
+  cv::Mat noise(height, width, CV_32F);
+  cv::RNG rng(7);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 2.0);
+  cv::Mat image(height, width, CV_8UC1);
+  for (int v = 0; v < height; ++v)
+    for (int u = 0; u < width; ++u) {
+      const double shade = 24 + noise.at<float>(v, u) + (u >= 325 ? kFaint : 0);
+      image.at<uint8_t>(v, u) = cv::saturate_cast<uint8_t>(u < 100 ? 200 : u < 200 ? 140 : shade);
+    }
+  RefineOptions flat;
+  flat.clahe_clip_limit = 0;
+  const RefineFrame plain = MakeRefineFrame(image, LidarCloud(), flat), equalised = MakeRefineFrame(image, LidarCloud(), RefineOptions());
+  auto at = [](const RefineFrame& f, int u) {
+    double d = 0;
+    for (int v = 20; v < 100; ++v) d += f.distance[0][0].at<uint16_t>(v, u) * RefineDistanceStep(f.caps_px.front());
+    return d / 80;  // mean over rows 20-99
+  };
+  std::printf("edge pixels %d / %d; faint step %.2f px plain, %.2f px equalised; sunlit step %.2f / %.2f px\n",
+              plain.image_edge_pixels, equalised.image_edge_pixels, at(plain, 325), at(equalised, 325), at(plain, 100), at(equalised, 100));
+  EXPECT_GT(at(plain, 325), 5.0);
+  EXPECT_LT(at(equalised, 325), 1.0);
+  EXPECT_LT(at(plain, 100), 1.0);
+  EXPECT_LT(at(equalised, 100), 1.0);
+}
+
 TEST(Refine, IntensityNidIsLowestAtTheTruth) {
   // The sweep's reflectance is the surface's grey level (analytic_scene.h):
   // at the truth each point samples its own surface in the image; moved by
@@ -641,6 +679,9 @@ TEST(Refine, RejectsBadOptionsAndSizes) {
   EXPECT_THROW(MakeRefineFrame(cv::Mat(10, 10, CV_8UC1), LidarCloud(), bad), ConfigError);
   bad = RefineOptions();
   bad.place_frames = -1;
+  EXPECT_THROW(MakeRefineFrame(cv::Mat(10, 10, CV_8UC1), LidarCloud(), bad), ConfigError);
+  bad = RefineOptions();
+  bad.clahe_tiles = 0;
   EXPECT_THROW(MakeRefineFrame(cv::Mat(10, 10, CV_8UC1), LidarCloud(), bad), ConfigError);
   const RefineOptions o;
   EXPECT_THROW(MakeRefineFrame(cv::Mat(), LidarCloud(), o), std::invalid_argument);
