@@ -387,9 +387,10 @@ TEST(Refine, AFaintSilhouetteInTheShadeKeepsItsEdge) {
   // the faint step (about 4 kFaint) does not reach: without the equalisation
   // it makes no edge and the across-x map reads the distance to the next one
   // (>= 100 px: capped). The default CLAHE (clip 2, 8 x 8 tiles) stretches
-  // the shade's narrow histogram about 2.5-fold, and the step becomes an edge
-  // (map < 1 px at its pixel, 0.5 px from the edge), while the sunlit step
-  // stays one.
+  // the shade's narrow histogram and the step becomes an edge (map < 1 px at
+  // its pixel, 0.5 px from the edge), while the sunlit step stays one.
+  // Measured: with CLAHE steps of 12-20 levels make the edge and 10 does
+  // not; without it none up to 20 does. 16 sits inside both ranges.
   constexpr int kFaint = 16;
   const int width = 400, height = 120;
   cv::Mat noise(height, width, CV_32F);
