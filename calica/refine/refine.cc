@@ -100,6 +100,10 @@ struct FrameResidual {
     T params[kMaxCameraParams];
     AssembleCameraParams(base_->model, g * (T(1) + xi), T(base_->cx), T(base_->cy), xi, k, params);
     const double umax = base_->width - 1, vmax = base_->height - 1;
+    // R(omega) once per evaluation (column-major); each point then costs a
+    // matrix-vector product instead of Rodrigues' formula.
+    T rot[9];
+    ceres::AngleAxisToRotationMatrix(x, ceres::ColumnMajorAdapter3x3(rot));
     for (size_t i = 0; i < rotated_->size(); ++i) {
       const int bin = bins_[i];
       if (bin < 0) {
@@ -107,12 +111,8 @@ struct FrameResidual {
         continue;
       }
       const Eigen::Vector3d& q = (*rotated_)[i];
-      const T qt[3] = {T(q.x()), T(q.y()), T(q.z())};
       T pc[3];
-      ceres::AngleAxisRotatePoint(x, qt, pc);
-      pc[0] += x[3];
-      pc[1] += x[4];
-      pc[2] += x[5];
+      for (int r = 0; r < 3; ++r) pc[r] = rot[r] * q.x() + rot[3 + r] * q.y() + rot[6 + r] * q.z() + x[3 + r];
       T uv[2];
       if (!ProjectWith(base_->model, params, pc, uv) || !(Scalar(uv[0]) >= 0 && Scalar(uv[0]) <= umax) ||
           !(Scalar(uv[1]) >= 0 && Scalar(uv[1]) <= vmax)) {
