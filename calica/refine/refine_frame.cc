@@ -286,6 +286,7 @@ constexpr double kBinHalfWidth = 33.75 * M_PI / 180.0;
 struct EdgeLine {
   int u, v;  // the Canny pixel
   Eigen::Vector2d point, normal;
+  unsigned bins = 0;  // bit b set: the edge belongs to orientation bin b
 };
 
 std::vector<EdgeLine> SubPixelEdges(const cv::Mat& grey, const cv::Mat& edges) {
@@ -302,6 +303,9 @@ std::vector<EdgeLine> SubPixelEdges(const cv::Mat& grey, const cv::Mat& edges) {
       if (n.norm() < 1e-6) continue;
       n.normalize();
       EdgeLine e{u, v, Eigen::Vector2d(u, v), n};
+      const double angle = std::atan2(n.y(), n.x());
+      for (int b = 0; b < kRefineOrientationBins; ++b)
+        if (AngleToBin(angle, b) <= kBinHalfWidth) e.bins |= 1u << b;
       const double m0 = mag.at<float>(v, u);
       const double mm = Bilinear(mag, u - n.x(), v - n.y()), mp = Bilinear(mag, u + n.x(), v + n.y());
       const double den = mm - 2 * m0 + mp;
@@ -312,21 +316,26 @@ std::vector<EdgeLine> SubPixelEdges(const cv::Mat& grey, const cv::Mat& edges) {
   return lines;
 }
 
+// CV_32S: at each edge line's pixel its index into `lines`, -1 elsewhere.
+cv::Mat LineIndexImage(const std::vector<EdgeLine>& lines, cv::Size size) {
+  cv::Mat line_at(size, CV_32S, cv::Scalar(-1));
+  for (size_t k = 0; k < lines.size(); ++k) line_at.at<int>(lines[k].v, lines[k].u) = static_cast<int>(k);
+  return line_at;
+}
+
 // The distance [px] of every pixel to the nearest sub-pixel edge of
 // orientation bin `bin`, CV_32F, <= cap: the distance to a unit segment
 // through the edge's point along the edge (perpendicular distance near the
 // edge, smooth across it). The nearest edge pixel of each pixel is the exact
 // Euclidean one (NearestSiteTransform).
-cv::Mat OrientedEdgeDistance(const std::vector<EdgeLine>& lines, cv::Size size, int bin, double cap) {
+// line_at: LineIndexImage(lines, size).
+cv::Mat OrientedEdgeDistance(const std::vector<EdgeLine>& lines, const cv::Mat& line_at, cv::Size size, int bin, double cap) {
   cv::Mat d_out(size, CV_32F, cv::Scalar(cap));
   cv::Mat sites(size, CV_8U, cv::Scalar(0));  // the bin's edge pixels
-  cv::Mat line_at(size, CV_32S, cv::Scalar(-1));  // index into `lines` at those pixels
   bool any = false;
-  for (size_t k = 0; k < lines.size(); ++k) {
-    const EdgeLine& e = lines[k];
-    if (AngleToBin(std::atan2(e.normal.y(), e.normal.x()), bin) > kBinHalfWidth) continue;
+  for (const EdgeLine& e : lines) {
+    if (!(e.bins & (1u << bin))) continue;
     sites.at<uint8_t>(e.v, e.u) = 1;
-    line_at.at<int>(e.v, e.u) = static_cast<int>(k);
     any = true;
   }
   if (!any) return d_out;
@@ -443,6 +452,7 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
     for (size_t i = 0; i < pixels.size(); i += stride) frame.image_edge_samples.emplace_back(pixels[i].x, pixels[i].y);
   }
   const std::vector<EdgeLine> lines = SubPixelEdges(grey, edges);
+  const cv::Mat line_at = LineIndexImage(lines, image.size());
   const size_t n_levels = options.caps_px.size();
   frame.distance.resize(n_levels);
   frame.outside_px.resize(n_levels);
@@ -450,7 +460,7 @@ RefineFrame MakeRefineFrame(const cv::Mat& image, const LidarCloud& cloud_in_lid
   // The bins are independent: up to `threads` of them at once (each thread
   // writes only its bin's maps).
   ForEachIndex(kRefineOrientationBins, options.threads, [&](size_t b) {
-    const cv::Mat distance = OrientedEdgeDistance(lines, image.size(), static_cast<int>(b), max_cap);
+    const cv::Mat distance = OrientedEdgeDistance(lines, line_at, image.size(), static_cast<int>(b), max_cap);
     for (size_t l = 0; l < n_levels; ++l)
       frame.distance[l][b] = NormalisedMap(distance, options.caps_px[l], &frame.outside_px[l][b]);
   });
