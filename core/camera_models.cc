@@ -424,17 +424,22 @@ std::optional<ProjectionJacobians> ImgFromCamWithJacobians(CameraModelId id, con
   if (!uv) return std::nullopt;
   ProjectionJacobians out;
   out.uv = *uv;
+  if (!CameraJacobiansAt(id, params, point_in_cam, &out)) return std::nullopt;
+  return out;
+}
+
+bool CameraJacobiansAt(CameraModelId id, const double* params, const Eigen::Vector3d& point_in_cam,
+                       ProjectionJacobians* out) {
   bool ok = false;
   switch (id) {
-#define CALICA_CAMERA_MODEL_CASE(Model)                  \
-  case Model::kId:                                       \
-    ok = Model::Jacobians(params, point_in_cam, &out);   \
+#define CALICA_CAMERA_MODEL_CASE(Model)                 \
+  case Model::kId:                                      \
+    ok = Model::Jacobians(params, point_in_cam, out);   \
     break;
     CALICA_CAMERA_MODEL_CASES
 #undef CALICA_CAMERA_MODEL_CASE
   }
-  if (!ok || !out.d_point.allFinite() || !out.d_params.allFinite()) return std::nullopt;
-  return out;
+  return ok && out->d_point.allFinite() && out->d_params.allFinite();
 }
 
 }  // namespace calica

@@ -318,4 +318,11 @@ std::optional<Eigen::Vector3d> CamFromImg(CameraModelId id, const double* params
 std::optional<ProjectionJacobians> ImgFromCamWithJacobians(CameraModelId id, const double* params,
                                                            const Eigen::Vector3d& point_in_cam);
 
+// The analytic Jacobians alone (out->d_point, out->d_params; out->uv is not
+// written) at a point where ImgFromCam answers, reusing out's storage (no
+// allocation once out->d_params has the model's size); false where they are
+// not finite.
+bool CameraJacobiansAt(CameraModelId id, const double* params, const Eigen::Vector3d& point_in_cam,
+                       ProjectionJacobians* out);
+
 }  // namespace calica

@@ -133,6 +133,84 @@ struct FrameResidual {
   const std::array<double, kRefineOrientationBins>* outside_;
 };
 
+// FrameResidual's residuals with their Jacobian by the chain rule (the
+// solve's cost; FrameResidual, differentiated by Ceres' Jets, is the
+// reference it is tested against: refine_internal::EdgeResiduals). With
+// p = R(omega) q + t, (u, v) the camera model's pixel of p at f = g (1 + xi),
+// r = step * B(v, u) (B the bicubic map):
+//   dr/domega_j = dr/dp (dR/domega_j) q,  dr/dt = dr/dp = dr/duv duv/dp,
+//   dr/dg = dr/df (1 + xi),  dr/dxi = dr/dxi|_f + dr/df g.
+// The values are FrameResidual's to the bit (the same double operations).
+class FrameCost : public ceres::CostFunction {
+ public:
+  FrameCost(const std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>* interps, double step_px,
+            const std::vector<Eigen::Vector3d>* rotated, std::vector<int> bins, const Calibration* base,
+            const std::array<double, kRefineOrientationBins>* outside)
+      : interps_(interps), step_px_(step_px), rotated_(rotated), bins_(std::move(bins)), base_(base), outside_(outside) {
+    set_num_residuals(static_cast<int>(rotated_->size()));
+    mutable_parameter_block_sizes()->push_back(8);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* x = parameters[0];
+    double* jac = jacobians ? jacobians[0] : nullptr;
+    const double g = x[6], xi = x[7];
+    double params[kMaxCameraParams];
+    AssembleCameraParams(base_->model, g * (1.0 + xi), base_->cx, base_->cy, xi, base_->k.data(), params);
+    const double umax = base_->width - 1, vmax = base_->height - 1;
+    // R(omega) and dR/domega (Jets of the three rotation parameters), column-major.
+    using J3 = ceres::Jet<double, 3>;
+    const J3 w[3] = {J3(x[0], 0), J3(x[1], 1), J3(x[2], 2)};
+    J3 rot[9];
+    ceres::AngleAxisToRotationMatrix(w, ceres::ColumnMajorAdapter3x3(rot));
+    ProjectionJacobians pj;
+    for (size_t i = 0; i < rotated_->size(); ++i) {
+      double* row = jac ? jac + 8 * i : nullptr;
+      if (row) std::fill(row, row + 8, 0.0);
+      const int bin = bins_[i];
+      if (bin < 0) {
+        residuals[i] = (*outside_)[0];
+        continue;
+      }
+      const Eigen::Vector3d& q = (*rotated_)[i];
+      double pc[3];
+      for (int r = 0; r < 3; ++r) pc[r] = rot[r].a * q.x() + rot[3 + r].a * q.y() + rot[6 + r].a * q.z() + x[3 + r];
+      double uv[2];
+      if (!ProjectWith(base_->model, params, pc, uv) || !(uv[0] >= 0 && uv[0] <= umax) || !(uv[1] >= 0 && uv[1] <= vmax)) {
+        residuals[i] = (*outside_)[bin];
+        continue;
+      }
+      double value, d_dv, d_du;
+      (*interps_)[bin]->Evaluate(uv[1], uv[0], &value, &d_dv, &d_du);
+      residuals[i] = value * step_px_;
+      if (!row) continue;
+      if (!CameraJacobiansAt(base_->model, params, Eigen::Vector3d(pc[0], pc[1], pc[2]), &pj)) return false;
+      const Eigen::RowVector2d dr_duv(step_px_ * d_du, step_px_ * d_dv);
+      const Eigen::RowVector3d dr_dp = dr_duv * pj.d_point;
+      for (int j = 0; j < 3; ++j) {
+        const Eigen::Vector3d dp(rot[0].v[j] * q.x() + rot[3].v[j] * q.y() + rot[6].v[j] * q.z(),
+                                 rot[1].v[j] * q.x() + rot[4].v[j] * q.y() + rot[7].v[j] * q.z(),
+                                 rot[2].v[j] * q.x() + rot[5].v[j] * q.y() + rot[8].v[j] * q.z());
+        row[j] = dr_dp.dot(dp);
+        row[3 + j] = dr_dp[j];
+      }
+      // USM's parameter layout (AssembleCameraParams): f, cx, cy, xi, k.
+      const double dr_df = dr_duv.dot(pj.d_params.col(0)), dr_dxi = dr_duv.dot(pj.d_params.col(3));
+      row[6] = dr_df * (1.0 + xi);
+      row[7] = dr_dxi + dr_df * g;
+    }
+    return true;
+  }
+
+ private:
+  const std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>* interps_;
+  double step_px_;
+  const std::vector<Eigen::Vector3d>* rotated_;
+  std::vector<int> bins_;
+  const Calibration* base_;
+  const std::array<double, kRefineOrientationBins>* outside_;
+};
+
 struct Parametrised {
   Calibration base;         // cx, cy, k, size; the rotation R_s
   Eigen::Matrix3d r_start;  // R_s
@@ -286,10 +364,8 @@ int Solve(const std::vector<RefineFrame>& frames, const std::vector<Level>& leve
     ceres::Problem problem;
     for (size_t fi = 0; fi < frames.size(); ++fi) {
       if (rotated[fi].empty()) continue;
-      auto* cost = new ceres::AutoDiffCostFunction<FrameResidual, ceres::DYNAMIC, 8>(
-          new FrameResidual(&levels[li].interps[fi], levels[li].step_px[fi], &rotated[fi], BinsAt(frames[fi], at), &par.base,
-                            &frames[fi].outside_px[li]),
-          static_cast<int>(rotated[fi].size()));
+      auto* cost = new FrameCost(&levels[li].interps[fi], levels[li].step_px[fi], &rotated[fi], BinsAt(frames[fi], at),
+                                 &par.base, &frames[fi].outside_px[li]);
       problem.AddResidualBlock(cost, nullptr, x);
     }
     if (problem.NumResidualBlocks() == 0) return iterations;
@@ -385,9 +461,8 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
   for (size_t fi = 0; fi < frames.size(); ++fi) {
     if (rotated[fi].empty()) continue;
     const int n = static_cast<int>(rotated[fi].size());
-    ceres::AutoDiffCostFunction<FrameResidual, ceres::DYNAMIC, 8> cost(
-        new FrameResidual(&finest.interps[fi], finest.step_px[fi], &rotated[fi], BinsAt(frames[fi], at), &par.base, &frames[fi].outside_px[li]),
-        n);
+    const FrameCost cost(&finest.interps[fi], finest.step_px[fi], &rotated[fi], BinsAt(frames[fi], at), &par.base,
+                         &frames[fi].outside_px[li]);
     std::vector<double> r(n);
     Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> j(n, 8);
     double* jac[1] = {j.data()};
@@ -411,6 +486,32 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
 }
 
 }  // namespace
+
+namespace refine_internal {
+
+void EdgeResiduals(const std::vector<RefineFrame>& frames, size_t fi, int level, const Calibration& base, const double* x,
+                   bool autodiff, std::vector<double>* residuals, std::vector<double>* jacobian) {
+  const Level l = MakeLevel(frames, level);
+  const Eigen::Matrix3d r_start = base.cam_from_lidar.rotation.toRotationMatrix();
+  const std::vector<Eigen::Vector3d> rotated = RotatedPoints(frames, r_start)[fi];
+  const int n = static_cast<int>(rotated.size());
+  residuals->assign(n, 0.0);
+  jacobian->assign(8 * static_cast<size_t>(n), 0.0);
+  std::unique_ptr<ceres::CostFunction> cost;
+  if (autodiff) {
+    cost = std::make_unique<ceres::AutoDiffCostFunction<FrameResidual, ceres::DYNAMIC, 8>>(
+        new FrameResidual(&l.interps[fi], l.step_px[fi], &rotated, BinsAt(frames[fi], base), &base, &frames[fi].outside_px[level]),
+        n);
+  } else {
+    cost = std::make_unique<FrameCost>(&l.interps[fi], l.step_px[fi], &rotated, BinsAt(frames[fi], base), &base,
+                                       &frames[fi].outside_px[level]);
+  }
+  double* jac[1] = {jacobian->data()};
+  const double* params[1] = {x};
+  if (!cost->Evaluate(params, residuals->data(), jac)) throw std::runtime_error("EdgeResiduals: evaluation failed");
+}
+
+}  // namespace refine_internal
 
 bool RefineAligned(const RefineResult& r) { return r.status == "converged" || r.status == "partial"; }
 

@@ -18,6 +18,15 @@ double AngleToBin(double angle, int bin);
 // The orientation bin whose centre is nearest to the direction (dx, dy).
 int NearestBin(double dx, double dy);
 
+// The edge residuals [px] of frame `fi` on pyramid level `level` at
+// x = (omega[3], t[3], g, xi) around `base` (omega: a rotation applied on the
+// camera side after base's; base gives cx, cy, k and the size; the bins taken
+// at base), and their Jacobian d r / d x (row-major, 8 per residual): the
+// solve's analytic one, or with `autodiff` Ceres' Jets through the camera
+// model's templates. For the test that checks one against the other.
+void EdgeResiduals(const std::vector<RefineFrame>& frames, size_t fi, int level, const Calibration& base, const double* x,
+                   bool autodiff, std::vector<double>* residuals, std::vector<double>* jacobian);
+
 // Coordinate descent of IntensityNid over (ln g, pitch, yaw, roll) around
 // `from` (xi, t held); *nid: the NID at the returned theta.
 Calibration NidDescent(const std::vector<RefineFrame>& frames, const Calibration& from, const RefineOptions& o, double* nid);

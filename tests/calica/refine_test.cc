@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "calica/refine/refine_internal.h"
+
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -199,6 +201,45 @@ TEST(Refine, RecoversAnInjectedThetaOverAWindow) {
 // solve from the prediction does not converge (a group is held: "partial",
 // ratio 0.54); RefineFromPrediction's second start, the prediction with the
 // believed translation, converges at a lower ratio (0.50) and is kept.
+// The solve's analytic Jacobian (chain rule through core's camera-model
+// Jacobians) against Ceres' automatic differentiation of the same residuals,
+// on every level, away from the start (omega != 0) and with a radial-
+// tangential part so that every term of the chain is exercised. The two
+// differ only in the order of floating-point operations: entries are 1-1e4
+// (px per rad, per m, per px of g, per unit of xi), so 1e-9 relative is far
+// above rounding (1e-15) and far below a wrong term (O(1) relative).
+TEST(Refine, TheAnalyticJacobianIsCeresAutomaticDifferentiation) {
+  const Calibration truth = Truth();
+  const RefineOptions o;
+  const std::vector<RefineFrame> frames = Window(truth, 3, 1, o);
+  Calibration base = Deviated(truth, {0.3, -0.2, 0.4}, {0.02, -0.01, 0.03}, 10.0, 0.05);
+  base.k = {0.02, -0.004, 0.001, -0.0005};
+  const double g = base.f / (1 + base.xi);
+  const double x[8] = {0.004, -0.003, 0.005, base.cam_from_lidar.translation.x() + 0.01, base.cam_from_lidar.translation.y(),
+                       base.cam_from_lidar.translation.z() - 0.02, g * 1.01, base.xi + 0.02};
+  for (int level = 0; level < static_cast<int>(o.caps_px.size()); ++level) {
+    std::vector<double> ra, ja, rd, jd;
+    refine_internal::EdgeResiduals(frames, 0, level, base, x, /*autodiff=*/false, &ra, &ja);
+    refine_internal::EdgeResiduals(frames, 0, level, base, x, /*autodiff=*/true, &rd, &jd);
+    ASSERT_EQ(ra.size(), rd.size());
+    ASSERT_EQ(ja.size(), 8 * ra.size());
+    double scale[8] = {0};
+    for (size_t i = 0; i < jd.size(); ++i) scale[i % 8] = std::max(scale[i % 8], std::abs(jd[i]));
+    int rows_seen = 0;
+    for (size_t i = 0; i < ra.size(); ++i) {
+      EXPECT_NEAR(ra[i], rd[i], 1e-12) << "level " << level << " residual " << i;
+      bool nonzero = false;
+      for (int c = 0; c < 8; ++c) {
+        EXPECT_NEAR(ja[8 * i + c], jd[8 * i + c], 1e-9 * scale[c]) << "level " << level << " residual " << i << " column " << c;
+        nonzero |= jd[8 * i + c] != 0;
+      }
+      rows_seen += nonzero;
+    }
+    EXPECT_GT(rows_seen, 100) << "level " << level << ": too few points in the image to compare";
+    for (int c = 0; c < 8; ++c) EXPECT_GT(scale[c], 0) << "level " << level << " column " << c;
+  }
+}
+
 TEST(Refine, APredictionsTranslationIsRetriedWithTheBelievedOne) {
   const Calibration truth = Truth();
   RefineOptions o;
