@@ -253,11 +253,11 @@ double AngleToBin(double angle, int bin) {
 }
 
 int NearestBin(double dx, double dy) {
-  const double a = std::atan2(dy, dx);
-  int best = 0;
-  for (int b = 1; b < kRefineOrientationBins; ++b)
-    if (AngleToBin(a, b) < AngleToBin(a, best)) best = b;
-  return best;
+  // The line's angle in bin widths, t in [-K, K]; its nearest centre is
+  // round(t) modulo K (K = kRefineOrientationBins: -K, 0 and K are bin 0).
+  const double t = std::atan2(dy, dx) * (kRefineOrientationBins / M_PI);
+  const int b = static_cast<int>(std::lround(t)) % kRefineOrientationBins;
+  return b < 0 ? b + kRefineOrientationBins : b;
 }
 
 }  // namespace refine_internal

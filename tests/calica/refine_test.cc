@@ -240,6 +240,23 @@ TEST(Refine, TheAnalyticJacobianIsCeresAutomaticDifferentiation) {
   }
 }
 
+// NearestBin (rounding the angle in bin widths) is the bin of the least
+// AngleToBin, over every direction but those within 1e-9 rad of a tie
+// (halfway between two centres, where either answer is right).
+TEST(Refine, NearestBinIsTheBinOfTheLeastAngle) {
+  const double width = M_PI / kRefineOrientationBins;
+  for (int i = 0; i < 100000; ++i) {
+    const double a = -M_PI + 2 * M_PI * (i + 0.37) / 100000;
+    const double to_tie = std::abs(std::remainder(a - 0.5 * width, width));
+    if (to_tie < 1e-9) continue;
+    int best = 0;
+    for (int b = 1; b < kRefineOrientationBins; ++b)
+      if (refine_internal::AngleToBin(a, b) < refine_internal::AngleToBin(a, best)) best = b;
+    ASSERT_EQ(refine_internal::NearestBin(std::cos(a), std::sin(a)), best) << "angle " << a;
+    ASSERT_EQ(refine_internal::NearestBin(-3 * std::cos(a), -3 * std::sin(a)), best) << "opposite of " << a;
+  }
+}
+
 TEST(Refine, APredictionsTranslationIsRetriedWithTheBelievedOne) {
   const Calibration truth = Truth();
   RefineOptions o;
