@@ -1,5 +1,6 @@
 #include "calica/refine/refine.h"
 
+#include "calica/refine/bicubic_map.h"
 #include "calica/refine/refine_internal.h"
 
 #include <ceres/ceres.h>
@@ -29,8 +30,11 @@ using refine_internal::NidDescent;
 
 namespace {
 
+// Ceres' own lookup, for the reference functor FrameResidual only (the
+// solve reads the same maps through BicubicMap, to the bit).
 using Grid = ceres::Grid2D<uint16_t, 1>;  // RefineFrame::distance; values in steps
 using Interpolator = ceres::BiCubicInterpolator<Grid>;
+using FrameMaps = std::array<std::unique_ptr<BicubicMap>, kRefineOrientationBins>;
 
 // Index of t_x in the parameter vector x = (omega[3], t[3], g, xi).
 constexpr int kTx = 3;
@@ -45,22 +49,18 @@ double Scalar(const J& x) {
 // interpolated value times the frame's step_px is the distance [px]
 // (RefineDistanceStep of the frame's cap at this level).
 struct Level {
-  std::vector<std::array<std::unique_ptr<Grid>, kRefineOrientationBins>> grids;
-  std::vector<std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>> interps;
+  std::vector<FrameMaps> maps;
   std::vector<double> step_px;
 };
 
 Level MakeLevel(const std::vector<RefineFrame>& frames, int level) {
   Level l;
-  l.grids.resize(frames.size());
-  l.interps.resize(frames.size());
+  l.maps.resize(frames.size());
   for (size_t fi = 0; fi < frames.size(); ++fi) {
     const RefineFrame& f = frames[fi];
     l.step_px.push_back(RefineDistanceStep(f.caps_px[level]));
-    for (int b = 0; b < kRefineOrientationBins; ++b) {
-      l.grids[fi][b] = std::make_unique<Grid>(f.distance[level][b].ptr<uint16_t>(), 0, f.height, 0, f.width);
-      l.interps[fi][b] = std::make_unique<Interpolator>(*l.grids[fi][b]);
-    }
+    for (int b = 0; b < kRefineOrientationBins; ++b)
+      l.maps[fi][b] = std::make_unique<BicubicMap>(f.distance[level][b].ptr<uint16_t>(), f.height, f.width);
   }
   return l;
 }
@@ -143,10 +143,10 @@ struct FrameResidual {
 // The values are FrameResidual's to the bit (the same double operations).
 class FrameCost : public ceres::CostFunction {
  public:
-  FrameCost(const std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>* interps, double step_px,
+  FrameCost(const FrameMaps* maps, double step_px,
             const std::vector<Eigen::Vector3d>* rotated, std::vector<int> bins, const Calibration* base,
             const std::array<double, kRefineOrientationBins>* outside)
-      : interps_(interps), step_px_(step_px), rotated_(rotated), bins_(std::move(bins)), base_(base), outside_(outside) {
+      : maps_(maps), step_px_(step_px), rotated_(rotated), bins_(std::move(bins)), base_(base), outside_(outside) {
     set_num_residuals(static_cast<int>(rotated_->size()));
     mutable_parameter_block_sizes()->push_back(8);
   }
@@ -181,7 +181,7 @@ class FrameCost : public ceres::CostFunction {
         continue;
       }
       double value, d_dv, d_du;
-      (*interps_)[bin]->Evaluate(uv[1], uv[0], &value, &d_dv, &d_du);
+      (*maps_)[bin]->Evaluate(uv[1], uv[0], &value, &d_dv, &d_du);
       residuals[i] = value * step_px_;
       if (!row) continue;
       if (!CameraJacobiansAt(base_->model, params, Eigen::Vector3d(pc[0], pc[1], pc[2]), &pj)) return false;
@@ -203,7 +203,7 @@ class FrameCost : public ceres::CostFunction {
   }
 
  private:
-  const std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins>* interps_;
+  const FrameMaps* maps_;
   double step_px_;
   const std::vector<Eigen::Vector3d>* rotated_;
   std::vector<int> bins_;
@@ -249,7 +249,7 @@ double SumSquares(const std::vector<RefineFrame>& frames, const Level& level, in
       const int bin = BinAt(theta, pts[i], &uv);
       double r = outside[std::max(bin, 0)];
       if (bin >= 0 && uv.x() >= 0 && uv.x() <= theta.width - 1 && uv.y() >= 0 && uv.y() <= theta.height - 1) {
-        level.interps[fi][bin]->Evaluate(uv.y(), uv.x(), &r);
+        r = level.maps[fi][bin]->Value(uv.y(), uv.x());
         r *= level.step_px[fi];
         ++n_in;
       }
@@ -364,7 +364,7 @@ int Solve(const std::vector<RefineFrame>& frames, const std::vector<Level>& leve
     ceres::Problem problem;
     for (size_t fi = 0; fi < frames.size(); ++fi) {
       if (rotated[fi].empty()) continue;
-      auto* cost = new FrameCost(&levels[li].interps[fi], levels[li].step_px[fi], &rotated[fi], BinsAt(frames[fi], at),
+      auto* cost = new FrameCost(&levels[li].maps[fi], levels[li].step_px[fi], &rotated[fi], BinsAt(frames[fi], at),
                                  &par.base, &frames[fi].outside_px[li]);
       problem.AddResidualBlock(cost, nullptr, x);
     }
@@ -461,7 +461,7 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
   for (size_t fi = 0; fi < frames.size(); ++fi) {
     if (rotated[fi].empty()) continue;
     const int n = static_cast<int>(rotated[fi].size());
-    const FrameCost cost(&finest.interps[fi], finest.step_px[fi], &rotated[fi], BinsAt(frames[fi], at), &par.base,
+    const FrameCost cost(&finest.maps[fi], finest.step_px[fi], &rotated[fi], BinsAt(frames[fi], at), &par.base,
                          &frames[fi].outside_px[li]);
     std::vector<double> r(n);
     Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> j(n, 8);
@@ -498,12 +498,18 @@ void EdgeResiduals(const std::vector<RefineFrame>& frames, size_t fi, int level,
   residuals->assign(n, 0.0);
   jacobian->assign(8 * static_cast<size_t>(n), 0.0);
   std::unique_ptr<ceres::CostFunction> cost;
+  std::array<std::unique_ptr<Grid>, kRefineOrientationBins> grids;  // Ceres' lookup, for the reference
+  std::array<std::unique_ptr<Interpolator>, kRefineOrientationBins> interps;
   if (autodiff) {
+    const RefineFrame& f = frames[fi];
+    for (int b = 0; b < kRefineOrientationBins; ++b) {
+      grids[b] = std::make_unique<Grid>(f.distance[level][b].ptr<uint16_t>(), 0, f.height, 0, f.width);
+      interps[b] = std::make_unique<Interpolator>(*grids[b]);
+    }
     cost = std::make_unique<ceres::AutoDiffCostFunction<FrameResidual, ceres::DYNAMIC, 8>>(
-        new FrameResidual(&l.interps[fi], l.step_px[fi], &rotated, BinsAt(frames[fi], base), &base, &frames[fi].outside_px[level]),
-        n);
+        new FrameResidual(&interps, l.step_px[fi], &rotated, BinsAt(f, base), &base, &f.outside_px[level]), n);
   } else {
-    cost = std::make_unique<FrameCost>(&l.interps[fi], l.step_px[fi], &rotated, BinsAt(frames[fi], base), &base,
+    cost = std::make_unique<FrameCost>(&l.maps[fi], l.step_px[fi], &rotated, BinsAt(frames[fi], base), &base,
                                        &frames[fi].outside_px[level]);
   }
   double* jac[1] = {jacobian->data()};

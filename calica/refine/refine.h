@@ -10,8 +10,8 @@
 //   to its sub-pixel place and sorted by the orientation of its gradient
 //   (mod 180 deg) into 4 overlapping 67.5 deg bins; per bin the Euclidean
 //   distance to the nearest edge of that bin, truncated at caps_px[l],
-//   sampled bicubically (ceres::BiCubicInterpolator) so that the cost is
-//   smooth in theta. Coarse caps give a wide basin, the
+//   sampled bicubically (ceres::BiCubicInterpolator's splines, BicubicMap)
+//   so that the cost is smooth in theta. Coarse caps give a wide basin, the
 //   last cap the precision (a texture edge more than cap px from a projected
 //   point exerts no pull). Orientation matters: without it a theta that
 //   squeezes the sweep into the cluttered middle of the image (a large xi)

@@ -1,7 +1,7 @@
 # The tracker is torch-free: tested in every configuration.
 calica_add_test(calica tracker tracker_test.cc LIBS calica_tracker)
 calica_add_test(calica edge_alignment edge_alignment_test.cc LIBS calica_tracker opencv_core)
-calica_add_test(calica refine refine_test.cc LIBS calica_refine opencv_core)
+calica_add_test(calica refine refine_test.cc LIBS calica_refine opencv_core Ceres::ceres)
 calica_add_test(calica nearest_site nearest_site_test.cc LIBS calica_refine opencv_core opencv_imgproc)
 # The net configuration reader is torch-free (as fuzz_net_config compiles it).
 calica_add_test(calica config config_test.cc ${CMAKE_SOURCE_DIR}/calica/net/config.cc LIBS calica_core yaml-cpp)

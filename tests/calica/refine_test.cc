@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <ceres/cubic_interpolation.h>
+
+#include "calica/refine/bicubic_map.h"
 #include "calica/refine/refine_internal.h"
 
 #include <cmath>
@@ -237,6 +240,32 @@ TEST(Refine, TheAnalyticJacobianIsCeresAutomaticDifferentiation) {
     }
     EXPECT_GT(rows_seen, 100) << "level " << level << ": too few points in the image to compare";
     for (int c = 0; c < 8; ++c) EXPECT_GT(scale[c], 0) << "level " << level << " column " << c;
+  }
+}
+
+// BicubicMap gives Ceres' BiCubicInterpolator's bits (value and both
+// derivatives) inside a random map, on its border rows and columns, beyond
+// them (clamped) and at integer coordinates.
+TEST(Refine, BicubicMapIsCeresBicubicInterpolator) {
+  const int rows = 37, cols = 53;
+  std::mt19937 rng(5);
+  std::vector<uint16_t> data(rows * cols);
+  for (auto& v : data) v = static_cast<uint16_t>(rng() % 65536);
+  const ceres::Grid2D<uint16_t, 1> grid(data.data(), 0, rows, 0, cols);
+  const ceres::BiCubicInterpolator<ceres::Grid2D<uint16_t, 1>> ceres_map(grid);
+  const BicubicMap map(data.data(), rows, cols);
+  std::uniform_real_distribution<double> r(-3, rows + 2), c(-3, cols + 2);
+  for (int i = 0; i < 20000; ++i) {
+    double y = r(rng), x = c(rng);
+    if (i % 10 == 0) y = std::round(y);
+    if (i % 7 == 0) x = std::round(x);
+    double f0, dr0, dc0, f1, dr1, dc1;
+    ceres_map.Evaluate(y, x, &f0, &dr0, &dc0);
+    map.Evaluate(y, x, &f1, &dr1, &dc1);
+    ASSERT_EQ(f0, f1) << y << ", " << x;
+    ASSERT_EQ(dr0, dr1) << y << ", " << x;
+    ASSERT_EQ(dc0, dc1) << y << ", " << x;
+    ASSERT_EQ(f0, map.Value(y, x)) << y << ", " << x;
   }
 }
 
