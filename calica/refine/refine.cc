@@ -467,7 +467,7 @@ Uncertainty Covariance(const std::vector<RefineFrame>& frames, const Level& fine
     Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> j(n, 8);
     double* jac[1] = {j.data()};
     const double* params[1] = {x};
-    cost.Evaluate(params, r.data(), jac);
+    if (!cost.Evaluate(params, r.data(), jac)) continue;  // a non-finite camera Jacobian: the frame adds nothing
     h += j.transpose() * j;
     const double cap = frames[fi].caps_px[li];
     for (int i = 0; i < n; ++i) {
