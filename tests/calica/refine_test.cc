@@ -199,11 +199,6 @@ TEST(Refine, RecoversAnInjectedThetaOverAWindow) {
               r.iterations, r.ms);
 }
 
-// A prediction whose rotation and intrinsics are right but whose
-// translation is 0.5 m off, while the believed translation is right: the
-// solve from the prediction does not converge (a group is held: "partial",
-// ratio 0.54); RefineFromPrediction's second start, the prediction with the
-// believed translation, converges at a lower ratio (0.50) and is kept.
 // The solve's analytic Jacobian (chain rule through core's camera-model
 // Jacobians) against Ceres' automatic differentiation of the same residuals,
 // on every level, away from the start (omega != 0) and with a radial-
@@ -286,6 +281,11 @@ TEST(Refine, NearestBinIsTheBinOfTheLeastAngle) {
   }
 }
 
+// A prediction whose rotation and intrinsics are right but whose
+// translation is 0.5 m off, while the believed translation is right: the
+// solve from the prediction does not converge (a group is held: "partial",
+// ratio 0.54); RefineFromPrediction's second start, the prediction with the
+// believed translation, converges at a lower ratio (0.50) and is kept.
 TEST(Refine, APredictionsTranslationIsRetriedWithTheBelievedOne) {
   const Calibration truth = Truth();
   RefineOptions o;
